@@ -1,0 +1,8 @@
+"""Port-Hamiltonian blocks: the beam, the chamber's electrics and hydraulics, the lumped sheet."""
+
+from .beam import EulerBernoulliBeam
+from .chamber_electrics import ChamberElectrics
+from .hydraulic_coupling import HydraulicCoupling
+from .lumped_sheet import LumpedSheet
+
+__all__ = ["EulerBernoulliBeam", "ChamberElectrics", "HydraulicCoupling", "LumpedSheet"]

@@ -1,0 +1,87 @@
+"""Hydraulic part of one HASEL chamber: top film, fluid stiffness and volume conservation.
+
+State: the deformed top-film length ``l_p`` (m). Reference: the chamber's bending angle
+``theta`` (rad), owned by the structure the chamber sits on. Energy
+``K_l (l_p - L_p)^2 / 4 + K_f theta^2 / 2``. Volume conservation is a modulated transformer
+between the structure's rotation and the film:
+
+    l_p' = eta d(theta, l_p) omega,      torque on the structure = -eta d(theta, l_p) dH/dl_p,
+
+with ``omega`` the angular velocity at the coupling point and ``d = 2 A_s / l_p``. In the
+interconnected system this is the ``Sigma`` of (15).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from types import SimpleNamespace
+from typing import Mapping
+
+import numpy as np
+
+from ..core.block import Block, Port, Reference, State
+from .beam import ANGLE_SCALE
+from .chamber_geometry import coupling
+
+L_P, THETA = range(2)
+
+
+@dataclass(frozen=True)
+class HydraulicCoupling(Block):
+    """Top-film spring, fluid torsional stiffness and the volume-conservation transformer.
+
+    Parameters
+    ----------
+    L_p : float
+        Rest length of the top film, m.
+    L_v : float
+        Bottom film length (base of the passive compartment), m.
+    K_l : float
+        Top-film stiffness, N/m.
+    K_f : float
+        Fluid torsional stiffness, N m/rad (0 when the structure carries it, as in (6)).
+    eta : float
+        Correction factor of the coupling, dimensionless.
+    """
+
+    L_p: float
+    L_v: float
+    K_l: float
+    K_f: float
+    eta: float = 1.0
+
+    def states(self) -> tuple[State, ...]:
+        return (State("l_p", "m", rest=self.L_p, description="deformed top-film length"),)
+
+    def references(self) -> tuple[Reference, ...]:
+        return (Reference("theta", "rad", "bending angle at the coupling point"),)
+
+    def ports(self) -> tuple[Port, ...]:
+        return (
+            Port("rotation", ("torque", "N m"), ("angular velocity", "rad/s"), "flow", required=True,
+                 description="rotation of the structure at the coupling point"),
+        )
+
+    def stiffness(self) -> np.ndarray:
+        return np.diag([self.K_l / 2, self.K_f])
+
+    def natural_scales(self, input_magnitudes: Mapping[str, float]) -> np.ndarray:
+        """``l_p`` moves by about ``eta d theta``: ``ANGLE_SCALE * L_v / 2``."""
+        return np.array([ANGLE_SCALE * self.L_v / 2])
+
+    def eta_d(self, theta: float, l_p: float) -> float:
+        """``eta d(theta, l_p)`` in m."""
+        d = coupling(np.atleast_1d(theta), np.atleast_1d(l_p), np.atleast_1d(self.L_v), order=0)
+        return float(self.eta * d.value[0])
+
+    def port_vector(self, port: str) -> None:
+        return None  # state-dependent: port_terms
+
+    @classmethod
+    def port_terms(cls, p: SimpleNamespace, w: np.ndarray, derivatives: bool):
+        d = coupling(w[..., THETA], w[..., L_P], p.L_v, order=int(derivatives))
+        g = (p.eta * d.value)[..., None]
+        if not derivatives:
+            return {"rotation": (g, None)}
+        dg = np.stack([p.eta * d.l, p.eta * d.t], axis=-1)[..., None, :]
+        return {"rotation": (g, dg)}

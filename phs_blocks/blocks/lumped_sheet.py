@@ -1,0 +1,113 @@
+"""The low-scale model's mechanics (6)-(8): a lumped strain-limiting sheet with ``l`` angles.
+
+States: angular momenta ``p_theta = M_H theta'`` and angles ``theta``. Energy
+``p_theta^T M_H^-1 p_theta / 2 + theta^T K_f theta / 2``; damping ``b``:
+
+    [p_theta'; theta'] = [[-b, -I], [I, 0]] [M_H^-1 p_theta; K_f theta] + [I; 0] torque.
+
+Ports ``torque[i]`` (torque in, angular velocity out) at every angle, i = 1 .. l.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping
+
+import numpy as np
+
+from ..core.block import Block, Port, State
+from .beam import ANGLE_SCALE
+
+
+def _matrix(value, n: int, name: str) -> tuple[tuple[float, ...], ...]:
+    a = np.asarray(value, float)
+    if a.ndim == 0:
+        a = a * np.eye(n)
+    elif a.ndim == 1:
+        a = np.diag(a)
+    if a.shape != (n, n):
+        raise ValueError(f"{name}: expected a scalar, {n} values or a {n}x{n} matrix")
+    if not np.allclose(a, a.T):
+        raise ValueError(f"{name}: must be symmetric")
+    return tuple(tuple(row) for row in a)
+
+
+@dataclass(frozen=True)
+class LumpedSheet(Block):
+    """Lumped sheet of the low-scale curling HASEL model.
+
+    Parameters
+    ----------
+    K_f : sequence of float
+        Torsional stiffness of each angle, N m/rad (its length fixes ``l``).
+    M_H : float, sequence or matrix
+        Mass (inertia) matrix, kg m^2: a scalar or diagonal for independent angles.
+    b : float, sequence or matrix
+        Damping matrix, N m s/rad, symmetric positive semidefinite.
+    """
+
+    K_f: tuple[float, ...]
+    M_H: tuple[tuple[float, ...], ...]
+    b: tuple[tuple[float, ...], ...]
+
+    def __post_init__(self) -> None:
+        K_f = tuple(float(k) for k in np.atleast_1d(np.asarray(self.K_f, float)))
+        n = len(K_f)
+        object.__setattr__(self, "K_f", K_f)
+        object.__setattr__(self, "M_H", _matrix(self.M_H, n, "M_H"))
+        object.__setattr__(self, "b", _matrix(self.b, n, "b"))
+        if np.linalg.eigvalsh(np.array(self.M_H)).min() <= 0:
+            raise ValueError("M_H: must be positive definite")
+        if np.linalg.eigvalsh(np.array(self.b)).min() < -1e-12 * np.abs(self.b).max(initial=0.0):
+            raise ValueError("b: must be positive semidefinite")
+
+    @property
+    def n_angles(self) -> int:
+        return len(self.K_f)
+
+    def states(self) -> tuple[State, ...]:
+        n = range(1, self.n_angles + 1)
+        return tuple(
+            [State(f"p_theta[{i}]", "kg m^2/s", kinetic=True, rate_of=f"theta[{i}]",
+                    description=f"angular momentum {i}") for i in n]
+            + [State(f"theta[{i}]", "rad", description=f"bending angle {i}") for i in n]
+        )
+
+    def ports(self) -> tuple[Port, ...]:
+        return tuple(
+            Port(f"torque[{i}]", ("torque", "N m"), ("angular velocity", "rad/s"), "effort",
+                 description=f"torque on angle {i}")
+            for i in range(1, self.n_angles + 1)
+        )
+
+    def mass_matrix(self) -> np.ndarray:
+        return np.array(self.M_H)
+
+    def stiffness(self) -> np.ndarray:
+        n = self.n_angles
+        out = np.zeros((2 * n, 2 * n))
+        out[n:, n:] = np.diag(self.K_f)
+        return out
+
+    def structure(self) -> tuple[np.ndarray, np.ndarray]:
+        n = self.n_angles
+        I = np.eye(n)
+        J = np.block([[np.zeros((n, n)), -I], [I, np.zeros((n, n))]])
+        R = np.zeros((2 * n, 2 * n))
+        R[:n, :n] = np.array(self.b)
+        return J, R
+
+    def port_vector(self, port: str) -> np.ndarray:
+        i = int(port.rstrip("]").split("[")[1])
+        g = np.zeros(2 * self.n_angles)
+        g[i - 1] = 1.0
+        return g
+
+    def natural_scales(self, input_magnitudes: Mapping[str, float]) -> np.ndarray:
+        """Angles ``ANGLE_SCALE``; angular velocities that times the slowest natural frequency."""
+        M = np.array(self.M_H)
+        K = np.diag(self.K_f)
+        omega = np.sqrt(max(np.linalg.eigvals(np.linalg.solve(M, K)).real.min(), 1e-12))
+        n = self.n_angles
+        return np.concatenate([np.full(n, ANGLE_SCALE * omega), np.full(n, ANGLE_SCALE)])
+

@@ -1,0 +1,20 @@
+"""Core: the block protocol, the assembled port-Hamiltonian system and structure checks.
+
+Knows nothing about HASELs.
+"""
+
+from .block import Block, Port, Reference, State
+from .errors import InterconnectionError, LayoutError, PhsBlocksError
+from .system import Evaluation, PortHamiltonianSystem
+
+__all__ = [
+    "Block",
+    "Port",
+    "Reference",
+    "State",
+    "PhsBlocksError",
+    "InterconnectionError",
+    "LayoutError",
+    "Evaluation",
+    "PortHamiltonianSystem",
+]

@@ -1,0 +1,222 @@
+"""The block protocol: states, references, power ports, energy and structure.
+
+A block is a small frozen dataclass of parameters that describes one port-Hamiltonian
+subsystem
+
+    x_b' = (J_b - R_b) e_b + sum_k g_k u_k,      y_k = g_k^T e_b,
+
+where ``e_b`` is the block's effort (the gradient of the total energy with respect to its
+states). A block talks to the rest of a model in two ways:
+
+* **power ports** (:class:`Port`): an input ``u`` and its power-conjugate output ``y`` with
+  ``u * y`` the power flowing into the block. Two ports are connected by power-conserving
+  feedback; a port left open becomes an input of the assembled system.
+* **references** (:class:`Reference`): states owned by another block that this block's energy
+  or port maps read. The referenced state is *shared*, not duplicated: its effort is the sum of
+  the partial derivatives of every block's energy that depends on it (the HASEL chamber's
+  ``theta`` is the beam's rotation at the coupling node in this way).
+
+Local variables of a block are ``w = [own states..., references...]``. The energy is split in
+
+* a quadratic part ``1/2 (w - w_rest)^T K (w - w_rest)`` (:meth:`Block.stiffness`) plus, for
+  momentum states, the kinetic energy ``1/2 p^T M^-1 p`` (:meth:`Block.mass_matrix`);
+* an optional nonlinear part (:meth:`Block.energy_terms`).
+
+Ports have constant maps ``g`` (:meth:`Block.port_vector`) or state-dependent ones
+(:meth:`Block.port_terms`). ``J_b`` and ``R_b`` are constant (:meth:`Block.structure`);
+state-dependent interconnection arises from modulated port maps.
+
+The nonlinear hooks are evaluated *batched*: the assembler stacks the parameters of all blocks
+of one class (:meth:`Block.stack`, arrays of shape ``(n_blocks,)``) and calls the hook once with
+local variables ``w`` of shape ``(..., n_blocks, n_local)``, so a model with sixty chambers costs
+one vectorised call per block class (the leading axes batch several states, e.g. the stages of
+an implicit Runge-Kutta step). Index the last axis: ``w[..., 0]``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from types import SimpleNamespace
+from typing import Any, ClassVar, Literal, Mapping, Sequence
+
+import numpy as np
+import scipy.sparse as sp
+
+ArrayLike = Any
+
+
+@dataclass(frozen=True)
+class State:
+    """One state variable of a block.
+
+    Parameters
+    ----------
+    name : str
+        Local name, unique within the block (``"Q"``, ``"psi[3]"``).
+    unit : str
+        SI unit of the state.
+    rest : float
+        Value at rest (where the energy is minimal).
+    kinetic : bool
+        A momentum whose energy is ``1/2 p^T M^-1 p`` with the block's constant mass matrix.
+        The simulator integrates the velocity ``M^-1 p`` instead (descriptor form).
+    rate_of : str
+        For a kinetic state: the block's displacement state whose rate is this velocity. Its
+        natural scale is then derived as that displacement's scale times the local frequency
+        ``sqrt(K_qq / M_pp)`` of the assembled model.
+    description : str
+        Physical meaning, for printed layouts and FMU model descriptions.
+    """
+
+    name: str
+    unit: str
+    rest: float = 0.0
+    kinetic: bool = False
+    rate_of: str = ""
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class Reference:
+    """A state of another block that this block reads (shared, not duplicated).
+
+    Only non-kinetic states can be referenced.
+    """
+
+    name: str
+    unit: str
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class Port:
+    """A power port: an effort/flow pair of which one is the block's input.
+
+    Parameters
+    ----------
+    name : str
+        Local name, unique within the block (``"voltage"``, ``"torque[3]"``).
+    effort, flow : tuple of (quantity, unit)
+        The physical meaning of the pair, e.g. ``("torque", "N m")`` and
+        ``("angular velocity", "rad/s")``. Their product is a power in W.
+    input : {"effort", "flow"}
+        Which of the pair the block takes as input ``u``; the other is its output ``y``.
+    required : bool
+        The port must be connected to another port or exposed as a system input.
+    resistance : float
+        Static dissipation at the port: the output gets ``+ resistance * u`` (a damper on a
+        velocity port). Such a port must be connected to a port with a constant map.
+    description : str
+        Physical meaning.
+    """
+
+    name: str
+    effort: tuple[str, str]
+    flow: tuple[str, str]
+    input: Literal["effort", "flow"]
+    required: bool = False
+    resistance: float = 0.0
+    description: str = ""
+
+    @property
+    def input_quantity(self) -> tuple[str, str]:
+        """(quantity, unit) of the input ``u``."""
+        return self.effort if self.input == "effort" else self.flow
+
+    @property
+    def output_quantity(self) -> tuple[str, str]:
+        """(quantity, unit) of the output ``y``."""
+        return self.flow if self.input == "effort" else self.effort
+
+
+class Block:
+    """Base class of port-Hamiltonian blocks (subclasses are frozen dataclasses).
+
+    Override :meth:`states` and whichever of the other methods the block needs; the defaults
+    describe a block without energy, structure or ports.
+    """
+
+    #: True when the class implements :meth:`energy_terms`.
+    nonlinear_energy: ClassVar[bool] = False
+
+    # -- interface -------------------------------------------------------------------------
+    def states(self) -> tuple[State, ...]:
+        """The block's own states, in order."""
+        raise NotImplementedError
+
+    def references(self) -> tuple[Reference, ...]:
+        """States of other blocks that this block's energy or port maps read."""
+        return ()
+
+    def ports(self) -> tuple[Port, ...]:
+        """The block's power ports."""
+        return ()
+
+    # -- linear part ---------------------------------------------------------------------
+    def mass_matrix(self) -> ArrayLike | None:
+        """Mass matrix ``M`` of the kinetic states (in their order), or None."""
+        return None
+
+    def stiffness(self) -> ArrayLike | None:
+        """Matrix ``K`` of the quadratic energy over the local variables, or None."""
+        return None
+
+    def structure(self) -> tuple[ArrayLike | None, ArrayLike | None]:
+        """Constant ``(J_b, R_b)`` over the own states (None for zero)."""
+        return None, None
+
+    def port_vector(self, port: str) -> np.ndarray | None:
+        """Constant map ``g`` (over own states) of a port, or None when it is state-dependent
+        and given by :meth:`port_terms`. The default is a zero map (a purely resistive port)."""
+        return np.zeros(len(self.states()))
+
+    def natural_scales(self, input_magnitudes: Mapping[str, float]) -> np.ndarray:
+        """Magnitude of each own state in a typical run, for absolute tolerances.
+
+        Kinetic states are integrated as velocities, so their scale is a velocity.
+        ``input_magnitudes`` maps port names to the largest magnitude their input reaches.
+        """
+        return np.ones(len(self.states()))
+
+    # -- nonlinear part (batched) ---------------------------------------------------------
+    @classmethod
+    def stack(cls, blocks: Sequence["Block"]) -> SimpleNamespace:
+        """Parameters of several blocks of this class as arrays along a leading axis."""
+        return SimpleNamespace(
+            **{f.name: np.array([getattr(b, f.name) for b in blocks]) for f in fields(cls)}
+        )
+
+    @classmethod
+    def energy_terms(
+        cls, params: SimpleNamespace, w: np.ndarray, hessian: bool
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Nonlinear energy of a batch: ``H (...,)``, ``dH/dw (..., n_local)`` and, with ``hessian``,
+        ``d2H/dw2 (..., n_local, n_local)`` (else None)."""
+        raise NotImplementedError
+
+    @classmethod
+    def port_terms(
+        cls, params: SimpleNamespace, w: np.ndarray, derivatives: bool
+    ) -> dict[str, tuple[np.ndarray, np.ndarray | None]]:
+        """State-dependent port maps of a batch: ``{port: (g (..., n_own), dg/dw (..., n_own, n_local))}``.
+
+        ``dg`` may be None when ``derivatives`` is False.
+        """
+        return {}
+
+    # -- conveniences ----------------------------------------------------------------------
+    def state_names(self) -> list[str]:
+        return [s.name for s in self.states()]
+
+    def local_names(self) -> list[str]:
+        return [s.name for s in self.states()] + [r.name for r in self.references()]
+
+
+def as_sparse(matrix: ArrayLike | None, shape: tuple[int, int]) -> sp.csr_matrix:
+    """A block's matrix (dense, sparse or None) as CSR of the given shape."""
+    if matrix is None:
+        return sp.csr_matrix(shape)
+    out = sp.csr_matrix(matrix, dtype=float)
+    if out.shape != shape:
+        raise ValueError(f"matrix of shape {out.shape}, expected {shape}")
+    return out

@@ -1,0 +1,252 @@
+"""Assembly: a pure function from an interconnection graph to a :class:`PortHamiltonianSystem`.
+
+States are laid out block after block in the order the blocks were added. Linear parts
+(stiffness, mass, ``J``, ``R``, constant port maps) are scattered once into global sparse
+matrices; nonlinear energies and state-dependent port maps are grouped by block class into
+batched kernels. Port connections give the skew matrix ``C`` with ``J = J_blocks + G_p C G_p^T``.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from typing import TYPE_CHECKING
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..core.block import as_sparse
+from ..core.errors import InterconnectionError
+from ..core.system import EnergyGroup, PortGroup, PortHamiltonianSystem, ScaleSource
+
+if TYPE_CHECKING:
+    from .graph import Interconnection
+
+
+def _scatter(rows: list, cols: list, vals: list, matrix, index_r: np.ndarray, index_c: np.ndarray) -> None:
+    coo = sp.coo_matrix(matrix)
+    rows.append(index_r[coo.row])
+    cols.append(index_c[coo.col])
+    vals.append(coo.data)
+
+
+def _max_abs(matrix: sp.spmatrix) -> float:
+    return float(abs(matrix).max()) if matrix.nnz else 0.0
+
+
+def _matrix(rows: list, cols: list, vals: list, shape: tuple[int, int]) -> sp.csr_matrix:
+    if not rows:
+        return sp.csr_matrix(shape)
+    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=shape)
+
+
+def assemble(model: "Interconnection") -> PortHamiltonianSystem:
+    """Assemble the whole system ``(J, R, G, H, grad_H)`` of an interconnection graph."""
+    model.check()
+    graph = model.graph
+    blocks = list(model.blocks())
+    if not blocks:
+        raise InterconnectionError("the interconnection has no blocks", model.name)
+
+    # Global state layout.
+    offsets, names, units, texts, rest, kinetic, rates = {}, [], [], [], [], [], []
+    for name, block in blocks:
+        offsets[name] = len(names)
+        for s in block.states():
+            if s.kinetic:
+                kinetic.append(len(names))
+                if s.rate_of:
+                    rates.append((len(names), f"{name}.{s.rate_of}"))
+            names.append(f"{name}.{s.name}")
+            units.append(s.unit)
+            texts.append(s.description)
+            rest.append(s.rest)
+    n = len(names)
+    position = {state: i for i, state in enumerate(names)}
+    for i, target in rates:
+        if target not in position or position[target] in kinetic:
+            raise InterconnectionError(f"rate_of names {target!r}, which is not a displacement state", names[i])
+    rate_pairs = np.array([(i, position[t]) for i, t in rates], dtype=int).reshape(-1, 2)
+
+    def local_index(name: str, block) -> np.ndarray:
+        own = list(range(offsets[name], offsets[name] + len(block.states())))
+        refs = [position[model.partner(f"{name}.{r.name}")] for r in block.references()]
+        return np.array(own + refs, dtype=int)
+
+    # Ports in use get a column of the port matrix.
+    columns: dict[str, int] = {}
+    for node, data in graph.nodes(data=True):
+        if data["kind"] == "port" and model.partner(node) is not None:
+            columns[node] = len(columns)
+    n_ports = len(columns)
+
+    kin_pos = {g: i for i, g in enumerate(kinetic)}
+    k_rows, k_cols, k_vals = [], [], []
+    m_rows, m_cols, m_vals = [], [], []
+    j_rows, j_cols, j_vals = [], [], []
+    r_rows, r_cols, r_vals = [], [], []
+    p_rows, p_cols, p_vals = [], [], []
+    constant_port: dict[str, np.ndarray] = {}
+    energy_members, port_members = defaultdict(list), defaultdict(list)
+    scale_sources = []
+    block_slices = {}
+
+    for name, block in blocks:
+        idx = local_index(name, block)
+        states = block.states()
+        n_own, n_local = len(states), idx.size
+        own = idx[:n_own]
+        block_slices[name] = slice(offsets[name], offsets[name] + n_own)
+        where = f"{name} ({type(block).__name__})"
+        try:
+            K = as_sparse(block.stiffness(), (n_local, n_local))
+            J, R = (as_sparse(m, (n_own, n_own)) for m in block.structure())
+        except ValueError as err:
+            raise InterconnectionError(str(err), where) from None
+        if _max_abs(K - K.T) > 1e-12 * _max_abs(K):
+            raise InterconnectionError("stiffness matrix is not symmetric", where)
+        kin_local = np.array([s.kinetic for s in states] + [False] * (n_local - n_own))
+        if K.nnz and np.any(kin_local[sp.coo_matrix(K).row]):
+            raise InterconnectionError("kinetic states must not appear in the stiffness matrix", where)
+        _scatter(k_rows, k_cols, k_vals, K, idx, idx)
+        _scatter(j_rows, j_cols, j_vals, J, own, own)
+        _scatter(r_rows, r_cols, r_vals, R, own, own)
+        k_own = np.array([kin_pos[g] for g, s in zip(own, states) if s.kinetic], dtype=int)
+        if k_own.size:
+            M = block.mass_matrix()
+            if M is None:
+                raise InterconnectionError("kinetic states need a mass matrix", where)
+            _scatter(m_rows, m_cols, m_vals, as_sparse(M, (k_own.size, k_own.size)), k_own, k_own)
+        dynamic = False
+        port_inputs = {}
+        for port in block.ports():
+            node = f"{name}.{port.name}"
+            if node not in columns:
+                continue
+            partner = model.partner(node)
+            if partner.startswith("input:"):
+                port_inputs[port.name] = graph.nodes[partner]["name"]
+            g = block.port_vector(port.name)
+            if g is None:
+                dynamic = True
+                continue
+            g = np.asarray(g, float)
+            constant_port[node] = np.zeros(n)
+            constant_port[node][own] = g
+            nz = np.flatnonzero(g)
+            p_rows.append(own[nz])
+            p_cols.append(np.full(nz.size, columns[node]))
+            p_vals.append(g[nz])
+        key = (type(block), n_own, n_local)
+        if block.nonlinear_energy:
+            energy_members[key].append((name, block, idx))
+        if dynamic:
+            port_members[key].append((name, block, idx))
+        scale_sources.append(ScaleSource(block, block_slices[name], port_inputs))
+
+    # Connections: the port taking an effort as input receives minus the other's output.
+    conn_r, conn_c, conn_v = [], [], []
+    for a, b in model.edges("power"):
+        pa, pb = graph.nodes[a]["spec"], graph.nodes[b]["spec"]
+        effort_in, flow_in = (a, b) if pa.input == "effort" else (b, a)
+        i, j = columns[effort_in], columns[flow_in]
+        conn_r += [i, j]
+        conn_c += [j, i]
+        conn_v += [-1.0, 1.0]
+        for resistive, other in ((a, b), (b, a)):
+            c = graph.nodes[resistive]["spec"].resistance
+            if c:
+                if other not in constant_port:
+                    raise InterconnectionError("a resistive port needs a partner with a constant map", other)
+                g = sp.csr_matrix(constant_port[other])
+                R_port = c * (g.T @ g)
+                coo = R_port.tocoo()
+                r_rows.append(coo.row)
+                r_cols.append(coo.col)
+                r_vals.append(coo.data)
+    connection = sp.csr_matrix((conn_v, (conn_r, conn_c)), shape=(n_ports, n_ports))
+
+    inputs = model.input_names
+    in_r, in_c = [], []
+    for port, node in model.edges("input"):
+        if port.startswith("input:"):
+            port, node = node, port
+        in_r.append(columns[port])
+        in_c.append(inputs.index(graph.nodes[node]["name"]))
+    input_map = sp.csr_matrix((np.ones(len(in_r)), (in_r, in_c)), shape=(n_ports, len(inputs)))
+    input_units = [graph.nodes[f"input:{name}"]["unit"] for name in inputs]
+
+    energy_groups = [
+        EnergyGroup(cls, cls.stack([b for _, b, _ in members]), np.array([i for _, _, i in members]))
+        for (cls, _, _), members in energy_members.items()
+    ]
+    port_groups = []
+    for (cls, n_own, _), members in port_members.items():
+        dynamic_ports = [p.name for p in members[0][1].ports() if members[0][1].port_vector(p.name) is None]
+        cols = {
+            port: np.array([columns.get(f"{name}.{port}", -1) for name, _, _ in members])
+            for port in dynamic_ports
+        }
+        idx = np.array([i for _, _, i in members])
+        port_groups.append(PortGroup(cls, cls.stack([b for _, b, _ in members]), idx, idx[:, :n_own], cols))
+
+    R_total = _matrix(r_rows, r_cols, r_vals, (n, n))
+    J_total = _matrix(j_rows, j_cols, j_vals, (n, n))
+    if _max_abs(J_total + J_total.T) > 1e-12 * _max_abs(J_total):
+        raise InterconnectionError("a block's J is not skew-symmetric", model.name)
+    if _max_abs(R_total - R_total.T) > 1e-12 * _max_abs(R_total):
+        raise InterconnectionError("a block's R is not symmetric", model.name)
+
+    return PortHamiltonianSystem(
+        state_names=names,
+        state_units=units,
+        state_descriptions=texts,
+        x_rest=np.array(rest, float),
+        kinetic=np.array(kinetic, dtype=int),
+        mass=_matrix(m_rows, m_cols, m_vals, (len(kinetic), len(kinetic))),
+        stiffness=_matrix(k_rows, k_cols, k_vals, (n, n)),
+        J=J_total,
+        R=R_total,
+        port_matrix=_matrix(p_rows, p_cols, p_vals, (n, n_ports)),
+        connection=connection,
+        input_map=input_map,
+        input_names=inputs,
+        input_units=input_units,
+        energy_groups=energy_groups,
+        port_groups=port_groups,
+        scale_sources=scale_sources,
+        rate_pairs=rate_pairs,
+        blocks=block_slices,
+    )
+
+
+def describe(model: "Interconnection") -> str:
+    """The graph as text: blocks, power connections, shared states, inputs."""
+    graph = model.graph
+    blocks = list(model.blocks())
+    n_states = sum(len(b.states()) for _, b in blocks)
+    lines = [f"interconnection {model.name!r}: {len(blocks)} blocks, {n_states} states, "
+             f"inputs: {', '.join(model.input_names) or 'none'}", "", "blocks:"]
+    width = max((len(name) for name, _ in blocks), default=0)
+    for name, block in blocks:
+        ports = block.ports()
+        used = sum(model.partner(f"{name}.{p.name}") is not None for p in ports)
+        states = block.states()
+        shown = ", ".join(s.name for s in states[:4]) + (", ..." if len(states) > 4 else "")
+        lines.append(
+            f"  {name:<{width}}  {type(block).__name__:<20} {len(states):>3} state{'s' if len(states) != 1 else ' '} ({shown}); "
+            f"ports {used}/{len(ports)} in use"
+        )
+    lines += ["", "power connections (effort, flow):"]
+    for a, b in model.edges("power"):
+        p = graph.nodes[a]["spec"]
+        lines.append(f"  {a} <-> {b}   ({p.effort[0]} {p.effort[1]}, {p.flow[0]} {p.flow[1]})")
+    lines += ["", "shared states:"]
+    for a, b in model.edges("identify"):
+        ref, state = (a, b) if graph.nodes[a]["kind"] == "reference" else (b, a)
+        lines.append(f"  {ref} == {state}   [{graph.nodes[state]['spec'].unit}]")
+    lines += ["", "inputs:"]
+    for name in model.input_names:
+        node = f"input:{name}"
+        ports = sorted(graph[node])
+        lines.append(f"  {name} [{graph.nodes[node]['unit']}] -> {', '.join(ports)}")
+    return "\n".join(lines)

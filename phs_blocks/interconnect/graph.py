@@ -1,0 +1,198 @@
+"""The interconnection graph: blocks, their ports and states, and how they are connected.
+
+The graph is plain networkx data a user can print, draw and check before assembly. Node names
+are ``"block"`` for blocks and ``"block.item"`` for their ports, states and references. Edges:
+
+* ``has``: a block and its items;
+* ``power``: two ports connected by power-conserving feedback (the port taking an effort as
+  input receives minus the other's output);
+* ``identify``: a reference bound to the state it shares;
+* ``input``: a port exposed as an input of the assembled system (node ``"input:<name>"``).
+"""
+
+from __future__ import annotations
+
+from typing import Iterator
+
+import networkx as nx
+
+from ..core.block import Block, Port, Reference, State
+from ..core.errors import InterconnectionError
+from ..core.system import PortHamiltonianSystem
+
+
+class Interconnection:
+    """A model under construction: add blocks, connect ports and states, expose inputs.
+
+    Examples
+    --------
+    >>> model = Interconnection()
+    >>> model.add("beam", beam)
+    >>> model.add("spring", TorsionalSpringDamper(k=0.5, c=1e-4))
+    >>> model.connect("spring.node", "beam.torque[3]")
+    >>> model.connect("spring.psi", "beam.psi[3]")
+    >>> model.expose("beam.force[12]", "tip_force")
+    >>> system = model.assemble()
+    """
+
+    def __init__(self, name: str = "model") -> None:
+        self.name = name
+        self.graph = nx.Graph()
+        self._inputs: list[str] = []
+
+    # -- building ------------------------------------------------------------------------
+    def add(self, name: str, block: Block) -> str:
+        """Add ``block`` under ``name``; returns the name."""
+        if not isinstance(block, Block):
+            raise InterconnectionError(f"{type(block).__name__} is not a Block", name)
+        if not name or any(c.isspace() for c in name) or name.startswith("input:"):
+            raise InterconnectionError("block names must be non-empty, without spaces", repr(name))
+        if name in self.graph:
+            raise InterconnectionError("a block of this name is already in the graph", name)
+        self.graph.add_node(name, kind="block", block=block)
+        items: list[tuple[str, State | Port | Reference]] = (
+            [(s.name, s) for s in block.states()]
+            + [(r.name, r) for r in block.references()]
+            + [(p.name, p) for p in block.ports()]
+        )
+        seen: set[str] = set()
+        for item, spec in items:
+            if item in seen:
+                raise InterconnectionError(f"the block declares {item!r} twice", name)
+            seen.add(item)
+            kind = {State: "state", Reference: "reference", Port: "port"}[type(spec)]
+            node = f"{name}.{item}"
+            self.graph.add_node(node, kind=kind, spec=spec, block=name, item=item)
+            self.graph.add_edge(name, node, kind="has")
+        return name
+
+    def connect(self, a: str, b: str) -> None:
+        """Connect two ports, or bind a reference to the state it shares (either order)."""
+        ka, kb = self._kind(a), self._kind(b)
+        if {ka, kb} == {"port"}:
+            self._connect_ports(a, b)
+        elif {ka, kb} == {"reference", "state"}:
+            ref, state = (a, b) if ka == "reference" else (b, a)
+            self._identify(ref, state)
+        else:
+            raise InterconnectionError(
+                f"cannot connect a {ka} to a {kb}: connect two ports, or a reference to a state",
+                f"{a} <-> {b}",
+            )
+
+    def expose(self, port: str, input_name: str) -> None:
+        """Expose an open port as the system input ``input_name`` (ports may share an input)."""
+        if self._kind(port) != "port":
+            raise InterconnectionError("only ports can be exposed as inputs", port)
+        spec: Port = self.graph.nodes[port]["spec"]
+        self._ensure_free(port)
+        if spec.resistance:
+            raise InterconnectionError("a resistive port must be connected to another port", port)
+        node = f"input:{input_name}"
+        if node in self.graph:
+            unit = self.graph.nodes[node]["unit"]
+            if unit != spec.input_quantity[1]:
+                raise InterconnectionError(
+                    f"input {input_name!r} is in {unit}, this port takes {spec.input_quantity[1]}", port
+                )
+        else:
+            self.graph.add_node(node, kind="input", name=input_name, unit=spec.input_quantity[1],
+                                quantity=spec.input_quantity[0])
+            self._inputs.append(input_name)
+        self.graph.add_edge(port, node, kind="input")
+
+    # -- queries ---------------------------------------------------------------------------
+    def blocks(self) -> Iterator[tuple[str, Block]]:
+        """``(name, block)`` in the order they were added."""
+        for node, data in self.graph.nodes(data=True):
+            if data["kind"] == "block":
+                yield node, data["block"]
+
+    @property
+    def input_names(self) -> list[str]:
+        return list(self._inputs)
+
+    def partner(self, node: str) -> str | None:
+        """What a port, reference or state node is connected to (None if open)."""
+        for other, edge in self.graph[node].items():
+            if edge["kind"] in ("power", "identify", "input"):
+                return other
+        return None
+
+    def edges(self, kind: str) -> list[tuple[str, str]]:
+        return [(a, b) for a, b, d in self.graph.edges(data=True) if d["kind"] == kind]
+
+    def check(self) -> None:
+        """Raise :class:`InterconnectionError` if the graph cannot be assembled."""
+        problems = []
+        for node, data in self.graph.nodes(data=True):
+            if data["kind"] == "port" and data["spec"].required and self.partner(node) is None:
+                problems.append((node, "required port is not connected (connect it or expose it as an input)"))
+            if data["kind"] == "reference" and self.partner(node) is None:
+                problems.append((node, "reference is not bound to a state"))
+        if problems:
+            node, reason = problems[0]
+            more = f" (and {len(problems) - 1} more problems)" if len(problems) > 1 else ""
+            raise InterconnectionError(reason + more, node)
+
+    def assemble(self) -> PortHamiltonianSystem:
+        """Check the graph and assemble the whole port-Hamiltonian system."""
+        from .assemble import assemble
+
+        return assemble(self)
+
+    def describe(self) -> str:
+        """Blocks, power connections, state identifications and inputs, as text."""
+        from .assemble import describe
+
+        return describe(self)
+
+    def __str__(self) -> str:
+        return self.describe()
+
+    # -- internals -------------------------------------------------------------------------
+    def _kind(self, node: str) -> str:
+        if node not in self.graph:
+            block = node.rsplit(".", 1)[0]
+            hint = ""
+            if block in self.graph and self.graph.nodes[block]["kind"] == "block":
+                items = [self.graph.nodes[n]["item"] for n in self.graph[block]]
+                hint = f"; {block} has: {', '.join(items[:12])}{', ...' if len(items) > 12 else ''}"
+            raise InterconnectionError(f"no such port, state or reference{hint}", node)
+        return self.graph.nodes[node]["kind"]
+
+    def _ensure_free(self, node: str) -> None:
+        other = self.partner(node)
+        if other is not None:
+            raise InterconnectionError(f"already connected to {other}", node)
+
+    def _connect_ports(self, a: str, b: str) -> None:
+        pa: Port = self.graph.nodes[a]["spec"]
+        pb: Port = self.graph.nodes[b]["spec"]
+        where = f"{a} <-> {b}"
+        if a == b:
+            raise InterconnectionError("a port cannot be connected to itself", a)
+        if pa.effort[1] != pb.effort[1] or pa.flow[1] != pb.flow[1]:
+            raise InterconnectionError(
+                f"units differ: ({pa.effort[1]}, {pa.flow[1]}) against ({pb.effort[1]}, {pb.flow[1]})", where
+            )
+        if pa.input == pb.input:
+            raise InterconnectionError(f"both ports take the {pa.input} as input (causality conflict)", where)
+        if pa.resistance and pb.resistance:
+            raise InterconnectionError("two resistive ports form an algebraic loop", where)
+        self._ensure_free(a)
+        self._ensure_free(b)
+        self.graph.add_edge(a, b, kind="power")
+
+    def _identify(self, ref: str, state: str) -> None:
+        r: Reference = self.graph.nodes[ref]["spec"]
+        s: State = self.graph.nodes[state]["spec"]
+        where = f"{ref} == {state}"
+        if s.kinetic:
+            raise InterconnectionError("momentum states cannot be shared; share a displacement", where)
+        if r.unit != s.unit:
+            raise InterconnectionError(f"units differ: {r.unit} against {s.unit}", where)
+        if self.graph.nodes[ref]["block"] == self.graph.nodes[state]["block"]:
+            raise InterconnectionError("a block cannot reference its own state", where)
+        self._ensure_free(ref)
+        self.graph.add_edge(ref, state, kind="identify")

@@ -1,0 +1,179 @@
+"""Curling HASEL actuators as interconnections: chambers placed anywhere along a structure.
+
+:func:`curling_actuator` builds Definition 1 (the large-scale model): an Euler-Bernoulli beam
+with chambers given by their start positions. Each chamber's ``theta`` *is* the beam's rotation
+at its coupling point ``start + L_e + L_v/2`` (no duplicated state), its hydraulics exchange
+power with the beam's torque port there, and its electrics read ``theta`` and ``l_p``.
+:func:`low_scale_actuator` builds the low-scale model (6) from the same chamber blocks on a
+:class:`~phs_blocks.blocks.LumpedSheet`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Sequence
+
+import numpy as np
+
+from ..blocks import ChamberElectrics, EulerBernoulliBeam, HydraulicCoupling, LumpedSheet
+from ..core.errors import LayoutError
+from .graph import Interconnection
+
+#: Relative tolerance (times the beam length) for positions: node matching, overlaps, bounds.
+POSITION_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Chamber:
+    """One HASEL chamber and where it sits; defaults are the paper's Table 1 (SI units).
+
+    ``start`` (m) is where the chamber begins along the structure; it spans
+    ``[start, start + L_e + L_v]`` and couples at ``start + L_e + L_v/2``.
+    """
+
+    start: float = 0.0
+    eta: float = 1.0
+    input: str = "u_H"
+    L_p: float = 0.015
+    L_v: float = 0.01
+    L_e: float = 0.01
+    X_h: float = 0.002
+    w: float = 0.075
+    h_f: float = 18e-6
+    eps_r: float = 2.2
+    eps0: float = 8.854e-12
+    R: float = 10.0
+    r: float = 20.0
+    L_ind: float = 140.0
+    K_l: float = 400.0
+    K_f: float = 3.0
+    alpha: float = 30.5
+    beta: float = 2.4
+
+    @property
+    def coupling_point(self) -> float:
+        """Centre of the passive compartment, m."""
+        return self.start + self.L_e + self.L_v / 2
+
+    @property
+    def end(self) -> float:
+        return self.start + self.L_e + self.L_v
+
+    def electrics(self) -> ChamberElectrics:
+        names = {f.name for f in fields(ChamberElectrics)}
+        return ChamberElectrics(**{k: getattr(self, k) for k in names})
+
+    def hydraulics(self, K_f: float | None = None) -> HydraulicCoupling:
+        return HydraulicCoupling(
+            L_p=self.L_p, L_v=self.L_v, K_l=self.K_l, K_f=self.K_f if K_f is None else K_f, eta=self.eta
+        )
+
+
+def check_layout(length: float, chambers: Sequence[Chamber], nodes: Sequence[float] | None = None) -> None:
+    """Raise :class:`LayoutError` for chambers outside ``[0, length]``, overlapping, or (with
+    ``nodes``) without a mesh node at their coupling point. Paths are ``chambers[i]`` (0-based)."""
+    tol = POSITION_TOL * length
+    for i, c in enumerate(chambers):
+        if c.start < -tol or c.end > length + tol:
+            raise LayoutError(
+                f"chamber spans [{c.start:g}, {c.end:g}] m, outside the beam [0, {length:g}] m",
+                f"chambers[{i}].start",
+            )
+    order = sorted(range(len(chambers)), key=lambda i: chambers[i].start)
+    for a, b in zip(order, order[1:]):
+        if chambers[b].start < chambers[a].end - tol:
+            raise LayoutError(
+                f"chamber [{chambers[b].start:g}, {chambers[b].end:g}] m overlaps chambers[{a}] "
+                f"[{chambers[a].start:g}, {chambers[a].end:g}] m",
+                f"chambers[{b}].start",
+            )
+    if nodes is not None:
+        nodes = np.asarray(nodes, float)
+        for i, c in enumerate(chambers):
+            if np.min(np.abs(nodes - c.coupling_point)) > tol:
+                raise LayoutError(
+                    f"no mesh node at the coupling point {c.coupling_point:g} m (start + L_e + L_v/2); "
+                    "add it to the nodes or generate the mesh with max_element_length",
+                    f"chambers[{i}]",
+                )
+
+
+def mesh_nodes(length: float, chambers: Sequence[Chamber], max_element_length: float) -> tuple[float, ...]:
+    """Nodes at 0, ``length``, every chamber start, coupling point and end, no element longer
+    than ``max_element_length`` (each interval divided evenly)."""
+    if not max_element_length > 0:
+        raise ValueError("max_element_length must be positive")
+    tol = POSITION_TOL * length
+    points = sorted({0.0, float(length)} | {p for c in chambers for p in (c.start, c.coupling_point, c.end)})
+    points = [p for p in points if -tol <= p <= length + tol]
+    breaks = [0.0]
+    for p in points[1:]:
+        if p - breaks[-1] > tol:
+            breaks.append(min(p, length))
+    breaks[-1] = float(length)
+    nodes = [0.0]
+    for a, b in zip(breaks, breaks[1:]):
+        k = max(1, math.ceil((b - a) / max_element_length * (1 - 1e-12)))
+        nodes += list(np.linspace(a, b, k + 1)[1:])
+    return tuple(float(z) for z in nodes)
+
+
+def _chamber_blocks(model: Interconnection, chambers: Sequence[Chamber], sheet_carries_K_f: bool):
+    for i, c in enumerate(chambers, start=1):
+        model.add(f"chamber{i}.hydraulics", c.hydraulics(K_f=0.0 if sheet_carries_K_f else None))
+    for i, c in enumerate(chambers, start=1):
+        model.add(f"chamber{i}.electrics", c.electrics())
+
+
+def curling_actuator(
+    beam: EulerBernoulliBeam,
+    chambers: Sequence[Chamber],
+    *,
+    tip_force: str | None = "tip_force",
+    name: str = "curling-hasel",
+) -> Interconnection:
+    """The large-scale curling HASEL actuator of Definition 1 as an interconnection graph.
+
+    Parameters
+    ----------
+    beam : EulerBernoulliBeam
+        Its nodes must include every chamber's coupling point.
+    chambers : sequence of Chamber
+        In any order along the beam, not overlapping; each names its voltage input.
+    tip_force : str or None
+        Name of the input driving the tip's vertical force (None: no tip input).
+    """
+    check_layout(beam.length, chambers, beam.nodes)
+    model = Interconnection(name)
+    model.add("beam", beam)
+    _chamber_blocks(model, chambers, sheet_carries_K_f=False)
+    for i, c in enumerate(chambers, start=1):
+        k = beam.node_at(c.coupling_point, POSITION_TOL)
+        hyd, el = f"chamber{i}.hydraulics", f"chamber{i}.electrics"
+        model.connect(f"{hyd}.rotation", f"beam.torque[{k}]")
+        model.connect(f"{hyd}.theta", f"beam.psi[{k}]")
+        model.connect(f"{el}.theta", f"beam.psi[{k}]")
+        model.connect(f"{el}.l_p", f"{hyd}.l_p")
+        model.expose(f"{el}.voltage", c.input)
+    if tip_force:
+        model.expose(f"beam.{beam.tip_port}", tip_force)
+    return model
+
+
+def low_scale_actuator(
+    chambers: Sequence[Chamber], M_H, b, *, name: str = "low-scale-hasel"
+) -> Interconnection:
+    """The low-scale model (6): the chambers' blocks on a lumped sheet with inertia ``M_H``
+    (kg m^2) and damping ``b`` (N m s/rad); the sheet carries each chamber's ``K_f``."""
+    model = Interconnection(name)
+    model.add("sheet", LumpedSheet(K_f=tuple(c.K_f for c in chambers), M_H=M_H, b=b))
+    _chamber_blocks(model, chambers, sheet_carries_K_f=True)
+    for i, c in enumerate(chambers, start=1):
+        hyd, el = f"chamber{i}.hydraulics", f"chamber{i}.electrics"
+        model.connect(f"{hyd}.rotation", f"sheet.torque[{i}]")
+        model.connect(f"{hyd}.theta", f"sheet.theta[{i}]")
+        model.connect(f"{el}.theta", f"sheet.theta[{i}]")
+        model.connect(f"{el}.l_p", f"{hyd}.l_p")
+        model.expose(f"{el}.voltage", c.input)
+    return model

@@ -1,0 +1,61 @@
+"""Shared fixtures: the paper actuator and an irregular multi-chamber layout."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+import phs_blocks as pb  # noqa: E402
+from reference_hasel import PAPER_BEAM, PAPER_ETA, PAPER_NODES, TABLE1  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER_SCENARIO = ROOT / "scenarios" / "paper-6-chambers-pulse.yaml"
+
+
+def paper_chamber_dicts() -> list[dict]:
+    return [dict(TABLE1, start=0.02 * i, eta=e, input="u_H") for i, e in enumerate(PAPER_ETA)]
+
+
+def irregular_chamber_dicts() -> list[dict]:
+    """Three chambers at irregular positions on a 0.2 m beam, two voltages, varied parameters."""
+    return [
+        dict(TABLE1, start=0.013, eta=0.3, input="u_A", K_f=2.0),
+        dict(TABLE1, start=0.071, eta=0.7, input="u_B", L_p=0.016, alpha=25.0),
+        dict(TABLE1, start=0.152, eta=1.0, input="u_A", r=15.0, L_ind=90.0),
+    ]
+
+
+IRREGULAR_NODES = [0.0, 0.01, 0.028, 0.04, 0.055, 0.086, 0.1, 0.13, 0.167, 0.18, 0.2]
+
+
+def chambers_from(dicts: list[dict]) -> list[pb.Chamber]:
+    return [pb.Chamber(**d) for d in dicts]
+
+
+@pytest.fixture(scope="session")
+def paper_beam() -> pb.EulerBernoulliBeam:
+    return pb.EulerBernoulliBeam(nodes=tuple(PAPER_NODES), **PAPER_BEAM)
+
+
+@pytest.fixture(scope="session")
+def paper_system(paper_beam) -> pb.PortHamiltonianSystem:
+    return pb.curling_actuator(paper_beam, chambers_from(paper_chamber_dicts())).assemble()
+
+
+@pytest.fixture(scope="session")
+def irregular_system() -> pb.PortHamiltonianSystem:
+    beam = pb.EulerBernoulliBeam(nodes=tuple(IRREGULAR_NODES), **PAPER_BEAM)
+    return pb.curling_actuator(beam, chambers_from(irregular_chamber_dicts())).assemble()
+
+
+def random_state(system: pb.PortHamiltonianSystem, seed: int, spread: float = 1.0) -> np.ndarray:
+    """A momentum-form state with every component near its natural scale."""
+    rng = np.random.default_rng(seed)
+    scales = system.state_scales({name: 1000.0 for name in system.input_names})
+    xt = system.x0 + spread * scales * rng.uniform(-1, 1, system.n_states)
+    return system.from_descriptor(xt)
