@@ -1,0 +1,27 @@
+"""Simulation: input signals, the Radau integrator and runs with an energy audit."""
+
+from .radau import Radau, RadauState, SolverError
+from .result import Result
+from .run import SolverSettings, Trajectory, output_times, segments, simulate_system
+from .signals import SIGNAL_KINDS, Constant, Pulse, Ramp, Signal, Sine, Square, Step, Table
+
+__all__ = [
+    "Radau",
+    "Result",
+    "RadauState",
+    "SolverError",
+    "SolverSettings",
+    "Trajectory",
+    "simulate_system",
+    "output_times",
+    "segments",
+    "Signal",
+    "SIGNAL_KINDS",
+    "Constant",
+    "Step",
+    "Pulse",
+    "Ramp",
+    "Sine",
+    "Square",
+    "Table",
+]

@@ -1,0 +1,86 @@
+"""Simulation results: named columns over time, CSV output and a short summary."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+
+def write_atomic(path: str | Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file, so a failure leaves nothing half-written."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+@dataclass
+class Result:
+    """Trajectories of a run, in SI units.
+
+    ``result.time`` and ``result["tip_deflection"]`` (any name in :attr:`names`);
+    ``info`` holds the run's statistics (``wall_time``, ``steps``, ``max_energy_residual``...).
+    """
+
+    time: np.ndarray
+    columns: dict[str, np.ndarray]
+    units: dict[str, str] = field(default_factory=dict)
+    info: dict = field(default_factory=dict)
+
+    @property
+    def names(self) -> list[str]:
+        """Column names, in CSV order (after ``time``)."""
+        return list(self.columns)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name == "time":
+            return self.time
+        try:
+            return self.columns[name]
+        except KeyError:
+            raise KeyError(f"no column {name!r}; columns: time, {', '.join(self.columns)}") from None
+
+    def __contains__(self, name: str) -> bool:
+        return name == "time" or name in self.columns
+
+    @property
+    def energy_residual(self) -> np.ndarray:
+        """``H(t) - H(0) - (E_supplied - E_dissipated)`` in J."""
+        return self["H"] - self["H"][0] - (self["E_supplied"] - self["E_dissipated"])
+
+    def to_csv(self, path: str | Path) -> None:
+        """Write ``time`` and every column to ``path`` (shortest round-trip decimal form)."""
+        names = ["time", *self.columns]
+        data = np.column_stack([self.time, *self.columns.values()]) + 0.0  # no "-0"
+        lines = [",".join(names)]
+        lines += [",".join(map(repr, row)) for row in data.tolist()]
+        write_atomic(path, "\n".join(lines) + "\n")
+
+    def summary(self) -> str:
+        """Peak tip deflection, energy-balance residual and wall time, one per line."""
+        lines = []
+        if "tip_deflection" in self.columns:
+            tip = self["tip_deflection"]
+            i = int(np.argmax(np.abs(tip)))
+            lines.append(f"peak tip deflection: {tip[i] * 1e3:.6g} mm at t = {self.time[i]:.6g} s")
+        if "H" in self.columns:
+            residual = float(np.max(np.abs(self.energy_residual)))
+            supplied = float(np.max(np.abs(self["E_supplied"])))
+            rel = f" ({residual / supplied:.2e} of E_supplied)" if supplied > 0 else ""
+            lines.append(f"energy-balance residual: {residual:.3e} J{rel}")
+        if "wall_time" in self.info:
+            lines.append(
+                f"wall time: {self.info['wall_time']:.3f} s ({self.info.get('steps', '?')} steps, "
+                f"{self.info.get('states', '?')} states)"
+            )
+        return "\n".join(lines)
