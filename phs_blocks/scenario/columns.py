@@ -1,0 +1,57 @@
+"""Result columns of a HASEL scenario (interfaces.md): tip, per-chamber angles, charges, voltages
+and drift currents, the energy audit, and the inputs."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..core.system import PortHamiltonianSystem
+from ..simulate.run import Trajectory
+
+if TYPE_CHECKING:
+    from .spec import Scenario
+
+
+def probes(scenario: "Scenario", system: PortHamiltonianSystem) -> dict[str, tuple[str, int, str]]:
+    """``{column: (source, index, unit)}``: ``source`` is ``"x"`` (descriptor state) or ``"e"``
+    (effort: V = Q/C, i_L = phi/L_ind)."""
+    out: dict[str, tuple[str, int, str]] = {}
+    if scenario.beam is not None:
+        n = len(scenario.beam.mesh(scenario.chambers)) - 1
+        out["tip_deflection"] = ("x", system.index(f"beam.v[{n}]"), "m")
+        out["tip_rotation"] = ("x", system.index(f"beam.psi[{n}]"), "rad")
+        out["tip_velocity"] = ("x", system.index(f"beam.p_v[{n}]"), "m/s")
+    graph_theta = _theta_states(scenario)
+    for i in range(1, len(scenario.chambers) + 1):
+        out[f"theta_{i}"] = ("x", system.index(graph_theta[i - 1]), "rad")
+    for kind, state, src, unit in (("l_p", "hydraulics.l_p", "x", "m"), ("Q", "electrics.Q", "x", "C"),
+                                   ("V", "electrics.Q", "e", "V"), ("i_L", "electrics.phi", "e", "A")):
+        for i in range(1, len(scenario.chambers) + 1):
+            out[f"{kind}_{i}"] = (src, system.index(f"chamber{i}.{state}"), unit)
+    return out
+
+
+def _theta_states(scenario: "Scenario") -> list[str]:
+    if scenario.beam is None:
+        return [f"sheet.theta[{i}]" for i in range(1, len(scenario.chambers) + 1)]
+    beam = scenario.beam.block(scenario.chambers)
+    return [f"beam.psi[{beam.node_at(c.coupling_point)}]" for c in scenario.chambers]
+
+
+def result_columns(scenario: "Scenario", system: PortHamiltonianSystem, traj: Trajectory):
+    """Columns and units of a run, in CSV order."""
+    columns: dict[str, np.ndarray] = {}
+    units: dict[str, str] = {}
+    for name, (src, index, unit) in probes(scenario, system).items():
+        columns[name] = (traj.x if src == "x" else traj.e)[:, index]
+        units[name] = unit
+    for name, values, unit in (("H", traj.H, "J"), ("E_supplied", traj.E_supplied, "J"),
+                               ("E_dissipated", traj.E_dissipated, "J")):
+        columns[name] = values
+        units[name] = unit
+    for j, (name, unit) in enumerate(zip(system.input_names, system.input_units)):
+        columns[name] = traj.u[:, j]
+        units[name] = unit
+    return columns, units

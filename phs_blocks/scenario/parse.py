@@ -1,0 +1,330 @@
+"""From a scenario mapping (the YAML format, see docs/scenario-reference.md) to a :class:`Scenario`."""
+
+from __future__ import annotations
+
+import csv
+import math
+import re
+from pathlib import Path
+from typing import Any, Mapping
+
+from ..core.errors import LayoutError
+from ..interconnect import Chamber, check_layout
+from ..interconnect.hasel import POSITION_TOL
+from ..simulate.signals import SIGNAL_KINDS, Constant, Pulse, Ramp, Signal, Sine, Square, Step, Table
+from .schema import Reader, ScenarioError
+from .spec import CHAMBER_PARAMETERS, TIP_FORCE, BeamSpec, Scenario, SheetSpec, SimulationSpec
+
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+#: Chamber parameters that may be zero (the rest must be positive).
+_NONNEGATIVE = {"beta"}
+
+
+def parse_scenario(data: Mapping[str, Any], source: str | None = None) -> Scenario:
+    top = Reader(data, "", source, 1)
+    name = top.string("name", Path(source).stem if source else "scenario")
+    description = top.string("description", "")
+    if top.has("beam") and top.has("sheet"):
+        top.fail("give either 'beam' (large-scale model) or 'sheet' (low-scale model), not both", "sheet")
+    if not top.has("beam") and not top.has("sheet"):
+        top.fail("missing the structure: a 'beam' (large-scale model) or a 'sheet' (low-scale model)")
+    inputs = _inputs(top.mapping("inputs", required=True), source)
+    chambers = _chambers(top, inputs)
+    beam = sheet = None
+    if top.has("beam"):
+        beam = _beam(top.mapping("beam"), chambers, [line for _, _, line in top.items("chambers")])
+    else:
+        sheet = _sheet(top.mapping("sheet"), len(chambers))
+        if TIP_FORCE in inputs:
+            top.fail("the low-scale model has no tip; remove 'tip_force'", "inputs")
+    used = {c.input for c in chambers} | ({TIP_FORCE} if beam is not None else set())
+    for input_name in inputs:
+        if input_name not in used:
+            top.mapping("inputs").fail("input is not used by any chamber", input_name)
+    simulation = _simulation(top.mapping("simulation", required=True))
+    top.finish({"name", "description", "beam", "sheet", "chamber_defaults", "chambers", "inputs", "simulation"})
+    return Scenario(
+        name=name,
+        description=description,
+        beam=beam,
+        sheet=sheet,
+        chambers=chambers,
+        inputs=tuple(inputs.items()),
+        simulation=simulation,
+        source=source,
+    )
+
+
+def _chamber_values(r: Reader, base: dict[str, float]) -> dict[str, float]:
+    values = dict(base)
+    for key in CHAMBER_PARAMETERS:
+        if r.has(key):
+            values[key] = r.number(key, nonnegative=key in _NONNEGATIVE, positive=key not in _NONNEGATIVE)
+    return values
+
+
+def _chambers(top: Reader, inputs: Mapping[str, Signal]) -> tuple[Chamber, ...]:
+    defaults = top.mapping("chamber_defaults")
+    base: dict[str, float] = {}
+    if defaults is not None:
+        base = _chamber_values(defaults, {})
+        for key in ("eta", "input"):
+            if defaults.has(key):
+                base[key] = defaults.number(key, positive=True) if key == "eta" else defaults.string(key)
+        defaults.finish(set(CHAMBER_PARAMETERS) | {"eta", "input"})
+    entries = top.items("chambers", required=True)
+    if not entries:
+        top.fail("at least one chamber is needed", "chambers")
+    chambers = []
+    voltages = [n for n in inputs if n != TIP_FORCE]
+    for i, item, line in entries:
+        r = Reader(item, f"chambers[{i}]", top.source, line)
+        values = _chamber_values(r, base)
+        start = r.number("start", required=True, nonnegative=True)
+        eta = r.number("eta", base.get("eta", 1.0), positive=True)
+        input_name = r.string("input", base.get("input"))
+        if input_name is None:
+            if len(voltages) == 1:
+                input_name = voltages[0]
+            else:
+                r.fail("missing required key (which input drives this chamber)", "input")
+        if input_name not in inputs:
+            defined = ", ".join(n for n in inputs if n != TIP_FORCE) or "none"
+            r.fail(f"input {input_name!r} is not defined under 'inputs' (defined: {defined})", "input")
+        if input_name == TIP_FORCE:
+            r.fail("'tip_force' drives the beam's tip, not a chamber", "input")
+        r.finish(set(CHAMBER_PARAMETERS) | {"start", "eta", "input"})
+        values = {k: v for k, v in values.items() if k in CHAMBER_PARAMETERS}
+        chamber = Chamber(start=start, eta=eta, input=input_name, **values)
+        if chamber.L_p <= chamber.L_v:
+            r.fail(f"L_p ({chamber.L_p:g} m) must exceed L_v ({chamber.L_v:g} m): the passive "
+                   "compartment is a triangle on the bottom film", "L_p" if r.has("L_p") else None)
+        chambers.append(chamber)
+    return tuple(chambers)
+
+
+def _beam(r: Reader, chambers: tuple[Chamber, ...], chamber_lines: list) -> BeamSpec:
+    length = r.number("length", required=True, positive=True)
+    width = r.number("width", positive=True)
+    thickness = r.number("thickness", positive=True)
+    area = r.number("area", positive=True)
+    inertia = r.number("inertia", positive=True)
+    if area is None or inertia is None:
+        if width is None or thickness is None:
+            missing = "area" if area is None else "inertia"
+            r.fail(f"give '{missing}' or both 'width' and 'thickness'", missing)
+    A = area if area is not None else width * thickness
+    I = inertia if inertia is not None else width * thickness**3 / 12
+    rho = r.number("density", required=True, positive=True)
+    E = r.number("youngs_modulus", required=True, positive=True)
+    a_M = a_K = 0.0
+    rayleigh = r.mapping("rayleigh")
+    if rayleigh is not None:
+        a_M = rayleigh.number("a_M", 0.0, nonnegative=True)
+        a_K = rayleigh.number("a_K", 0.0, nonnegative=True)
+        rayleigh.finish({"a_M", "a_K"})
+    nodes = r.numbers("nodes")
+    max_element = r.number("max_element_length", positive=True)
+    if nodes is not None and max_element is not None:
+        r.fail("give either 'nodes' or 'max_element_length', not both", "max_element_length")
+    if nodes is None and max_element is None:
+        r.fail("give the mesh: 'nodes' (m) or 'max_element_length' (m)")
+    try:
+        check_layout(length, chambers)
+    except LayoutError as err:
+        raise ScenarioError(err.message, err.path, _chamber_line(r, err.path, chamber_lines)) from None
+    if nodes is not None:
+        tol = POSITION_TOL * length
+        if len(nodes) < 2 or abs(nodes[0]) > tol or abs(nodes[-1] - length) > tol:
+            r.fail(f"nodes must run from 0 to the beam length {length:g} m", "nodes")
+        if any(b <= a for a, b in zip(nodes, nodes[1:])):
+            r.fail("nodes must be strictly increasing", "nodes")
+        nodes = (0.0, *nodes[1:-1], length)
+        try:
+            check_layout(length, chambers, nodes)
+        except LayoutError as err:
+            raise ScenarioError(err.message + " (beam.nodes)", err.path, _chamber_line(r, err.path, chamber_lines)) from None
+    r.finish({"length", "width", "thickness", "area", "inertia", "density", "youngs_modulus", "rayleigh",
+              "nodes", "max_element_length"})
+    return BeamSpec(length=length, E=E, rho=rho, A=A, I=I, a_M=a_M, a_K=a_K, nodes=nodes,
+                    max_element_length=max_element, width=width, thickness=thickness)
+
+
+def _chamber_line(r: Reader, path: str, lines: list) -> str | None:
+    """``file:line`` of the chamber a layout error names (``chambers[i]...``)."""
+    match = re.match(r"chambers\[(\d+)\]", path or "")
+    if r.source is None or match is None or not lines or lines[int(match.group(1))] is None:
+        return r.source
+    return f"{r.source}:{lines[int(match.group(1))]}"
+
+
+def _per_chamber(r: Reader, key: str, n: int, default: float | None) -> tuple[float, ...]:
+    if not r.has(key):
+        if default is None:
+            r.fail("missing required key", key)
+        return (default,) * n
+    value = r.raw(key)
+    if isinstance(value, list):
+        values = r.numbers(key)
+        if len(values) != n:
+            r.fail(f"expected one value per chamber ({n}), got {len(values)}", key)
+    else:
+        values = (r.number(key),) * n
+    if any(v < 0 for v in values) or (key == "inertia" and any(v <= 0 for v in values)):
+        r.fail("must be positive" if key == "inertia" else "must not be negative", key)
+    return values
+
+
+def _sheet(r: Reader, n: int) -> SheetSpec:
+    sheet = SheetSpec(inertia=_per_chamber(r, "inertia", n, None), damping=_per_chamber(r, "damping", n, 0.0))
+    r.finish({"inertia", "damping"})
+    return sheet
+
+
+def _simulation(r: Reader) -> SimulationSpec:
+    t_end = r.number("t_end", required=True, positive=True)
+    interval = r.number("output_interval", required=True, positive=True)
+    if interval > t_end:
+        r.fail(f"output_interval ({interval:g} s) exceeds t_end ({t_end:g} s)", "output_interval")
+    rtol = r.number("rtol", 1e-6, positive=True, below=1.0)
+    if rtol < 1e-13:
+        r.fail("rtol below 1e-13 is beyond double precision", "rtol")
+    stages = None
+    if r.has("stages"):
+        stages = r.raw("stages")
+        if stages not in (3, 5, 7) or isinstance(stages, bool):
+            r.fail(f"stages must be 3, 5 or 7 (Radau IIA orders 5, 9, 13), got {stages!r}", "stages")
+    max_step = r.number("max_step", float("inf"), positive=True, allow_inf=True)
+    r.finish({"t_end", "output_interval", "rtol", "stages", "max_step"})
+    return SimulationSpec(t_end=t_end, output_interval=interval, rtol=rtol, stages=stages, max_step=max_step)
+
+
+# -- inputs --------------------------------------------------------------------------------
+_SIGNAL_KEYS = {
+    "constant": {"value"},
+    "step": {"amplitude", "t_on", "initial"},
+    "pulse": {"amplitude", "t_on", "t_off"},
+    "ramp": {"slope", "t_on", "t_off"},
+    "sine": {"amplitude", "frequency", "offset", "phase"},
+    "square": {"amplitude", "period", "duty", "offset"},
+    "table": {"file", "points"},
+}
+
+
+def _inputs(r: Reader, source: str | None) -> dict[str, Signal]:
+    out = {}
+    for name in r.data:
+        if not isinstance(name, str) or not _NAME.match(name):
+            r.fail("input names must be identifiers (letters, digits, _; not starting with a digit)", name)
+        out[name] = _signal(r.mapping(name), source)
+    return out
+
+
+def _signal(r: Reader, source: str | None) -> Signal:
+    kind = r.string("kind", required=True)
+    if kind not in SIGNAL_KINDS:
+        import difflib
+
+        hint = difflib.get_close_matches(kind, list(SIGNAL_KINDS), n=1)
+        extra = f"; did you mean {hint[0]!r}?" if hint else ""
+        r.fail(f"unknown signal kind {kind!r}{extra} (kinds: {', '.join(SIGNAL_KINDS)})", "kind")
+    keys = _SIGNAL_KEYS[kind]
+    signal: Signal
+    if kind == "constant":
+        signal = Constant(r.number("value", required=True))
+    elif kind == "step":
+        signal = Step(r.number("amplitude", required=True), r.number("t_on", 0.0, nonnegative=True),
+                      r.number("initial", 0.0))
+    elif kind == "pulse":
+        amplitude = r.number("amplitude", required=True)
+        t_on = r.number("t_on", required=True, nonnegative=True)
+        t_off = r.number("t_off", required=True)
+        if not t_off > t_on:
+            r.fail(f"t_off ({t_off:g} s) must come after t_on ({t_on:g} s)", "t_off")
+        signal = Pulse(amplitude, t_on, t_off)
+    elif kind == "ramp":
+        slope = r.number("slope", required=True)
+        t_on = r.number("t_on", 0.0, nonnegative=True)
+        t_off = r.number("t_off", math.inf, allow_inf=True)
+        if not t_off > t_on:
+            r.fail(f"t_off ({t_off:g} s) must come after t_on ({t_on:g} s)", "t_off")
+        signal = Ramp(slope, t_on, t_off)
+    elif kind == "sine":
+        signal = Sine(r.number("amplitude", required=True), r.number("frequency", required=True, positive=True),
+                      r.number("offset", 0.0), r.number("phase", 0.0))
+    elif kind == "square":
+        duty = r.number("duty", 0.5, positive=True, below=1.0)
+        signal = Square(r.number("amplitude", required=True), r.number("period", required=True, positive=True),
+                        duty, r.number("offset", 0.0))
+    else:
+        signal = _table(r, source)
+    r.finish(keys | {"kind"})
+    return signal
+
+
+def _table(r: Reader, source: str | None) -> Table:
+    if r.has("file") == r.has("points"):
+        r.fail("a table needs either 'file' (CSV) or 'points' ([[t, value], ...])")
+    if r.has("points"):
+        points = []
+        for i, item, line in r.items("points"):
+            ok = isinstance(item, list) and len(item) == 2 and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in item
+            )
+            if not ok:
+                raise ScenarioError("expected a pair [t, value] of finite numbers",
+                                    f"{r.path}.points[{i}]", f"{source}:{line}" if source and line else source)
+            points.append((float(item[0]), float(item[1])))
+    else:
+        points = _table_file(r, source)
+    if not points:
+        r.fail("the table is empty", "points" if r.has("points") else "file")
+    if any(b[0] <= a[0] for a, b in zip(points, points[1:])):
+        r.fail("table times must be strictly increasing", "points" if r.has("points") else "file")
+    return Table(tuple(points))
+
+
+def _table_file(r: Reader, source: str | None) -> list[tuple[float, float]]:
+    """Read ``time`` and a value column (``value``, the input's name, or the second column)."""
+    name = r.string("file")
+    base = Path(source).parent if source else Path.cwd()
+    path = base / name
+    signal_name = r.path.rsplit(".", 1)[-1]
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            rows = [row for row in csv.reader(f) if row and not row[0].lstrip().startswith("#")]
+    except OSError as err:
+        r.fail(f"cannot read table file {str(path)!r}: {err.strerror or err}", "file")
+    if not rows:
+        r.fail(f"table file {str(path)!r} is empty", "file")
+    header = [h.strip() for h in rows[0]]
+    try:
+        [float(v) for v in header]
+        numeric_header = True
+    except ValueError:
+        numeric_header = False
+    if numeric_header:
+        t_col, v_col, body, first_line = 0, 1, rows, 1
+    else:
+        if "time" not in header:
+            r.fail(f"{path}: needs a 'time' column (columns: {', '.join(header)})", "file")
+        t_col = header.index("time")
+        candidates = [c for c in ("value", signal_name) if c in header]
+        others = [i for i, h in enumerate(header) if i != t_col]
+        if candidates:
+            v_col = header.index(candidates[0])
+        elif len(others) == 1:
+            v_col = others[0]
+        else:
+            r.fail(f"{path}: which column holds the values? name it 'value' or {signal_name!r}", "file")
+        body, first_line = rows[1:], 2
+    points = []
+    for k, row in enumerate(body):
+        try:
+            t, v = float(row[t_col]), float(row[v_col])
+        except (ValueError, IndexError):
+            r.fail(f"{path}:{first_line + k}: expected numbers in columns {t_col + 1} and {v_col + 1}", "file")
+        if not (math.isfinite(t) and math.isfinite(v)):
+            r.fail(f"{path}:{first_line + k}: values must be finite", "file")
+        points.append((t, v))
+    return points

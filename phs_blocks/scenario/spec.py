@@ -1,0 +1,236 @@
+"""Scenarios: a validated, immutable description of one experiment, and what it runs.
+
+A :class:`Scenario` is pure data (picklable): the structure (a beam or the low-scale sheet),
+the chambers, the named input signals and the simulation settings. ``build()`` assembles the
+port-Hamiltonian system, ``simulate()`` runs it, ``to_dict()`` gives a mapping that
+:meth:`Scenario.from_dict` reads back to the same scenario.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass, fields, replace
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from ..blocks import EulerBernoulliBeam
+from ..core.system import PortHamiltonianSystem
+from ..interconnect import Chamber, Interconnection, curling_actuator, low_scale_actuator, mesh_nodes
+from ..simulate import Result, SolverSettings, simulate_system
+from ..simulate.signals import SIGNAL_KINDS, Signal
+
+TIP_FORCE = "tip_force"
+
+#: Chamber parameters (model.md names), their units and meaning.
+CHAMBER_PARAMETERS: dict[str, tuple[str, str]] = {
+    "L_p": ("m", "top film length"),
+    "L_v": ("m", "bottom film length"),
+    "L_e": ("m", "electrode length"),
+    "X_h": ("m", "chamber height"),
+    "w": ("m", "chamber width"),
+    "h_f": ("m", "film thickness"),
+    "eps_r": ("1", "relative permittivity"),
+    "eps0": ("F/m", "vacuum permittivity"),
+    "R": ("ohm", "source resistance"),
+    "r": ("ohm", "drift resistance"),
+    "L_ind": ("H", "drift inductance"),
+    "K_l": ("N/m", "top-film stiffness"),
+    "K_f": ("N m/rad", "fluid torsional stiffness"),
+    "alpha": ("1", "input gain amplitude"),
+    "beta": ("1", "input gain angular factor"),
+}
+
+
+@dataclass(frozen=True)
+class BeamSpec:
+    """The Euler-Bernoulli strip (SI units). ``nodes`` or ``max_element_length`` fixes the mesh."""
+
+    length: float
+    E: float
+    rho: float
+    A: float
+    I: float
+    a_M: float = 0.0
+    a_K: float = 0.0
+    nodes: tuple[float, ...] | None = None
+    max_element_length: float | None = None
+    width: float | None = None
+    thickness: float | None = None
+
+    def mesh(self, chambers: tuple[Chamber, ...]) -> tuple[float, ...]:
+        if self.nodes is not None:
+            return self.nodes
+        return mesh_nodes(self.length, chambers, self.max_element_length)
+
+    def block(self, chambers: tuple[Chamber, ...]) -> EulerBernoulliBeam:
+        return EulerBernoulliBeam(
+            nodes=self.mesh(chambers), E=self.E, I=self.I, rho=self.rho, A=self.A, a_M=self.a_M, a_K=self.a_K
+        )
+
+
+@dataclass(frozen=True)
+class SheetSpec:
+    """The low-scale model's lumped sheet: inertia (kg m^2) and damping (N m s/rad) per chamber."""
+
+    inertia: tuple[float, ...]
+    damping: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class SimulationSpec:
+    """Time span (s), output interval (s) and solver settings of a run."""
+
+    t_end: float
+    output_interval: float
+    rtol: float = 1e-6
+    stages: int | None = None
+    max_step: float = float("inf")
+
+    def solver(self) -> SolverSettings:
+        stages = self.stages or (5 if self.rtol >= 1e-7 else 7)
+        return SolverSettings(rtol=self.rtol, stages=stages, max_step=self.max_step)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated experiment. Build with :func:`load_scenario` or :meth:`from_dict`."""
+
+    name: str
+    chambers: tuple[Chamber, ...]
+    inputs: tuple[tuple[str, Signal], ...]
+    simulation: SimulationSpec
+    beam: BeamSpec | None = None
+    sheet: SheetSpec | None = None
+    description: str = ""
+    source: str | None = None
+
+    # -- construction ----------------------------------------------------------------------
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], source: str | None = None) -> "Scenario":
+        """Validate a mapping (the YAML format) into a scenario; errors name the key path.
+
+        ``source`` is the file the mapping came from (for line numbers and relative paths).
+        """
+        from .parse import parse_scenario
+
+        return parse_scenario(data, source)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scenario as a mapping in the YAML format (tables inline)."""
+        out: dict[str, Any] = {"name": self.name}
+        if self.description:
+            out["description"] = self.description
+        if self.beam is not None:
+            b = self.beam
+            beam: dict[str, Any] = {"length": b.length}
+            if b.width is not None and b.thickness is not None:
+                beam.update(width=b.width, thickness=b.thickness)
+                if not np.isclose(b.A, b.width * b.thickness, rtol=1e-15):
+                    beam["area"] = b.A
+                if not np.isclose(b.I, b.width * b.thickness**3 / 12, rtol=1e-15):
+                    beam["inertia"] = b.I
+            else:
+                beam.update(area=b.A, inertia=b.I)
+            beam.update(density=b.rho, youngs_modulus=b.E, rayleigh={"a_M": b.a_M, "a_K": b.a_K})
+            if b.nodes is not None:
+                beam["nodes"] = list(b.nodes)
+            else:
+                beam["max_element_length"] = b.max_element_length
+            out["beam"] = beam
+        if self.sheet is not None:
+            out["sheet"] = {"inertia": list(self.sheet.inertia), "damping": list(self.sheet.damping)}
+        out["chambers"] = [
+            {f.name: getattr(c, f.name) for f in fields(Chamber)} for c in self.chambers
+        ]
+        out["inputs"] = {name: signal_to_dict(s) for name, s in self.inputs}
+        sim = {"t_end": self.simulation.t_end, "output_interval": self.simulation.output_interval,
+               "rtol": self.simulation.rtol}
+        if self.simulation.stages:
+            sim["stages"] = self.simulation.stages
+        if np.isfinite(self.simulation.max_step):
+            sim["max_step"] = self.simulation.max_step
+        out["simulation"] = sim
+        return out
+
+    def digest(self) -> str:
+        """SHA-256 of the scenario's content (provenance for exports)."""
+        blob = json.dumps(self.to_dict(), sort_keys=True, default=float).encode()
+        return hashlib.sha256(blob).hexdigest()
+
+    def replace(self, **changes: Any) -> "Scenario":
+        """A copy with some fields changed (``simulation=...``, ``chambers=...``)."""
+        return replace(self, **changes)
+
+    # -- model -----------------------------------------------------------------------------
+    @property
+    def model(self) -> str:
+        """``"large-scale"`` (beam) or ``"low-scale"`` (lumped sheet)."""
+        return "large-scale" if self.beam is not None else "low-scale"
+
+    @property
+    def signals(self) -> dict[str, Signal]:
+        return dict(self.inputs)
+
+    def interconnection(self) -> Interconnection:
+        """The interconnection graph (printable, checkable) of this scenario."""
+        if self.beam is not None:
+            tip = TIP_FORCE
+            return curling_actuator(self.beam.block(self.chambers), self.chambers, tip_force=tip, name=self.name)
+        return low_scale_actuator(self.chambers, self.sheet.inertia, self.sheet.damping, name=self.name)
+
+    def build(self) -> PortHamiltonianSystem:
+        """Assemble the whole port-Hamiltonian system."""
+        return self.interconnection().assemble()
+
+    def input_signals(self, system: PortHamiltonianSystem) -> list[Signal]:
+        """Signals in the order of ``system.input_names`` (an undefined ``tip_force`` is zero)."""
+        from ..simulate.signals import Constant
+
+        signals = self.signals
+        return [signals.get(name, Constant(0.0)) for name in system.input_names]
+
+    def simulate(
+        self,
+        progress: Callable[[float], None] | None = None,
+        system: PortHamiltonianSystem | None = None,
+    ) -> Result:
+        """Run the scenario's inputs over its time span; columns as interfaces.md lists.
+
+        ``system`` may be passed to reuse an assembled system of this scenario.
+        """
+        from .columns import result_columns
+
+        system = system or self.build()
+        sim = self.simulation
+        traj = simulate_system(
+            system, self.input_signals(system), sim.t_end, sim.output_interval, sim.solver(), progress=progress
+        )
+        columns, units = result_columns(self, system, traj)
+        info = dict(traj.stats, scenario=self.name, states=system.n_states)
+        return Result(traj.time, columns, units, info)
+
+
+def signal_to_dict(signal: Signal) -> dict[str, Any]:
+    """A signal as its scenario mapping ``{kind: ..., ...}``."""
+    kind = next(k for k, cls in SIGNAL_KINDS.items() if type(signal) is cls)
+    data = asdict(signal)
+    if kind == "table":
+        data = {"points": [list(p) for p in signal.points]}
+    return {"kind": kind, **{k: (float(v) if isinstance(v, (int, float)) else v) for k, v in data.items()}}
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario YAML file.
+
+    Raises
+    ------
+    ScenarioError
+        With the key path, the reason and ``file:line``.
+    """
+    from .yaml_io import load_yaml
+
+    path = Path(path)
+    return Scenario.from_dict(load_yaml(path), source=str(path))
