@@ -27,7 +27,7 @@ import scipy.sparse.linalg as spla
 from .block import Block
 
 #: Systems up to this many states are evaluated with dense arrays.
-DENSE_LIMIT = 200
+DENSE_LIMIT = 100
 
 
 @dataclass(frozen=True)

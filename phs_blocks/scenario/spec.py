@@ -90,7 +90,7 @@ class SimulationSpec:
     max_step: float = float("inf")
 
     def solver(self) -> SolverSettings:
-        stages = self.stages or (5 if self.rtol >= 1e-7 else 7)
+        stages = self.stages or (5 if self.rtol >= 1e-5 else 7)
         return SolverSettings(rtol=self.rtol, stages=stages, max_step=self.max_step)
 
 

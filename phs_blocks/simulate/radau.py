@@ -162,6 +162,7 @@ class Radau:
         self.max_step = max_step
         self.newton_tol = max(10 * EPS / self.rtol, min(0.03, self.rtol**0.5))
         self.nfev = self.njev = self.nlu = self.nstep = self.nreject = 0
+        self.faccon = 1.0
         self._lu = None  # (h, real LU, [complex LUs])
         self._mass_lu = None
         y0 = np.array(y0, float)
@@ -227,21 +228,27 @@ class Radau:
         return min(100 * h0, h1, self.max_step)
 
     def _newton(self, t: float, y: np.ndarray, h: float, Z0: np.ndarray, scale: np.ndarray, f):
-        """Solve the collocation system; returns (converged, iterations, Z, rate, f(t, y))."""
+        """Solve the collocation system; returns (converged, iterations, Z, rate, f(t, y)).
+
+        As in RADAU5, the contraction factor of the previous solve (``self.faccon``) lets the
+        first iteration already be accepted, so an easy step costs one stage evaluation.
+        """
         tab = self.tableau
         lu_h, lu_real, lu_pairs = self._lu
         W = tab.TI @ Z0
         Z = Z0
         times = t + h * tab.c
         dW_norm_old = rate = None
+        faccon = max(self.faccon, EPS) ** 0.8
         mass = self.mass
         for k in range(NEWTON_MAXITER):
             try:
-                if f is None:  # f(t, y) rides along with the first stage evaluation
-                    F = self._fun(np.concatenate([[t], times]), np.vstack([y, y + Z]))
-                    f, F = F[0], F[1:]
-                else:
-                    F = self._fun(times, y + Z)
+                with np.errstate(invalid="ignore", over="ignore", divide="ignore"):  # trial states
+                    if f is None:  # f(t, y) rides along with the first stage evaluation
+                        F = self._fun(np.concatenate([[t], times]), np.vstack([y, y + Z]))
+                        f, F = F[0], F[1:]
+                    else:
+                        F = self._fun(times, y + Z)
             except FloatingPointError:
                 return False, k + 1, Z, rate, f
             if not np.all(np.isfinite(F)):
@@ -257,13 +264,17 @@ class Radau:
             dW_norm = rms(dW / scale)
             if dW_norm_old is not None:
                 rate = dW_norm / dW_norm_old
-            if rate is not None and (rate >= 1 or rate ** (NEWTON_MAXITER - k) / (1 - rate) * dW_norm > self.newton_tol):
-                return False, k + 1, Z, rate, f
+                if rate >= 0.99:
+                    return False, k + 1, Z, rate, f
+                faccon = rate / (1 - rate)
+                if faccon * dW_norm * rate ** (NEWTON_MAXITER - 1 - k) > self.newton_tol:
+                    return False, k + 1, Z, rate, f  # will not converge in time
             W += dW
             Z = tab.T @ W
-            if dW_norm == 0 or (rate is not None and rate / (1 - rate) * dW_norm < self.newton_tol):
+            if faccon * dW_norm <= self.newton_tol:
+                self.faccon = faccon
                 return True, k + 1, Z, rate, f
-            dW_norm_old = dW_norm
+            dW_norm_old = max(dW_norm, EPS)
         return False, NEWTON_MAXITER, Z, rate, f
 
     def _predict_factor(self, h_abs, h_abs_old, error_norm, error_norm_old) -> float:

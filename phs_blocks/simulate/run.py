@@ -42,7 +42,7 @@ class SolverSettings:
     rtol: float = 1e-6
     atol_factor: float = 1.0
     max_step: float = np.inf
-    stages: int = 5
+    stages: int = 7
 
 
 @dataclass
