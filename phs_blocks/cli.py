@@ -7,6 +7,7 @@ traceback, nothing written.
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from importlib import resources
 from pathlib import Path
@@ -84,6 +85,10 @@ def _progress(t_end: float, quiet: bool) -> Callable[[float], None] | None:
     return update
 
 
+#: Subcommands living in their own modules: each has ``register(subparsers)``.
+EXTENSIONS = ("phs_blocks.fmu.command", "phs_blocks.identify.command")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="phs-blocks", description="Port-Hamiltonian soft-actuator models.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -96,6 +101,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-plots", action="store_true", help="write only results.csv")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_simulate)
+    for module in EXTENSIONS:
+        try:
+            register = importlib.import_module(module).register
+        except ModuleNotFoundError as err:
+            if err.name is not None and module.startswith(err.name):
+                continue  # that part of the package is not installed in this build
+            raise
+        register(sub)
     return parser
 
 

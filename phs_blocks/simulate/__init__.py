@@ -3,6 +3,7 @@
 from .radau import Radau, RadauState, SolverError
 from .result import Result
 from .run import SolverSettings, Trajectory, output_times, segments, simulate_system
+from .stepper import Stepper, StepperState
 from .signals import SIGNAL_KINDS, Constant, Pulse, Ramp, Signal, Sine, Square, Step, Table
 
 __all__ = [
@@ -15,6 +16,8 @@ __all__ = [
     "simulate_system",
     "output_times",
     "segments",
+    "Stepper",
+    "StepperState",
     "Signal",
     "SIGNAL_KINDS",
     "Constant",

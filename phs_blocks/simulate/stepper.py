@@ -1,0 +1,152 @@
+"""Communication-step integration for co-simulation: inputs held between steps, the integrator
+kept across steps, and the whole state capturable for rollback.
+
+The integrator may run ahead of the communication time (its steps are not cut at every
+communication point); states at communication points come from its dense output. When the
+inputs change, integration restarts from the interpolated state, reusing the Jacobian and the
+step size as hints.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Mapping
+
+import numpy as np
+
+from ..core.system import Evaluation, PortHamiltonianSystem
+from .radau import Radau, RadauState
+from .run import AugmentedSystem, SolverSettings, tolerances
+from .signals import Constant
+
+
+@dataclass(frozen=True)
+class StepperState:
+    """Everything a :class:`Stepper` needs to continue: picklable, so it serialises."""
+
+    t: float
+    y: np.ndarray
+    u: np.ndarray
+    solver: RadauState | None
+    solver_u: np.ndarray | None
+
+
+class Stepper:
+    """Advance ``system`` through communication steps.
+
+    Parameters
+    ----------
+    system : PortHamiltonianSystem
+    settings : SolverSettings
+    input_magnitudes : mapping, optional
+        Typical largest magnitude of each input (for the absolute tolerances).
+    x0 : ndarray, optional
+        Initial momentum-form state (rest by default).
+    t0 : float
+        Initial time in s.
+    """
+
+    def __init__(
+        self,
+        system: PortHamiltonianSystem,
+        settings: SolverSettings = SolverSettings(),
+        input_magnitudes: Mapping[str, float] | None = None,
+        x0: np.ndarray | None = None,
+        t0: float = 0.0,
+    ) -> None:
+        self.system = system
+        self.settings = settings
+        m = len(system.input_names)
+        magnitudes = dict(input_magnitudes or {})
+        signals = [Constant(magnitudes.get(name, 1.0)) for name in system.input_names]
+        self.atol = tolerances(system, signals, 1.0, settings)
+        self._aug = AugmentedSystem(system, [Constant(0.0)] * m)
+        y0 = np.concatenate([system.to_descriptor(system.x0 if x0 is None else x0), [0.0, 0.0]])
+        self._t = float(t0)
+        self._y = y0
+        self._u = np.zeros(m)
+        self._solver: Radau | None = None
+        self._solver_u: np.ndarray | None = None
+        self.steps = 0
+
+    # -- inputs and time -----------------------------------------------------------------
+    @property
+    def t(self) -> float:
+        return self._t
+
+    @property
+    def inputs(self) -> np.ndarray:
+        return self._u.copy()
+
+    def set_inputs(self, u: np.ndarray) -> None:
+        """Inputs (ordered as ``system.input_names``) held from now until changed."""
+        u = np.asarray(u, float).reshape(len(self.system.input_names))
+        if not np.all(np.isfinite(u)):
+            raise ValueError("inputs must be finite")
+        self._u = u.copy()
+
+    def advance(self, t_new: float) -> None:
+        """Integrate from :attr:`t` to ``t_new`` with the inputs held."""
+        if t_new < self._t:
+            raise ValueError(f"cannot step back from t = {self._t} to {t_new}")
+        if t_new == self._t:
+            return
+        solver = self._solver
+        if solver is None or not np.array_equal(self._solver_u, self._u):
+            solver = self._restart()
+        while solver.state.t < t_new:
+            solver.step(np.inf)
+            self.steps += 1
+        self._y = solver.dense(np.array([t_new]))[:, 0] if solver.state.t > t_new else solver.state.y.copy()
+        self._t = float(t_new)
+
+    def _restart(self) -> Radau:
+        old = self._solver.state if self._solver is not None else None
+        self._aug.signals = [Constant(float(v)) for v in self._u]
+        solver = Radau(self._aug.fun, self._aug.jac, self._aug.mass, self._t, self._y, self.settings.rtol,
+                       self.atol, stages=self.settings.stages, max_step=self.settings.max_step)
+        if old is not None and old.J is not None:
+            solver.state = replace(solver.state, J=old.J, current_jac=False)
+        self._solver, self._solver_u = solver, self._u.copy()
+        return solver
+
+    # -- outputs ---------------------------------------------------------------------------
+    @property
+    def xt(self) -> np.ndarray:
+        """Descriptor state at :attr:`t`."""
+        return self._y[: self.system.n_states].copy()
+
+    @property
+    def E_supplied(self) -> float:
+        return float(self._y[-2])
+
+    @property
+    def E_dissipated(self) -> float:
+        return float(self._y[-1])
+
+    def evaluation(self) -> Evaluation:
+        """Efforts, rates, energy and conjugate outputs at :attr:`t` with the held inputs."""
+        return self.system.evaluate(self.xt, self._u)
+
+    # -- state -----------------------------------------------------------------------------
+    def get_state(self) -> StepperState:
+        solver = self._solver
+        return StepperState(
+            t=self._t,
+            y=self._y.copy(),
+            u=self._u.copy(),
+            solver=solver.get_state() if solver is not None else None,
+            solver_u=None if self._solver_u is None else self._solver_u.copy(),
+        )
+
+    def set_state(self, state: StepperState) -> None:
+        self._t, self._y, self._u = state.t, state.y.copy(), state.u.copy()
+        if state.solver is None:
+            self._solver = self._solver_u = None
+            return
+        self._aug.signals = [Constant(float(v)) for v in state.solver_u]
+        solver = Radau(self._aug.fun, self._aug.jac, self._aug.mass, state.solver.t, state.solver.y,
+                       self.settings.rtol, self.atol, stages=self.settings.stages,
+                       max_step=self.settings.max_step, first_step=state.solver.h_abs)
+        solver.set_state(state.solver)
+        self._solver, self._solver_u = solver, state.solver_u.copy()
