@@ -120,3 +120,20 @@ def test_graph_describes_connections(paper_beam):
     assert "chamber6.electrics.theta == beam.psi[11]" in text
     assert "tip_force [N] -> beam.force[12]" in text
     assert model.graph.number_of_nodes() > 100  # blocks, ports, states, references, inputs
+
+
+def test_replace_swaps_parameters_and_keeps_connections(paper_beam):
+    chambers = [pb.Chamber(start=0.02 * i) for i in range(6)]
+    model = pb.curling_actuator(paper_beam, chambers)
+    before = model.assemble()
+    model.replace("chamber2.electrics", pb.Chamber(start=0.02, L_ind=70.0).electrics())
+    after = model.assemble()
+    import numpy as np
+
+    x = before.x0.copy()
+    i = before.index("chamber2.electrics.phi")
+    x[i] = 10.0
+    assert after.H(x) == pytest.approx(2 * before.H(x), rel=1e-12)  # phi^2 / (2 L): L halved
+    with pytest.raises(pb.InterconnectionError, match="same class"):
+        model.replace("chamber2.electrics", pb.Chamber().hydraulics())
+    del np

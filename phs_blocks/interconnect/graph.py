@@ -66,6 +66,25 @@ class Interconnection:
             self.graph.add_edge(name, node, kind="has")
         return name
 
+    def replace(self, name: str, block: Block) -> None:
+        """Swap the block called ``name`` for one with the same interface (new parameters),
+        keeping every connection; the next :meth:`assemble` uses it."""
+        if name not in self.graph or self.graph.nodes[name]["kind"] != "block":
+            raise InterconnectionError("no such block", name)
+        old: Block = self.graph.nodes[name]["block"]
+
+        def interface(b: Block):
+            return ([(s.name, s.unit, s.kinetic) for s in b.states()], list(b.references()),
+                    [(p.name, p.effort, p.flow, p.input) for p in b.ports()])
+
+        if type(block) is not type(old) or interface(block) != interface(old):
+            raise InterconnectionError("the new block must have the same class, states, references and ports", name)
+        self.graph.nodes[name]["block"] = block
+        for s in block.states():
+            self.graph.nodes[f"{name}.{s.name}"]["spec"] = s
+        for p in block.ports():
+            self.graph.nodes[f"{name}.{p.name}"]["spec"] = p
+
     def connect(self, a: str, b: str) -> None:
         """Connect two ports, or bind a reference to the state it shares (either order)."""
         ka, kb = self._kind(a), self._kind(b)
