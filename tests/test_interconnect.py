@@ -1,5 +1,6 @@
 """Invalid interconnections are refused with clear errors; the graph prints and checks."""
 
+import numpy as np
 import pytest
 
 import phs_blocks as pb
@@ -101,8 +102,6 @@ def test_touching_chambers_and_a_chamber_ending_at_the_tip_are_fine(beam):
 def test_generated_mesh_has_every_chamber_point_and_short_elements():
     chambers = [pb.Chamber(start=0.013), pb.Chamber(start=0.071), pb.Chamber(start=0.152)]
     nodes = pb.mesh_nodes(0.2, chambers, 0.004)
-    import numpy as np
-
     for c in chambers:
         for z in (c.start, c.coupling_point, c.end):
             assert np.min(np.abs(np.array(nodes) - z)) < 1e-15
@@ -128,12 +127,9 @@ def test_replace_swaps_parameters_and_keeps_connections(paper_beam):
     before = model.assemble()
     model.replace("chamber2.electrics", pb.Chamber(start=0.02, L_ind=70.0).electrics())
     after = model.assemble()
-    import numpy as np
-
     x = before.x0.copy()
     i = before.index("chamber2.electrics.phi")
     x[i] = 10.0
     assert after.H(x) == pytest.approx(2 * before.H(x), rel=1e-12)  # phi^2 / (2 L): L halved
     with pytest.raises(pb.InterconnectionError, match="same class"):
         model.replace("chamber2.electrics", pb.Chamber().hydraulics())
-    del np
