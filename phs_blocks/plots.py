@@ -1,7 +1,132 @@
-"""Figures of a run (filled in by the plotting issue)."""
+"""Figures of a run (matplotlib, no screen needed), as in the paper's Fig. 7-9.
+
+* ``tip.png``: tip deflection against time, the input voltage(s) on a second axis (Fig. 7, 8);
+* ``profile.png``: the beam's deflection along its length at several instants, reconstructed
+  from the Hermite shape functions, with the chambers drawn (Fig. 9);
+* ``energy.png``: H, E_supplied, E_dissipated and the energy-balance residual.
+
+Each ``*_figure`` function returns the figure and the data it plots, so tests can check them.
+"""
 
 from __future__ import annotations
 
+import numpy as np
 
-def run_figures(scenario, result):
-    return []
+from .blocks.beam import hermite_deflection
+from .simulate.result import Result
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def tip_figure(scenario, result: Result):
+    """Tip deflection (mm) and the voltage inputs (kV) against time."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    t = result.time
+    ax.plot(t, result["tip_deflection"] * 1e3, color="C0", label="tip deflection")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("tip deflection [mm]", color="C0")
+    ax.grid(alpha=0.3)
+    twin = ax.twinx()
+    voltages = [name for name, unit in result.units.items() if unit == "V" and name in dict(scenario.inputs)]
+    for k, name in enumerate(voltages):
+        twin.plot(t, result[name] / 1e3, color=f"C{k + 1}", lw=1, ls="--", label=name)
+    twin.set_ylabel("input voltage [kV]")
+    lines = ax.get_lines() + twin.get_lines()
+    ax.legend(lines, [line.get_label() for line in lines], loc="upper right", fontsize=8)
+    ax.set_title(f"{scenario.name}: tip deflection")
+    fig.tight_layout()
+    return fig, {"time": t, "tip_deflection": result["tip_deflection"]}
+
+
+def profile_instants(result: Result, count: int = 6) -> np.ndarray:
+    """Indices of ``count`` instants: rest, the peak, and evenly spread others."""
+    n = result.time.size
+    peak = int(np.argmax(np.abs(result["tip_deflection"])))
+    picks = set(np.linspace(0, n - 1, count - 1).round().astype(int)) | {peak}
+    return np.array(sorted(picks))
+
+
+def profile_figure(scenario, result: Result, instants: np.ndarray | None = None, points: int = 400):
+    """Deflection ``v(zeta)`` (mm) along the beam at several instants, chambers shaded.
+
+    Returns the figure and ``{"zeta", "time", "v"}`` with ``v`` of shape ``(instants, points)``;
+    ``zeta`` includes every mesh node.
+    """
+    if result.beam is None:
+        raise ValueError("the profile needs a beam (the low-scale model has none)")
+    plt = _pyplot()
+    nodes, q = result.beam
+    instants = profile_instants(result) if instants is None else np.asarray(instants)
+    zeta = np.union1d(np.linspace(0, nodes[-1], points), nodes)
+    v = hermite_deflection(nodes, q[instants], zeta)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for c in scenario.chambers:
+        ax.axvspan(c.start * 1e3, c.end * 1e3, color="0.9", zorder=0)
+        ax.axvline(c.coupling_point * 1e3, color="0.7", lw=0.8, zorder=0)
+    cmap = plt.get_cmap("viridis")
+    for k, i in enumerate(instants):
+        ax.plot(zeta * 1e3, v[k] * 1e3, color=cmap(k / max(len(instants) - 1, 1)), label=f"t = {result.time[i]:.3g} s")
+    ax.plot(nodes * 1e3, np.concatenate([[0.0], q[instants[-1], 0::2]]) * 1e3, "k.", ms=3, label="nodes (last)")
+    ax.set_xlabel("position along the beam [mm]")
+    ax.set_ylabel("deflection [mm]")
+    ax.set_title(f"{scenario.name}: deflection profile (chambers shaded)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig, {"zeta": zeta, "time": result.time[instants], "v": v}
+
+
+def energy_figure(scenario, result: Result):
+    """H, E_supplied, E_dissipated (J) and the residual of the energy balance."""
+    plt = _pyplot()
+    fig, (ax, res) = plt.subplots(2, 1, figsize=(7, 5), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+    t = result.time
+    for name in ("H", "E_supplied", "E_dissipated"):
+        ax.plot(t, result[name], label=name)
+    ax.set_ylabel("energy [J]")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    ax.set_title(f"{scenario.name}: energy balance H(t) - H(0) = E_supplied - E_dissipated")
+    residual = result.energy_residual
+    res.plot(t, residual, color="C3")
+    res.set_ylabel("residual [J]")
+    res.set_xlabel("time [s]")
+    res.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig, {"time": t, "residual": residual}
+
+
+def angles_figure(scenario, result: Result):
+    """Each chamber's bending angle (rad) against time (the low-scale model has no tip)."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for i in range(1, len(scenario.chambers) + 1):
+        ax.plot(result.time, result[f"theta_{i}"], label=f"theta_{i}")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("bending angle [rad]")
+    ax.set_title(f"{scenario.name}: chamber angles")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig, {"time": result.time}
+
+
+def run_figures(scenario, result: Result) -> list[tuple[str, object]]:
+    """``[(file name, figure), ...]`` for a run."""
+    figures = []
+    if "tip_deflection" in result:
+        figures.append(("tip.png", tip_figure(scenario, result)[0]))
+    else:
+        figures.append(("angles.png", angles_figure(scenario, result)[0]))
+    if result.beam is not None:
+        figures.append(("profile.png", profile_figure(scenario, result)[0]))
+    figures.append(("energy.png", energy_figure(scenario, result)[0]))
+    return figures

@@ -210,7 +210,12 @@ class Scenario:
         )
         columns, units = result_columns(self, system, traj)
         info = dict(traj.stats, scenario=self.name, states=system.n_states)
-        return Result(traj.time, columns, units, info)
+        beam = None
+        if self.beam is not None:
+            nodes = np.asarray(self.beam.mesh(self.chambers))
+            q = [system.index(f"beam.{k}[{i}]") for i in range(1, nodes.size) for k in ("v", "psi")]
+            beam = (nodes, traj.x[:, q])
+        return Result(traj.time, columns, units, info, beam)
 
 
 def signal_to_dict(signal: Signal) -> dict[str, Any]:

@@ -29,13 +29,16 @@ class Result:
     """Trajectories of a run, in SI units.
 
     ``result.time`` and ``result["tip_deflection"]`` (any name in :attr:`names`);
-    ``info`` holds the run's statistics (``wall_time``, ``steps``, ``max_energy_residual``...).
+    ``info`` holds the run's statistics (``wall_time``, ``steps``, ``max_energy_residual``...);
+    ``beam`` the mesh nodes (m) and the nodal ``(v, psi)`` of the free nodes over time
+    ``(n_t, 2 N)``, for deflection profiles (None without a beam).
     """
 
     time: np.ndarray
     columns: dict[str, np.ndarray]
     units: dict[str, str] = field(default_factory=dict)
     info: dict = field(default_factory=dict)
+    beam: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def names(self) -> list[str]:
