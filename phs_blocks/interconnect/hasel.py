@@ -119,11 +119,22 @@ def mesh_nodes(length: float, chambers: Sequence[Chamber], max_element_length: f
     return tuple(float(z) for z in nodes)
 
 
-def _chamber_blocks(model: Interconnection, chambers: Sequence[Chamber], sheet_carries_K_f: bool):
+def _attach_chambers(model: Interconnection, chambers: Sequence[Chamber], sites: Sequence[tuple[str, str]],
+                     sheet_carries_K_f: bool) -> None:
+    """Add every chamber's blocks and wire chamber i to ``sites[i] = (torque port, angle state)``
+    of the structure: hydraulics <-> torque port, both ``theta`` == the angle, electrics read the
+    hydraulics' ``l_p``, the voltage port is exposed as the chamber's input."""
     for i, c in enumerate(chambers, start=1):
         model.add(f"chamber{i}.hydraulics", c.hydraulics(K_f=0.0 if sheet_carries_K_f else None))
     for i, c in enumerate(chambers, start=1):
         model.add(f"chamber{i}.electrics", c.electrics())
+    for i, (c, (torque, angle)) in enumerate(zip(chambers, sites), start=1):
+        hyd, el = f"chamber{i}.hydraulics", f"chamber{i}.electrics"
+        model.connect(f"{hyd}.rotation", torque)
+        model.connect(f"{hyd}.theta", angle)
+        model.connect(f"{el}.theta", angle)
+        model.connect(f"{el}.l_p", f"{hyd}.l_p")
+        model.expose(f"{el}.voltage", c.input)
 
 
 def curling_actuator(
@@ -147,15 +158,9 @@ def curling_actuator(
     check_layout(beam.length, chambers, beam.nodes)
     model = Interconnection(name)
     model.add("beam", beam)
-    _chamber_blocks(model, chambers, sheet_carries_K_f=False)
-    for i, c in enumerate(chambers, start=1):
-        k = beam.node_at(c.coupling_point, POSITION_TOL)
-        hyd, el = f"chamber{i}.hydraulics", f"chamber{i}.electrics"
-        model.connect(f"{hyd}.rotation", f"beam.torque[{k}]")
-        model.connect(f"{hyd}.theta", f"beam.psi[{k}]")
-        model.connect(f"{el}.theta", f"beam.psi[{k}]")
-        model.connect(f"{el}.l_p", f"{hyd}.l_p")
-        model.expose(f"{el}.voltage", c.input)
+    nodes = [beam.node_at(c.coupling_point, POSITION_TOL) for c in chambers]
+    _attach_chambers(model, chambers, [(f"beam.torque[{k}]", f"beam.psi[{k}]") for k in nodes],
+                     sheet_carries_K_f=False)
     if tip_force:
         model.expose(f"beam.{beam.tip_port}", tip_force)
     return model
@@ -168,12 +173,6 @@ def low_scale_actuator(
     (kg m^2) and damping ``b`` (N m s/rad); the sheet carries each chamber's ``K_f``."""
     model = Interconnection(name)
     model.add("sheet", LumpedSheet(K_f=tuple(c.K_f for c in chambers), M_H=M_H, b=b))
-    _chamber_blocks(model, chambers, sheet_carries_K_f=True)
-    for i, c in enumerate(chambers, start=1):
-        hyd, el = f"chamber{i}.hydraulics", f"chamber{i}.electrics"
-        model.connect(f"{hyd}.rotation", f"sheet.torque[{i}]")
-        model.connect(f"{hyd}.theta", f"sheet.theta[{i}]")
-        model.connect(f"{el}.theta", f"sheet.theta[{i}]")
-        model.connect(f"{el}.l_p", f"{hyd}.l_p")
-        model.expose(f"{el}.voltage", c.input)
+    sites = [(f"sheet.torque[{i}]", f"sheet.theta[{i}]") for i in range(1, len(chambers) + 1)]
+    _attach_chambers(model, chambers, sites, sheet_carries_K_f=True)
     return model
