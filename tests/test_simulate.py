@@ -4,10 +4,9 @@ import numpy as np
 import pytest
 
 import phs_blocks as pb
-from conftest import IRREGULAR_NODES, PAPER_SCENARIO, chambers_from, irregular_chamber_dicts
+from conftest import PAPER_SCENARIO
 from phs_blocks.scenario.yaml_io import load_yaml_text
 from phs_blocks.simulate import Constant, Pulse, SolverSettings, Step, simulate_system
-from reference_hasel import PAPER_BEAM
 
 
 def paper(**simulation) -> pb.Scenario:

@@ -77,7 +77,7 @@ def baseline(nodes, chambers) -> tuple[float, np.ndarray, dict]:
     tip, nfev, njev, steps = [], 0, 0, 0
     for a, b in segments(signals, T_END):
         u = np.array([PULSE.at(0.5 * (a + b)), 0.0])
-        sol = solve_ivp(lambda t, y: ref.rhs(t, y, u), (a, b), x, method="BDF", rtol=RTOL, atol=atol,
+        sol = solve_ivp(lambda t, y, u=u: ref.rhs(t, y, u), (a, b), x, method="BDF", rtol=RTOL, atol=atol,
                         dense_output=True)
         if sol.status != 0:
             raise RuntimeError(sol.message)

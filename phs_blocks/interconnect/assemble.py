@@ -146,8 +146,7 @@ def assemble(model: "Interconnection") -> PortHamiltonianSystem:
     # Connections: the port taking an effort as input receives minus the other's output.
     conn_r, conn_c, conn_v = [], [], []
     for a, b in model.edges("power"):
-        pa, pb = graph.nodes[a]["spec"], graph.nodes[b]["spec"]
-        effort_in, flow_in = (a, b) if pa.input == "effort" else (b, a)
+        effort_in, flow_in = (a, b) if graph.nodes[a]["spec"].input == "effort" else (b, a)
         i, j = columns[effort_in], columns[flow_in]
         conn_r += [i, j]
         conn_c += [j, i]

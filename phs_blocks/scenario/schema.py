@@ -148,9 +148,6 @@ class Reader:
     def _line(self, key: str) -> int | None:
         return getattr(self.data, "lines", {}).get(key, self.line)
 
-    def child(self, data: Any, key: str | int, line: int | None) -> "Reader":
-        return Reader(data, self.key_path(key), self.source, line)
-
     def finish(self, allowed: Iterable[str] | None = None) -> None:
         """Refuse keys that were not read (or are not in ``allowed``), with a hint."""
         allowed = set(allowed) if allowed is not None else self.used

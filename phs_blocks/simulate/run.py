@@ -152,7 +152,7 @@ def simulate_system(
     signals: Sequence[Signal],
     t_end: float,
     output_interval: float,
-    settings: SolverSettings = SolverSettings(),
+    settings: SolverSettings | None = None,
     x0: np.ndarray | None = None,
     progress: Callable[[float], None] | None = None,
 ) -> Trajectory:
@@ -167,6 +167,7 @@ def simulate_system(
     """
     if len(signals) != len(system.input_names):
         raise ValueError(f"need {len(system.input_names)} signals, got {len(signals)}")
+    settings = settings or SolverSettings()
     start = _time.perf_counter()
     n = system.n_states
     aug = AugmentedSystem(system, signals)

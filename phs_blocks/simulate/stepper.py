@@ -49,13 +49,13 @@ class Stepper:
     def __init__(
         self,
         system: PortHamiltonianSystem,
-        settings: SolverSettings = SolverSettings(),
+        settings: SolverSettings | None = None,
         input_magnitudes: Mapping[str, float] | None = None,
         x0: np.ndarray | None = None,
         t0: float = 0.0,
     ) -> None:
         self.system = system
-        self.settings = settings
+        self.settings = settings = settings or SolverSettings()
         m = len(system.input_names)
         magnitudes = dict(input_magnitudes or {})
         signals = [Constant(magnitudes.get(name, 1.0)) for name in system.input_names]
