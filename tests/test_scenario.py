@@ -48,3 +48,47 @@ def test_generated_mesh_scenario_builds():
     nodes = sc.beam.mesh(sc.chambers)
     assert max(b - a for a, b in zip(nodes, nodes[1:])) <= 0.005 + 1e-15
     assert sc.build().n_states > 66
+
+
+def test_every_input_kind_parses_and_a_table_reads_its_csv(tmp_path):
+    (tmp_path / "u.csv").write_text("# measured amplifier voltage\ntime,value\n0,0\n0.5,0\n0.6,900\n2,900\n")
+    data = load_yaml_text(PAPER_SCENARIO.read_text())
+    kinds = {
+        "u_1": {"kind": "table", "file": "u.csv"},
+        "u_2": {"kind": "table", "points": [[0, 0], [1, 500.0]]},
+        "u_3": {"kind": "sine", "amplitude": 300.0, "frequency": 2.0, "offset": 400.0},
+        "u_4": {"kind": "square", "amplitude": 1000.0, "period": 1.0, "duty": 0.3},
+        "u_5": {"kind": "ramp", "slope": 2000.0, "t_on": 0.2, "t_off": 0.7},
+        "u_6": {"kind": "step", "amplitude": 700.0, "t_on": 0.25},
+    }
+    data["inputs"] = dict(kinds, tip_force={"kind": "constant", "value": 0.0})
+    for i, chamber in enumerate(data["chambers"]):
+        chamber["input"] = f"u_{i + 1}"
+    path = tmp_path / "kinds.yaml"
+    path.write_text(dump_yaml(data))
+    sc = pb.load_scenario(path)
+    s = sc.signals
+    assert s["u_1"](0.55) == pytest.approx(450.0) and s["u_1"](5.0) == 900.0
+    assert s["u_2"](0.5) == 250.0 and s["u_3"](0.125) == pytest.approx(700.0)
+    assert s["u_4"](0.2) == 1000.0 and s["u_4"](0.5) == 0.0 and s["u_5"](1.0) == pytest.approx(1000.0)
+    assert s["u_6"](0.3) == 700.0
+    assert sc.build().input_names == ["u_1", "u_2", "u_3", "u_4", "u_5", "u_6", "tip_force"]
+    again = pb.Scenario.from_dict(load_yaml_text(dump_yaml(sc.to_dict())))  # the table goes inline
+    assert again.signals["u_1"] == s["u_1"] and again.signals["u_5"] == s["u_5"]
+
+
+@pytest.mark.parametrize("table, reason", [
+    ({"kind": "table", "file": "missing.csv"}, "cannot read table file"),
+    ({"kind": "table", "points": [[0, 1], [0, 2]]}, "strictly increasing"),
+    ({"kind": "table", "points": [[0, 1], [1]]}, "expected a pair"),
+    ({"kind": "pulse", "amplitude": 1.0, "t_on": 2.0, "t_off": 1.0}, "must come after t_on"),
+    ({"kind": "square", "amplitude": 1.0, "period": 1.0, "duty": 1.5}, "must be below 1"),
+])
+def test_bad_signals_name_their_key(tmp_path, table, reason):
+    data = load_yaml_text(PAPER_SCENARIO.read_text())
+    data["inputs"]["u_H"] = table
+    path = tmp_path / "s.yaml"
+    path.write_text(dump_yaml(data))
+    with pytest.raises(pb.ScenarioError, match=reason) as err:
+        pb.load_scenario(path)
+    assert err.value.path.startswith("inputs.u_H")
