@@ -161,11 +161,13 @@ class PortHamiltonianSystem:
         #: Small systems evaluate faster with dense arrays; large ones stay sparse (linear cost).
         self.dense = self.n_states <= DENSE_LIMIT
         self._op_K = _Linear(self._stiffness, self.dense)
-        self._op_JR = _Linear(self._JR, self.dense)
-        self._op_R = _Linear(self._R, self.dense)
+        # e -> [(J - R) e, R e, G_p^T e] in one product
+        self._op_out = _Linear(sp.vstack([self._JR, self._R, self._ports_T]), self.dense)
         self._op_ports = _Linear(self._ports, self.dense)
-        self._op_ports_T = _Linear(self._ports_T, self.dense)
         self._op_mass = _Linear(self._mass, self.dense)
+        k = self._kinetic
+        contiguous = k.size and np.array_equal(k, np.arange(k[0], k[0] + k.size))
+        self._kinetic_index = slice(int(k[0]), int(k[0]) + k.size) if contiguous else k
         self._CT = self._connection.toarray().T
         if self.dense:
             self._de_dense = (self._stiffness + self._kinetic_identity).toarray()
@@ -279,8 +281,8 @@ class PortHamiltonianSystem:
         D = X - self._x_rest
         e = self._op_K(D)  # zero in the kinetic columns
         energy = 0.5 * np.einsum("ij,ij->i", D, e)
-        k = self._kinetic
-        if k.size:
+        if self._kinetic.size:
+            k = self._kinetic_index
             V = X[:, k]
             e[:, k] = V
             energy += 0.5 * np.einsum("ij,ij->i", V, self._op_mass(V))
@@ -346,27 +348,28 @@ class PortHamiltonianSystem:
         e, energy, hessians = self._effort(X, hessian=jacobian)
         values = self._port_values(X, derivatives=jacobian)
         dynamic = []
-        y_ports = self._op_ports_T(e)
+        n = self.n_states
+        out = self._op_out(e)
+        f, Re, y_ports = out[:, :n], out[:, n:2 * n], out[:, 2 * n:]
         for gi, port, used, own, col, all_used in self._dynamic:
             g = values[gi][port][0]
             g = g if all_used else g[:, used]
             dynamic.append((g, own, col))
             y_ports[:, col] += (g * e[:, own]).sum(axis=-1)
         source = y_ports @ self._CT + U @ self._B.T
-        f = self._op_JR(e) + self._op_ports(source)
+        f += self._op_ports(source)
         for g, own, col in dynamic:
             f[:, own] += g * source[:, col][..., None]
         y = y_ports @ self._B
-        Re = self._op_R(e)
         p_supplied = np.einsum("ij,ij->i", y, U)
         p_dissipated = np.einsum("ij,ij->i", e, Re)
         if single:
-            out = Evaluation(e=e[0], f=f[0], H=float(energy[0]), y=y[0], p_supplied=float(p_supplied[0]),
-                             p_dissipated=float(p_dissipated[0]))
+            ev = Evaluation(e=e[0], f=f[0], H=float(energy[0]), y=y[0], p_supplied=float(p_supplied[0]),
+                            p_dissipated=float(p_dissipated[0]))
             if jacobian:
                 first = [{port: (g[0], dg[0]) for port, (g, dg) in terms.items()} for terms in values]
-                self._jacobian(out, X[0], U[0], hessians, first, source[0], Re[0])
-            return out
+                self._jacobian(ev, X[0], U[0], hessians, first, source[0], Re[0])
+            return ev
         return Evaluation(e=e, f=f, H=energy, y=y, p_supplied=p_supplied, p_dissipated=p_dissipated)
 
     def _jacobian(self, out, xt, u, hessians, values, source, Re) -> None:
