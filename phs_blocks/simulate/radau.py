@@ -99,8 +99,9 @@ class RadauState:
     """The integrator's complete memory at an accepted step.
 
     ``f`` is ``fun(t, y)`` or None when not evaluated yet; ``Q`` the dense-output polynomial of
-    the last step over ``[t_old, t]`` (None before the first step); ``J`` the Jacobian in use
-    and ``current_jac`` whether it was evaluated at ``(t, y)``.
+    the last step over ``[t_old, t_q]`` (None before the first step; ``t_q`` is ``t`` unless the
+    state was moved inside that step by :meth:`Radau.restart_at`); ``J`` the Jacobian in use and
+    ``current_jac`` whether it was evaluated at ``(t, y)``.
     """
 
     t: float
@@ -114,6 +115,7 @@ class RadauState:
     Q: np.ndarray | None = None
     J: object = None
     current_jac: bool = False
+    t_q: float | None = None
 
 
 class Radau:
@@ -327,7 +329,9 @@ class Radau:
             scale = self.atol + np.maximum(np.abs(y), np.abs(y_new)) * self.rtol
             error_norm = rms(error / scale)
             safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (2 * NEWTON_MAXITER + n_iter)
-            if rejected and error_norm > 1:
+            if (rejected or s.Q is None) and error_norm > 1:
+                # first step or after a rejection: the refined estimate of RADAU5 (ESTRAD), so a
+                # jump of the inputs does not read as local error
                 try:
                     f_err = self._fun(np.array([t]), (y + error)[None])[0]
                     error_norm = rms(self._solve(self._lu[1], f_err + ZE) / scale)
@@ -361,12 +365,13 @@ class Radau:
             Q=Z.T @ tab.dense,
             J=J,
             current_jac=current_jac,
+            t_q=t_new,
         )
 
     # -- dense output ------------------------------------------------------------------------
     @staticmethod
     def _dense(s: RadauState, t: np.ndarray) -> np.ndarray:
-        x = (np.atleast_1d(t) - s.t_old) / (s.t - s.t_old)
+        x = (np.atleast_1d(t) - s.t_old) / (s.t_q - s.t_old)
         p = np.cumprod(np.tile(x, (s.Q.shape[1], 1)), axis=0)
         return s.Q @ p + s.y_old[:, None]
 
@@ -387,3 +392,11 @@ class Radau:
         """Continue from a snapshot taken by :meth:`get_state`."""
         self.state = state
         self._lu = None
+
+    def restart_at(self, t: float, y: np.ndarray) -> None:
+        """Continue from ``(t, y)`` inside the last step after the right-hand side changed (an
+        input jump): the step size, the Jacobian (marked stale) and the last collocation
+        polynomial (as the Newton predictor) are kept, so the restart costs no start-up."""
+        s = self.state
+        self.state = replace(s, t=float(t), y=np.array(y, float), f=None, current_jac=False,
+                             error_norm_old=None, h_abs_old=None)

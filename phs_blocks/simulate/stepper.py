@@ -101,14 +101,15 @@ class Stepper:
         self._t = float(t_new)
 
     def _restart(self) -> Radau:
-        old = self._solver.state if self._solver is not None else None
         self._aug.signals = [Constant(float(v)) for v in self._u]
-        solver = Radau(self._aug.fun, self._aug.jac, self._aug.mass, self._t, self._y, self.settings.rtol,
-                       self.atol, stages=self.settings.stages, max_step=self.settings.max_step)
-        if old is not None and old.J is not None:
-            solver.state = replace(solver.state, J=old.J, current_jac=False)
-        self._solver, self._solver_u = solver, self._u.copy()
-        return solver
+        if self._solver is None:
+            self._solver = Radau(self._aug.fun, self._aug.jac, self._aug.mass, self._t, self._y,
+                                 self.settings.rtol, self.atol, stages=self.settings.stages,
+                                 max_step=self.settings.max_step)
+        else:
+            self._solver.restart_at(self._t, self._y)
+        self._solver_u = self._u.copy()
+        return self._solver
 
     # -- outputs ---------------------------------------------------------------------------
     @property
