@@ -256,12 +256,12 @@ class Radau:
             if not np.all(np.isfinite(F)):
                 return False, k + 1, Z, rate, f
             G = tab.TI @ F
+            MW = (mass @ W.T).T  # E applied to every transformed stage at once
             dW = np.empty_like(W)
-            dW[0] = self._solve(lu_real, G[0] - tab.gamma / h * (mass @ W[0]))
+            dW[0] = self._solve(lu_real, G[0] - tab.gamma / h * MW[0])
             for j, (mu, lu) in enumerate(zip(tab.mu, lu_pairs)):
                 a, b = 1 + 2 * j, 2 + 2 * j
-                w = W[a] + 1j * W[b]
-                dw = self._solve(lu, G[a] + 1j * G[b] - mu / h * (mass @ w))
+                dw = self._solve(lu, (G[a] + 1j * G[b]) - (mu / h) * (MW[a] + 1j * MW[b]))
                 dW[a], dW[b] = dw.real, dw.imag
             dW_norm = rms(dW / scale)
             if dW_norm_old is not None:
