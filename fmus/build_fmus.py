@@ -1,0 +1,65 @@
+"""Build recipe of the FMUs: the actuator of a scenario and the tip-position controller.
+
+    python fmus/build_fmus.py [--scenario SCENARIO] [--out DIR]
+
+writes ``DIR/actuator.fmu`` (``phs-blocks fmu build``; default scenario: the shipped paper one)
+and ``DIR/tip_controller.fmu`` (``fmus/tip_controller.py`` through pythonfmu, with units and
+the ModelStructure completed so that validators accept it). Built FMUs are build outputs: do
+not commit them. Load them in another process than the one that built them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))  # run from a checkout without installing
+
+
+def build_controller(output: Path) -> Path:
+    """Build ``fmus/tip_controller.py`` into the FMU ``output``."""
+    from pythonfmu import FmuBuilder
+
+    from phs_blocks.fmu.description import finish_model_description
+
+    sys.path.insert(0, str(HERE))
+    try:
+        from tip_controller import UNITS
+    finally:
+        sys.path.remove(str(HERE))
+    with tempfile.TemporaryDirectory() as tmp:
+        built = FmuBuilder.build_FMU(HERE / "tip_controller.py", dest=Path(tmp) / "tip_controller.fmu")
+        with zipfile.ZipFile(built) as zin, zipfile.ZipFile(output, "w", zipfile.ZIP_DEFLATED) as zout:
+            for item in zin.infolist():
+                data = zin.read(item)
+                if item.filename == "modelDescription.xml":
+                    data = finish_model_description(data, UNITS, annotations={"source": "fmus/tip_controller.py"})
+                zout.writestr(item.filename, data)
+    return output
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--scenario", help="scenario of the actuator (default: the shipped paper scenario)")
+    parser.add_argument("--out", default="build/fmus", help="output folder (default: build/fmus)")
+    parser.add_argument("--controller-only", action="store_true", help="build only tip_controller.fmu")
+    args = parser.parse_args(argv)
+    import phs_blocks as pb
+    from phs_blocks.cli import shipped_scenario
+    from phs_blocks.fmu import build_fmu
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    written = [build_controller(out / "tip_controller.fmu")]
+    if not args.controller_only:
+        written.insert(0, build_fmu(pb.load_scenario(args.scenario or shipped_scenario()), out / "actuator.fmu"))
+    print("wrote " + " and ".join(str(p) for p in written))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

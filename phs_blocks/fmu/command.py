@@ -1,0 +1,31 @@
+"""``phs-blocks fmu build [SCENARIO] [-o FILE.fmu]``."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``fmu`` command to the ``phs-blocks`` parser."""
+    fmu = subparsers.add_parser("fmu", help="export scenarios as FMI 2.0 co-simulation FMUs")
+    sub = fmu.add_subparsers(dest="fmu_command", required=True)
+    p = sub.add_parser("build", help="build the FMU of a scenario (needs pythonfmu)")
+    p.add_argument("scenario", nargs="?", help="scenario YAML (default: the shipped paper scenario)")
+    p.add_argument("-o", "--output", help="FMU file to write (default: ./<scenario name>.fmu)")
+    p.set_defaults(func=cmd_build)
+
+
+def cmd_build(args: argparse.Namespace) -> int:
+    """Build the FMU and print what it holds."""
+    from ..cli import shipped_scenario
+    from ..scenario import load_scenario
+    from .build import build_fmu
+    from .interface import fmu_interface
+
+    scenario = load_scenario(args.scenario if args.scenario else shipped_scenario())
+    path = build_fmu(scenario, args.output)
+    interface = fmu_interface(scenario, scenario.build())
+    print(f"wrote {path}: scenario {scenario.name} (sha256 {scenario.digest()[:12]}), "
+          f"{len(interface.inputs)} inputs ({', '.join(v.name for v in interface.inputs)}), "
+          f"{len(interface.outputs)} outputs, {len(interface.parameters)} parameters")
+    return 0

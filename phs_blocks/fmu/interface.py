@@ -1,0 +1,244 @@
+"""The variables of a scenario's FMU (interfaces.md) and how parameter values become a scenario.
+
+Pure functions of a scenario: no pythonfmu here. The order of :attr:`Interface.variables` is the
+order of the value references (inputs, outputs, parameters).
+
+Parameters carry the names of model.md. A chamber parameter exists shared (``K_f``: every
+chamber) and per chamber (``K_f_3``: chamber 3, numbered from 1 in the order the scenario lists
+the chambers). A parameter counts as *set* when its value differs from its start value, so a
+master that writes every start value back changes nothing, and the order of the writes does not
+matter: chamber ``i`` takes ``K_f_i`` if set, else ``K_f`` if set, else the scenario's value.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, fields, replace
+
+from ..core.system import PortHamiltonianSystem
+from ..scenario.columns import probes
+from ..scenario.spec import CHAMBER_PARAMETERS, TIP_FORCE, Scenario
+
+#: Beam parameters (model.md names): BeamSpec field, unit, description.
+BEAM_PARAMETERS: dict[str, tuple[str, str]] = {
+    "E": ("Pa", "Young's modulus of the strip"),
+    "rho": ("kg/m3", "density of the strip"),
+    "A": ("m2", "cross-section area of the strip"),
+    "I": ("m4", "second moment of area of the strip"),
+    "a_M": ("1/s", "Rayleigh damping, mass-proportional part (D = a_M M + a_K K)"),
+    "a_K": ("s", "Rayleigh damping, stiffness-proportional part (D = a_M M + a_K K)"),
+}
+
+#: Chamber parameters the FMU exposes. ``L_e`` and ``L_v`` are left out: they move the
+#: coupling point ``start + L_e + L_v/2``, which must stay on a mesh node.
+CHAMBER_FMU_PARAMETERS: tuple[str, ...] = tuple(p for p in CHAMBER_PARAMETERS if p not in ("L_e", "L_v"))
+
+#: Parameters that may be zero; every other one must be positive.
+NONNEGATIVE = frozenset({"beta", "a_M", "a_K"})
+
+#: Outputs read from the descriptor state (others need the efforts: a system evaluation).
+STATE_SOURCES = frozenset({"x", "E_supplied", "E_dissipated"})
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One FMU variable.
+
+    Attributes
+    ----------
+    name : str
+    causality : {"input", "output", "parameter"}
+    unit : str
+        phs_blocks unit string (``"1"`` for none), mapped to FMI units by :mod:`.description`.
+    description : str
+    start : float or None
+        Start value of inputs and parameters.
+    """
+
+    name: str
+    causality: str
+    unit: str
+    description: str
+    start: float | None = None
+
+
+@dataclass(frozen=True)
+class Output(Variable):
+    """An output: ``source`` is ``"x"`` (descriptor state ``index``), ``"e"`` (effort
+    ``index``), ``"y"`` (conjugate output ``index``), ``"H"``, ``"E_supplied"`` or
+    ``"E_dissipated"``."""
+
+    source: str = "x"
+    index: int = -1
+
+
+@dataclass(frozen=True)
+class Parameter(Variable):
+    """A parameter: ``target`` is ``"beam"`` (BeamSpec ``field``), ``"chamber"`` (Chamber
+    ``field`` of chamber ``chamber``, 0-based, or of all chambers when None) or ``"nominal"``
+    (the typical magnitude of input ``field``, for the absolute tolerances)."""
+
+    target: str = "chamber"
+    field: str = ""
+    chamber: int | None = None
+
+
+@dataclass(frozen=True)
+class Interface:
+    """All variables of one scenario's FMU, in value-reference order."""
+
+    inputs: tuple[Variable, ...]
+    outputs: tuple[Output, ...]
+    parameters: tuple[Parameter, ...]
+
+    @property
+    def variables(self) -> tuple[Variable, ...]:
+        return self.inputs + self.outputs + self.parameters
+
+    def parameter(self, name: str) -> Parameter:
+        for p in self.parameters:
+            if p.name == name:
+                return p
+        raise KeyError(name)
+
+
+def fmu_interface(scenario: Scenario, system: PortHamiltonianSystem) -> Interface:
+    """The FMU variables of ``scenario`` (``system`` is its assembled system).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    system : PortHamiltonianSystem
+        ``scenario.build()``.
+
+    Returns
+    -------
+    Interface
+    """
+    signals = scenario.signals
+    inputs = []
+    voltages = [name for name in system.input_names if name != TIP_FORCE]
+    for name, unit in zip(system.input_names, system.input_units):
+        if name == TIP_FORCE:
+            text = "vertical force on the free end of the strip (conjugate output: tip_velocity)"
+        else:
+            driven = [str(i + 1) for i, c in enumerate(scenario.chambers) if c.input == name]
+            text = f"voltage driving chamber{'s' if len(driven) > 1 else ''} {', '.join(driven)}" \
+                   f" (conjugate output: y_{name})"
+        inputs.append(Variable(name, "input", unit, text, 0.0))
+    return Interface(tuple(inputs), _outputs(scenario, system, voltages), _parameters(scenario, voltages, signals))
+
+
+def _outputs(scenario: Scenario, system: PortHamiltonianSystem, voltages: list[str]) -> tuple[Output, ...]:
+    columns = probes(scenario, system)
+    text = {
+        "tip_deflection": "vertical deflection v of the free end",
+        "tip_rotation": "rotation psi of the free end",
+        "tip_velocity": "vertical velocity of the free end (conjugate to tip_force)",
+        "theta": "bending angle at the coupling point of chamber {i}",
+        "l_p": "deformed top-film length of chamber {i}",
+        "Q": "charge of chamber {i}",
+        "V": "capacitor voltage Q/C of chamber {i}",
+        "i_L": "drift-inductor current phi/L of chamber {i}",
+    }
+    out: list[Output] = []
+    for name in ("tip_deflection", "tip_rotation", "tip_velocity"):
+        if name in columns:
+            src, index, unit = columns[name]
+            out.append(Output(name, "output", unit, text[name], source=src, index=index))
+    for name in voltages:
+        j = system.input_names.index(name)
+        out.append(Output(f"y_{name}", "output", "A", f"output conjugate to {name}: y*{name} is the "
+                          "electrical power supplied", source="y", index=j))
+    n = len(scenario.chambers)
+    for kind in ("theta", "l_p", "Q", "V", "i_L"):
+        for i in range(1, n + 1):
+            src, index, unit = columns[f"{kind}_{i}"]
+            out.append(Output(f"{kind}_{i}", "output", unit, text[kind].format(i=i), source=src, index=index))
+    out += [
+        Output("H", "output", "J", "total energy (Hamiltonian)", source="H"),
+        Output("E_supplied", "output", "J", "energy supplied through the ports since the start", source="E_supplied"),
+        Output("E_dissipated", "output", "J", "energy dissipated since the start", source="E_dissipated"),
+    ]
+    return tuple(out)
+
+
+def _parameters(scenario: Scenario, voltages: list[str], signals: Mapping) -> tuple[Parameter, ...]:
+    out: list[Parameter] = []
+    if scenario.beam is not None:
+        for name, (unit, text) in BEAM_PARAMETERS.items():
+            out.append(Parameter(name, "parameter", unit, text, float(getattr(scenario.beam, name)),
+                                 target="beam", field=name))
+    chambers = scenario.chambers
+    for name in CHAMBER_FMU_PARAMETERS:
+        unit, text = CHAMBER_PARAMETERS[name]
+        values = [float(getattr(c, name)) for c in chambers]
+        note = "" if len(set(values)) == 1 else " (the scenario's chambers differ: start is chamber 1's)"
+        out.append(Parameter(name, "parameter", unit, f"{text}, every chamber{note}", values[0],
+                             target="chamber", field=name))
+    for name in ("eta",) + CHAMBER_FMU_PARAMETERS:
+        unit, text = CHAMBER_PARAMETERS.get(name, ("1", "volume-conservation coupling factor"))
+        for i, c in enumerate(chambers):
+            out.append(Parameter(f"{name}_{i + 1}", "parameter", unit, f"{text}, chamber {i + 1}",
+                                 float(getattr(c, name)), target="chamber", field=name, chamber=i))
+    t_end = scenario.simulation.t_end
+    for name in voltages:
+        start = signals[name].magnitude(t_end) if name in signals else 0.0
+        out.append(Parameter(f"{name}_nominal", "parameter", "V",
+                             f"typical largest |{name}|: sets the absolute tolerances of charges and fluxes "
+                             "(start: the scenario signal's largest value)", float(start),
+                             target="nominal", field=name))
+    return tuple(out)
+
+
+def check_value(parameter: Parameter, value: float) -> str | None:
+    """Why ``value`` is not acceptable for ``parameter``, or None."""
+    if not math.isfinite(value):
+        return f"{parameter.name} = {value!r} is not finite"
+    if parameter.target == "nominal" or parameter.field in NONNEGATIVE:
+        if value < 0:
+            return f"{parameter.name} = {value:g} must not be negative"
+    elif value <= 0:
+        return f"{parameter.name} = {value:g} must be positive"
+    return None
+
+
+def apply_parameters(scenario: Scenario, interface: Interface, values: Mapping[str, float]) -> Scenario:
+    """The scenario with the parameters in ``values`` (name -> value) applied.
+
+    Values equal to their start are not applied (see the module docstring for the precedence
+    of shared and per-chamber values). The result is validated by the scenario parser.
+
+    Raises
+    ------
+    ScenarioError
+        If the new values break a rule of the scenario format (e.g. ``L_p`` <= ``L_v``).
+    """
+    def changed(p: Parameter) -> bool:
+        return p.name in values and values[p.name] != p.start
+
+    beam_changes = {p.field: float(values[p.name]) for p in interface.parameters
+                    if p.target == "beam" and changed(p)}
+    shared = {p.field: float(values[p.name]) for p in interface.parameters
+              if p.target == "chamber" and p.chamber is None and changed(p)}
+    own: dict[int, dict[str, float]] = {}
+    for p in interface.parameters:
+        if p.target == "chamber" and p.chamber is not None and changed(p):
+            own.setdefault(p.chamber, {})[p.field] = float(values[p.name])
+    if not (beam_changes or shared or own):
+        return scenario
+    chamber_fields = {f.name for f in fields(type(scenario.chambers[0]))}
+    chambers = tuple(
+        replace(c, **{k: v for k, v in {**shared, **own.get(i, {})}.items() if k in chamber_fields})
+        for i, c in enumerate(scenario.chambers)
+    )
+    beam = replace(scenario.beam, **beam_changes) if beam_changes else scenario.beam
+    updated = scenario.replace(chambers=chambers, beam=beam)
+    Scenario.from_dict(updated.to_dict())  # the parser's rules (raises ScenarioError)
+    return updated
+
+
+def input_magnitudes(interface: Interface, values: Mapping[str, float]) -> dict[str, float]:
+    """Typical largest magnitude of each voltage input (the ``<input>_nominal`` parameters)."""
+    return {p.field: float(values.get(p.name, p.start)) for p in interface.parameters if p.target == "nominal"}

@@ -1,0 +1,297 @@
+"""FMUs of scenarios, built with ``phs-blocks fmu build`` and run in fmpy and OSP libcosim.
+
+Every FMU is built once per session, in a subprocess, and loaded only in fresh subprocesses
+(the scripts in tools/): building imports the FMU's modules, and a pythonfmu FMU loaded in the
+interpreter that built it would run those.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import venv
+import xml.etree.ElementTree as ET
+import zipfile
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import PAPER_SCENARIO, ROOT
+
+import phs_blocks as pb
+from phs_blocks.scenario import dump_yaml
+from phs_blocks.scenario.yaml_io import load_yaml_text
+
+pytest.importorskip("pythonfmu")
+pytest.importorskip("fmpy")
+
+TOOLS = ROOT / "tools"
+ENV = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
+
+
+def run(*args: str, cwd: Path | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
+    done = subprocess.run([sys.executable, *map(str, args)], capture_output=True, text=True, env=ENV, cwd=cwd,
+                          timeout=timeout)
+    assert done.returncode == 0, f"{args}: {done.stdout}\n{done.stderr}"
+    return done
+
+
+def irregular_scenario_yaml(folder: Path) -> Path:
+    """Three chambers at irregular places on a 0.2 m beam, driven by two voltages."""
+    from conftest import IRREGULAR_NODES, irregular_chamber_dicts
+
+    data = pb.load_scenario(PAPER_SCENARIO).to_dict()
+    data["name"] = "irregular-three-chambers"
+    data["beam"] = dict(data["beam"], length=0.2, nodes=list(IRREGULAR_NODES))
+    data["chambers"] = irregular_chamber_dicts()
+    data["inputs"] = {"u_A": {"kind": "step", "amplitude": 800.0, "t_on": 0.2},
+                      "u_B": {"kind": "pulse", "amplitude": 600.0, "t_on": 0.1, "t_off": 0.6}}
+    data["simulation"] = dict(data["simulation"], t_end=1.0)
+    path = folder / "irregular.yaml"
+    path.write_text(dump_yaml(data))
+    return path
+
+
+@pytest.fixture(scope="session")
+def fmus(tmp_path_factory) -> dict[str, Path]:
+    """The paper scenario's FMU (the CLI's default scenario), an irregular two-voltage scenario's
+    and the tip controller's."""
+    folder = tmp_path_factory.mktemp("fmus")
+    run("-m", "phs_blocks.cli", "fmu", "build", "-o", folder / "actuator.fmu")
+    irregular = irregular_scenario_yaml(folder)
+    run("-m", "phs_blocks.cli", "fmu", "build", irregular, "-o", folder / "irregular.fmu")
+    run(ROOT / "fmus" / "build_fmus.py", "--controller-only", "--out", folder)
+    return {"paper": folder / "actuator.fmu", "irregular": folder / "irregular.fmu",
+            "controller": folder / "tip_controller.fmu", "irregular_yaml": irregular, "folder": folder}
+
+
+def model_description(fmu: Path) -> ET.Element:
+    with zipfile.ZipFile(fmu) as z:
+        return ET.fromstring(z.read("modelDescription.xml"))
+
+
+# -- build and model description -------------------------------------------------------------
+@pytest.mark.parametrize("name", ["paper", "irregular", "controller"])
+def test_validators_report_no_problem(fmus, name):
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(fmus[name])) == []
+    fmutool = "import sys; from fmu_manipulation_toolbox.cli.fmutool import fmutool; sys.exit(fmutool())"
+    done = subprocess.run([sys.executable, "-c", fmutool, "-input", str(fmus[name]), "-check"], capture_output=True,
+                          text=True, timeout=120)
+    text = done.stdout + done.stderr
+    assert done.returncode == 0, text
+    assert "This FMU seems to be compliant with FMI-2.0" in text
+    assert "No semantic error against the FMI-2 standard" in text
+    assert "ERROR" not in text
+
+
+def test_model_description_carries_interface_units_and_provenance(fmus):
+    sc = pb.load_scenario(PAPER_SCENARIO)
+    root = model_description(fmus["paper"])
+    cs = root.find("CoSimulation").attrib
+    assert cs["canGetAndSetFMUstate"] == cs["canSerializeFMUstate"] == "true"
+    assert cs["canHandleVariableCommunicationStepSize"] == "true"
+    variables = {sv.get("name"): sv for sv in root.find("ModelVariables")}
+    assert [n for n, sv in variables.items() if sv.get("causality") == "input"] == ["u_H", "tip_force"]
+    assert variables["u_H"][0].get("unit") == "V" and variables["tip_force"][0].get("unit") == "N"
+    assert variables["tip_deflection"][0].get("unit") == "m" and variables["y_u_H"][0].get("unit") == "A"
+    assert variables["K_f"].get("causality") == "parameter" and variables["K_f"].get("variability") == "fixed"
+    assert float(variables["E"][0].get("start")) == 2.66e7 and variables["E"][0].get("unit") == "Pa"
+    assert all(sv.get("description") for sv in variables.values())
+    declared = {u.get("name") for u in root.find("UnitDefinitions")}
+    assert {sv[0].get("unit") for sv in variables.values()} - {None} <= declared
+    experiment = root.find("DefaultExperiment").attrib
+    assert (float(experiment["stopTime"]), float(experiment["stepSize"]), float(experiment["tolerance"])) == (
+        10.0, 0.01, 1e-6)
+    provenance = root.find("VendorAnnotations/Tool/Provenance").attrib
+    assert provenance["scenario"] == sc.name and provenance["scenario_sha256"] == sc.digest()
+    assert provenance["phs_blocks_version"] == pb.__version__
+    with zipfile.ZipFile(fmus["paper"]) as z:
+        names = z.namelist()
+        shipped = pb.Scenario.from_dict(load_yaml_text(z.read("resources/scenario.yaml").decode()))
+        requirements = z.read("resources/requirements.txt").decode()
+        module = z.read("resources/slavemodule.txt").decode().strip()
+    assert shipped.digest() == sc.digest()
+    assert any(n.startswith("resources/phs_blocks_") and n.endswith("/fmu/slave.py") for n in names)
+    assert not any(n.startswith("resources/phs_blocks/") for n in names)  # never the host's phs_blocks
+    for package in ("numpy", "scipy", "networkx", "pyyaml"):
+        assert package in requirements.lower()
+    identifier = cs["modelIdentifier"]
+    assert module == identifier and f"binaries/linux64/{identifier}.so" in names
+    other = model_description(fmus["irregular"]).find("CoSimulation").get("modelIdentifier")
+    assert other != identifier
+
+
+def test_cli_reports_bad_input_in_one_line_and_writes_nothing(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", str(tmp_path / "missing.yaml"),
+                           "-o", str(tmp_path / "x.fmu")], capture_output=True, text=True, env=ENV)
+    assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1 and "missing.yaml" in done.stderr
+    done = subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", "-o",
+                           str(tmp_path / "no" / "x.fmu")], capture_output=True, text=True, env=ENV)
+    assert done.returncode == 2 and "no such folder" in done.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+# -- running ---------------------------------------------------------------------------------
+def test_fmpy_matches_the_in_process_simulation(fmus, tmp_path):
+    """The paper's 10 s pulse in fmpy's simulate_fmu against Scenario.simulate."""
+    run(TOOLS / "fmu_simulate_fmpy.py", "--fmu", fmus["paper"], "--out", tmp_path, "--no-plot",
+        "--json", tmp_path / "r.json")
+    r = json.loads((tmp_path / "r.json").read_text())
+    d = r["differences"]
+    assert r["samples"] >= 1001 and r["messages"] == []
+    assert d["tip_deflection"]["peak"] > 9e-3  # the pulse did bend the strip
+    assert d["tip_deflection"]["max_abs"] <= 1e-4 * d["tip_deflection"]["peak"]
+    for name in ("tip_velocity", "theta_6", "Q_1", "V_6", "i_L_3", "H", "E_supplied", "E_dissipated"):
+        assert d[name]["relative"] <= 1e-4, name
+
+
+def test_state_rollback_instances_reset_and_errors(fmus, tmp_path):
+    run(TOOLS / "fmu_state_check.py", fmus["paper"], "--json", tmp_path / "s.json")
+    r = json.loads((tmp_path / "s.json").read_text())
+    assert r["host_alive"]
+    rb = r["rollback"]
+    assert rb["identical"] and rb["max_abs_difference"] == 0.0
+    assert rb["identical_serialised"] and rb["tip_deflection_at_2s"] > 1e-3
+    s = r["side_by_side"]
+    assert s["max_abs_difference_to_alone"] == 0.0  # instances do not share state
+    assert s["max_abs_difference_to_in_process"] <= 1e-4 * s["peak_in_process"]
+    assert abs(s["tip_changed"][-1] - s["tip_default"][-1]) > 1e-3  # K_f = 2 bends further than K_f = 3
+    assert r["reset"]["identical"]
+    e = r["errors"]
+    assert e["invalid_parameter"]["step_status"] == 2 and e["invalid_parameter"]["kept_value"] == 3.0
+    assert any("K_f = -1 must be positive" in m for m in e["invalid_parameter"]["messages"])
+    assert e["corrected_parameter"]["step_status"] == 0
+    assert (e["nan_input"]["step_status"], e["nan_input"]["retry_status"]) == (2, 0)
+    assert any("u_H = nan is not finite" in m for m in e["nan_input"]["messages"])
+    assert e["parameter_while_stepping"]["step_status"] == 2 and e["parameter_while_stepping"]["value"] == 2.66e7
+    assert any("fixed parameter" in m for m in e["parameter_while_stepping"]["messages"])
+    f = e["solver_failure"]
+    assert (f["step_status"], f["next_step_status"], f["after_set_state_status"]) == (2, 2, 0)
+    assert any("failed" in m for m in f["messages"])
+
+
+SIDE_BY_SIDE = """
+import json, sys
+import numpy as np
+from fmpy import extract, read_model_description
+from phs_blocks.fmu.hosts import fmpy_instance
+paths, out = sys.argv[1:3], sys.argv[3]
+fmus = []
+for k, path in enumerate(paths):
+    md = read_model_description(path)
+    fmu = fmpy_instance(extract(path), md, f"fmu{k}")
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu.setupExperiment(startTime=0.0); fmu.enterInitializationMode(); fmu.exitInitializationMode()
+    fmus.append((fmu, vr, []))
+inputs = [lambda t: {"u_H": 1000.0 * (t >= 0.5 - 1e-9)},
+          lambda t: {"u_A": 800.0 * (t >= 0.2 - 1e-9), "u_B": 600.0 * (0.1 - 1e-9 <= t < 0.6 - 1e-9)}]
+for k in range(100):
+    t = 0.01 * k
+    for (fmu, vr, rows), u in zip(fmus, inputs):
+        for name, value in u(t).items():
+            fmu.setReal([vr[name]], [value])
+        fmu.doStep(t, 0.01)
+        rows.append(fmu.getReal([vr["tip_deflection"]])[0])
+json.dump([rows for _, _, rows in fmus], open(out, "w"))
+"""
+
+
+def test_fmus_of_two_scenarios_run_side_by_side_in_one_process(fmus, tmp_path):
+    run("-c", SIDE_BY_SIDE, fmus["paper"], fmus["irregular"], tmp_path / "out.json")
+    paper_tip, irregular_tip = json.loads((tmp_path / "out.json").read_text())
+    for tip, scenario in ((paper_tip, pb.load_scenario(PAPER_SCENARIO)), (irregular_tip,
+                                                                          pb.load_scenario(fmus["irregular_yaml"]))):
+        ref = scenario.replace(simulation=replace(scenario.simulation, t_end=1.0, output_interval=0.01)).simulate()
+        expected = ref["tip_deflection"][1:]
+        assert np.max(np.abs(expected)) > 1e-3
+        assert np.max(np.abs(np.array(tip) - expected)) <= 1e-4 * np.max(np.abs(expected))
+
+
+def test_libcosim_matches_the_in_process_simulation(fmus, tmp_path):
+    pytest.importorskip("libcosimpy")
+    run(TOOLS / "fmu_libcosim.py", "--fmu", fmus["paper"], "--t-end", "2", "--json", tmp_path / "c.json")
+    r = json.loads((tmp_path / "c.json").read_text())
+    assert r["samples"] == 200 and abs(r["last_time"] - 2.0) < 1e-9
+    d = r["differences"]
+    assert d["tip_deflection"]["peak"] > 9e-3
+    assert d["tip_deflection"]["max_abs"] <= 1e-4 * d["tip_deflection"]["peak"]
+    for name in ("tip_velocity", "V_1", "H", "E_supplied"):
+        assert d[name]["relative"] <= 1e-4, name
+
+
+def test_closed_loop_in_libcosim_follows_the_reference(fmus, tmp_path):
+    """Actuator + PI controller FMUs from an OspSystemStructure.xml: the tip follows the 4 mm
+    step, the voltage stays in the amplifier's range, and anti-windup recovers from the
+    unreachable 7 mm at once (without it the integral holds u at 1 kV long after)."""
+    pytest.importorskip("libcosimpy")
+    results = {}
+    for case, flags in (("anti_windup", []), ("none", ["--no-anti-windup"])):
+        out = tmp_path / case
+        run(TOOLS / "fmu_closed_loop.py", "--fmus", fmus["folder"], "--out", out, "--t-end", "6.5",
+            "--json", out / "m.json", *flags, *(["--no-plot"] if case == "none" else []))
+        results[case] = json.loads((out / "m.json").read_text())
+    m = results["anti_windup"]
+    structure = ET.parse(tmp_path / "anti_windup" / "OspSystemStructure.xml").getroot()
+    assert len(structure.findall(".//{*}VariableConnection")) == 2
+    assert (tmp_path / "anti_windup" / "closed_loop.png").stat().st_size > 10_000
+    assert m["samples"] == 650 and 0.0 <= m["u_min"] and m["u_max"] <= 1000.0
+    first, high, low = m["plateaus"]
+    assert first["relative_error_at_end"] < 0.025 and first["settling_time_2pct"] < 3.0
+    assert high["u_min_on_plateau"] > 850 and high["u_max_on_plateau"] == 1000.0  # saturated, 7 mm unreachable
+    assert high["tip_at_end"] < 6e-3
+    assert low["relative_error_at_end"] < 0.02 and low["settling_time_2pct"] < 1.5
+    windup = results["none"]["plateaus"][2]
+    assert windup["relative_error_at_end"] > 0.1 and windup["u_min_on_plateau"] == 1000.0
+
+
+def test_fmu_runs_in_a_python_without_phs_blocks(fmus, tmp_path_factory):
+    """A plain venv with only the FMU's requirements.txt (and fmpy, the host) installed."""
+    folder = tmp_path_factory.mktemp("venv")
+    venv.create(folder / "env", with_pip=True)
+    python = folder / "env" / "bin" / "python"
+    with zipfile.ZipFile(fmus["paper"]) as z:
+        (folder / "requirements.txt").write_bytes(z.read("resources/requirements.txt"))
+    pip = [str(python), "-m", "pip", "install", "-q", "--disable-pip-version-check"]
+    clean = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    for args in (["--no-deps", "fmpy"], ["lxml", "attrs", "msgpack", "-r", str(folder / "requirements.txt")]):
+        done = subprocess.run(pip + args, capture_output=True, text=True, env=clean, timeout=600)
+        assert done.returncode == 0, done.stderr
+    script = (
+        "import json, sys\n"
+        "import numpy as np\n"
+        "try:\n    import phs_blocks\n    sys.exit('phs_blocks is importable')\nexcept ImportError:\n    pass\n"
+        "from fmpy import simulate_fmu\n"
+        "u = np.array([(0.0, 0.0), (0.5, 0.0), (0.5, 1000.0), (1.5, 1000.0)], dtype=[('time', float), ('u_H', float)])\n"
+        "r = simulate_fmu(sys.argv[1], stop_time=1.5, output_interval=0.01, input=u, output=['tip_deflection'])\n"
+        "json.dump({'time': r['time'].tolist(), 'tip': r['tip_deflection'].tolist()}, open(sys.argv[2], 'w'))\n"
+    )
+    out = folder / "out.json"
+    done = subprocess.run([str(python), "-c", script, str(fmus["paper"]), str(out)], capture_output=True, text=True,
+                          env=clean, cwd=folder, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    r = json.loads(out.read_text())
+    sc = pb.load_scenario(PAPER_SCENARIO)
+    ref = sc.replace(simulation=replace(sc.simulation, t_end=1.5, output_interval=0.01)).simulate()
+    index = np.searchsorted(r["time"], ref.time + 1e-12, side="right") - 1
+    tip = np.array(r["tip"])[index]
+    peak = np.max(np.abs(ref["tip_deflection"]))
+    assert peak > 5e-3 and np.max(np.abs(tip - ref["tip_deflection"])) <= 1e-4 * peak
+
+
+def test_fmu_runs_in_a_c_host_with_libpython_preloaded(fmus, tmp_path):
+    """docs/fmu.md's recipe for hosts that are not Python programs: preload libpython."""
+    import shutil
+    import sysconfig
+
+    library = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY")
+    if shutil.which("cc") is None or library.suffix != ".so" or not library.exists():
+        pytest.skip("needs a C compiler and a shared libpython")
+    run(TOOLS / "fmu_c_host.py", fmus["paper"], "--json", tmp_path / "c.json")
+    r = json.loads((tmp_path / "c.json").read_text())
+    assert r["steps"] == 150 and r["peak"] > 5e-3
+    assert r["max_abs_difference"] <= 1e-4 * r["peak"]

@@ -1,0 +1,85 @@
+"""Benchmark: the paper scenario as an FMU in fmpy against the in-process simulation, one run.
+
+    python tools/benchmark_fmu.py [--step 0.001] [--repeat 3] [--json OUT.json]
+
+Builds the FMU of the shipped paper scenario (10 s, 1 kV pulse) in a separate process, then
+times, in this process, each the best of ``--repeat`` runs:
+
+* the in-process simulation of the same scenario with its output interval set to the
+  communication step (``Scenario.simulate``);
+* the FMU in fmpy's ``simulate_fmu`` at that communication step, recording ``tip_deflection``
+  (what a controller reads), and recording every output (37 of them; the voltages, currents and
+  energies need a system evaluation at each step).
+
+Prints wall times, real-time factors (simulated time / wall time) and the ratio of each FMU run
+to the in-process one. Timings are of this machine now: the load average is printed with them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+
+def best_of(repeat: int, run) -> float:
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        run()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--step", type=float, default=1e-3, help="communication step, s (default 1 ms)")
+    parser.add_argument("--repeat", type=int, default=3, help="runs of each case; the best counts")
+    parser.add_argument("--json", help="also write the figures here")
+    args = parser.parse_args(argv)
+
+    import phs_blocks as pb
+    from phs_blocks.cli import shipped_scenario
+    from phs_blocks.fmu.hosts import build_in_subprocess, run_fmpy
+
+    scenario = pb.load_scenario(shipped_scenario())
+    t_end = scenario.simulation.t_end
+    reference = scenario.replace(simulation=replace(scenario.simulation, output_interval=args.step))
+    load_before = os.getloadavg()
+    with tempfile.TemporaryDirectory() as tmp:
+        fmu = build_in_subprocess(None, Path(tmp) / "paper.fmu")
+        run_fmpy(fmu, scenario, t_end=0.1, step=args.step, outputs=["tip_deflection"])  # warm up
+        cases = {
+            "in_process": best_of(args.repeat, reference.simulate),
+            "fmpy_tip_deflection": best_of(args.repeat, lambda: run_fmpy(
+                fmu, scenario, step=args.step, outputs=["tip_deflection"])),
+            "fmpy_all_outputs": best_of(args.repeat, lambda: run_fmpy(fmu, scenario, step=args.step)),
+        }
+    load_after = os.getloadavg()
+    steps = round(t_end / args.step)
+    print(f"paper scenario, {t_end:g} s simulated, {args.step * 1e3:g} ms communication steps ({steps} steps); "
+          f"best of {args.repeat}; {os.cpu_count()} cores, {platform.processor() or platform.machine()}, "
+          f"load average {load_before[0]:.2f} before, {load_after[0]:.2f} after")
+    print(f"{'case':<34}{'wall (s)':>10}{'real-time factor':>18}{'ratio to in-process':>22}")
+    labels = {"in_process": "in-process Scenario.simulate",
+              "fmpy_tip_deflection": "FMU in fmpy, tip_deflection",
+              "fmpy_all_outputs": "FMU in fmpy, all 37 outputs"}
+    figures = {}
+    for name, wall in cases.items():
+        figures[name] = {"wall_time": wall, "real_time_factor": t_end / wall, "ratio_to_in_process": wall / cases["in_process"]}
+        print(f"{labels[name]:<34}{wall:>10.3f}{t_end / wall:>17.1f}x{wall / cases['in_process']:>21.2f}x")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"step": args.step, "t_end": t_end, "repeat": args.repeat,
+                                               "load_average": [load_before[0], load_after[0]],
+                                               "cases": figures}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
