@@ -116,6 +116,7 @@ class RadauState:
     J: object = None
     current_jac: bool = False
     t_q: float | None = None
+    restarted: bool = False
 
 
 class Radau:
@@ -329,7 +330,7 @@ class Radau:
             scale = self.atol + np.maximum(np.abs(y), np.abs(y_new)) * self.rtol
             error_norm = rms(error / scale)
             safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (2 * NEWTON_MAXITER + n_iter)
-            if (rejected or s.Q is None) and error_norm > 1:
+            if (rejected or s.Q is None or s.restarted) and error_norm > 1:
                 # first step or after a rejection: the refined estimate of RADAU5 (ESTRAD), so a
                 # jump of the inputs does not read as local error
                 try:
@@ -399,4 +400,4 @@ class Radau:
         polynomial (as the Newton predictor) are kept, so the restart costs no start-up."""
         s = self.state
         self.state = replace(s, t=float(t), y=np.array(y, float), f=None, current_jac=False,
-                             error_norm_old=None, h_abs_old=None)
+                             error_norm_old=None, h_abs_old=None, restarted=True)
