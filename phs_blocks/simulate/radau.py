@@ -396,8 +396,12 @@ class Radau:
 
     def restart_at(self, t: float, y: np.ndarray) -> None:
         """Continue from ``(t, y)`` inside the last step after the right-hand side changed (an
-        input jump): the step size, the Jacobian (marked stale) and the last collocation
-        polynomial (as the Newton predictor) are kept, so the restart costs no start-up."""
+        input jump). The Jacobian (marked stale) and the last collocation polynomial (as the
+        Newton predictor) are kept; the first step is the starting-step estimate for the new
+        right-hand side, at most the step that suited before (fewer rejections at the jump)."""
         s = self.state
-        self.state = replace(s, t=float(t), y=np.array(y, float), f=None, current_jac=False,
+        y = np.array(y, float)
+        f = self._fun(np.array([t]), y[None])[0]
+        h = min(self._initial_step(float(t), y, f), s.h_abs)
+        self.state = replace(s, t=float(t), y=y, f=f, h_abs=h, current_jac=False,
                              error_norm_old=None, h_abs_old=None, restarted=True)
