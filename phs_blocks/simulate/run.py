@@ -167,7 +167,15 @@ def simulate_system(
     """
     if len(signals) != len(system.input_names):
         raise ValueError(f"need {len(system.input_names)} signals, got {len(signals)}")
-    settings = settings or SolverSettings()
+    # The factorisations are small: BLAS threads only compete for the cores (up to 5x slower
+    # on a busy machine), so the run uses one. (Imported here: FMU hosts need not have it.)
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _simulate(system, signals, t_end, output_interval, settings or SolverSettings(), x0, progress)
+
+
+def _simulate(system, signals, t_end, output_interval, settings, x0, progress) -> Trajectory:
     start = _time.perf_counter()
     n = system.n_states
     aug = AugmentedSystem(system, signals)
