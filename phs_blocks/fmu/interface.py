@@ -18,24 +18,11 @@ from dataclasses import dataclass, fields, replace
 
 from ..core.system import PortHamiltonianSystem
 from ..scenario.columns import probes
-from ..scenario.spec import CHAMBER_PARAMETERS, TIP_FORCE, Scenario
-
-#: Beam parameters (model.md names): BeamSpec field, unit, description.
-BEAM_PARAMETERS: dict[str, tuple[str, str]] = {
-    "E": ("Pa", "Young's modulus of the strip"),
-    "rho": ("kg/m3", "density of the strip"),
-    "A": ("m2", "cross-section area of the strip"),
-    "I": ("m4", "second moment of area of the strip"),
-    "a_M": ("1/s", "Rayleigh damping, mass-proportional part (D = a_M M + a_K K)"),
-    "a_K": ("s", "Rayleigh damping, stiffness-proportional part (D = a_M M + a_K K)"),
-}
+from ..scenario.spec import BEAM_PARAMETERS, CHAMBER_PARAMETERS, NONNEGATIVE_PARAMETERS, TIP_FORCE, Scenario
 
 #: Chamber parameters the FMU exposes. ``L_e`` and ``L_v`` are left out: they move the
 #: coupling point ``start + L_e + L_v/2``, which must stay on a mesh node.
 CHAMBER_FMU_PARAMETERS: tuple[str, ...] = tuple(p for p in CHAMBER_PARAMETERS if p not in ("L_e", "L_v"))
-
-#: Parameters that may be zero; every other one must be positive.
-NONNEGATIVE = frozenset({"beta", "a_M", "a_K"})
 
 #: Outputs read from the descriptor state (others need the efforts: a system evaluation).
 STATE_SOURCES = frozenset({"x", "E_supplied", "E_dissipated"})
@@ -196,7 +183,7 @@ def check_value(parameter: Parameter, value: float) -> str | None:
     """Why ``value`` is not acceptable for ``parameter``, or None."""
     if not math.isfinite(value):
         return f"{parameter.name} = {value!r} is not finite"
-    if parameter.target == "nominal" or parameter.field in NONNEGATIVE:
+    if parameter.target == "nominal" or parameter.field in NONNEGATIVE_PARAMETERS:
         if value < 0:
             return f"{parameter.name} = {value:g} must not be negative"
     elif value <= 0:

@@ -20,17 +20,7 @@ from ..blocks import ChamberElectrics, HydraulicCoupling
 from ..core.block import Block
 from ..core.errors import PhsBlocksError
 from ..scenario import Scenario
-from ..scenario.spec import CHAMBER_PARAMETERS
-
-#: Beam parameters (model.md names): unit and meaning.
-BEAM_PARAMETERS: dict[str, tuple[str, str]] = {
-    "E": ("Pa", "Young's modulus"),
-    "rho": ("kg/m^3", "density"),
-    "A": ("m^2", "cross-section area"),
-    "I": ("m^4", "second moment of area"),
-    "a_M": ("1/s", "Rayleigh mass-proportional damping"),
-    "a_K": ("s", "Rayleigh stiffness-proportional damping"),
-}
+from ..scenario.spec import BEAM_PARAMETERS, CHAMBER_PARAMETERS
 
 #: Chamber parameters that can be identified: every physical one except those that fix where the
 #: chamber couples to the beam (the mesh needs a node there, so they cannot vary continuously).

@@ -13,11 +13,17 @@ from ..interconnect import Chamber, check_layout
 from ..interconnect.hasel import POSITION_TOL
 from ..simulate.signals import SIGNAL_KINDS, Constant, Pulse, Ramp, Signal, Sine, Square, Step, Table
 from .schema import Reader, ScenarioError
-from .spec import CHAMBER_PARAMETERS, TIP_FORCE, BeamSpec, Scenario, SheetSpec, SimulationSpec
+from .spec import (
+    CHAMBER_PARAMETERS,
+    NONNEGATIVE_PARAMETERS,
+    TIP_FORCE,
+    BeamSpec,
+    Scenario,
+    SheetSpec,
+    SimulationSpec,
+)
 
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
-#: Chamber parameters that may be zero (the rest must be positive).
-_NONNEGATIVE = {"beta"}
 
 
 def parse_scenario(data: Mapping[str, Any], source: str | None = None) -> Scenario:
@@ -59,7 +65,8 @@ def _chamber_values(r: Reader, base: dict[str, float]) -> dict[str, float]:
     values = dict(base)
     for key in CHAMBER_PARAMETERS:
         if r.has(key):
-            values[key] = r.number(key, nonnegative=key in _NONNEGATIVE, positive=key not in _NONNEGATIVE)
+            zero_ok = key in NONNEGATIVE_PARAMETERS
+            values[key] = r.number(key, nonnegative=zero_ok, positive=not zero_ok)
     return values
 
 

@@ -24,6 +24,19 @@ from ..simulate.signals import SIGNAL_KINDS, Signal
 
 TIP_FORCE = "tip_force"
 
+#: Beam parameters (model.md names, fields of :class:`BeamSpec`), their units and meaning.
+BEAM_PARAMETERS: dict[str, tuple[str, str]] = {
+    "E": ("Pa", "Young's modulus of the strip"),
+    "rho": ("kg/m3", "density of the strip"),
+    "A": ("m2", "cross-section area of the strip"),
+    "I": ("m4", "second moment of area of the strip"),
+    "a_M": ("1/s", "Rayleigh damping, mass-proportional part (D = a_M M + a_K K)"),
+    "a_K": ("s", "Rayleigh damping, stiffness-proportional part (D = a_M M + a_K K)"),
+}
+
+#: Physical parameters that may be zero; every other one must be positive.
+NONNEGATIVE_PARAMETERS = frozenset({"beta", "a_M", "a_K"})
+
 #: Chamber parameters (model.md names), their units and meaning.
 CHAMBER_PARAMETERS: dict[str, tuple[str, str]] = {
     "L_p": ("m", "top film length"),
