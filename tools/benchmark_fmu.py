@@ -27,14 +27,8 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-
-def best_of(repeat: int, run) -> float:
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        run()
-        times.append(time.perf_counter() - start)
-    return min(times)
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from timing import best_of  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:

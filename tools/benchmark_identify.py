@@ -30,6 +30,7 @@ sys.path.insert(0, str(ROOT / "tools"))
 
 import phs_blocks as pb  # noqa: E402
 from make_synthetic_data import synthetic_data, write_csv  # noqa: E402
+from timing import best_of  # noqa: E402
 from phs_blocks.identify import experiment, identify, parse_parameters, read_data  # noqa: E402
 from phs_blocks.identify.evaluate import Evaluator, SimulationPool  # noqa: E402
 from phs_blocks.identify.parameters import apply_parameters  # noqa: E402
@@ -40,14 +41,6 @@ TRUTH = {"L_ind": 100.0, "a_K": 0.03, "K_f": 2.5, "alpha": 29.0}
 PARAMS = "L_ind,a_M,a_K,K_f,alpha,beta"
 SLOW = Table(((0, 0), (0.3, 0), (1.3, 1000), (2.3, 1000), (3.3, 0)))
 
-
-def best(repeat: int, run) -> float:
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        run()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def main() -> None:
@@ -65,8 +58,8 @@ def main() -> None:
     exp = experiment(scenario, read_data(tmp / "noisy.csv", scenario))
     raw = Table(tuple(zip(noisy.time.tolist(), noisy.inputs["u_H"].tolist())))
     raw_scenario = exp.scenario.replace(inputs=(("u_H", raw), *[i for i in exp.scenario.inputs if i[0] != "u_H"]))
-    t_raw = best(1, raw_scenario.simulate)
-    t_cond = best(args.repeat, exp.scenario.simulate)
+    t_raw = best_of(1, raw_scenario.simulate)
+    t_cond = best_of(args.repeat, exp.scenario.simulate)
     c = exp.inputs[0]
     print(f"1. measured input ({c.samples} samples, 1 % noise), one 4 s simulation:")
     print(f"   every sample a breakpoint: {t_raw:7.2f} s")
@@ -80,10 +73,10 @@ def main() -> None:
     start = np.array([p.start for p in params])
     evaluator = Evaluator(exp, params)
     values = iter(start * (1 + 1e-3 * k) for k in range(10**6))
-    t_reuse = best(args.repeat, lambda: evaluator.tip(next(values)))
-    t_build = best(args.repeat, lambda: apply_parameters(exp.scenario, params, next(values)).simulate())
-    t_assemble = best(args.repeat, evaluator.model.assemble)
-    t_graph = best(args.repeat, lambda: apply_parameters(exp.scenario, params, next(values)).interconnection())
+    t_reuse = best_of(args.repeat, lambda: evaluator.tip(next(values)))
+    t_build = best_of(args.repeat, lambda: apply_parameters(exp.scenario, params, next(values)).simulate())
+    t_assemble = best_of(args.repeat, evaluator.model.assemble)
+    t_graph = best_of(args.repeat, lambda: apply_parameters(exp.scenario, params, next(values)).interconnection())
     print(f"2. one evaluation: swap blocks + assemble + simulate {t_reuse:.3f} s; build anew + simulate "
           f"{t_build:.3f} s (graph {t_graph * 1e3:.1f} ms, assemble {t_assemble * 1e3:.1f} ms)")
 
@@ -94,7 +87,7 @@ def main() -> None:
     for jobs in sorted({1, args.jobs}):
         with SimulationPool(exp, params, jobs) as pool:
             pool.map(batch[:jobs])  # start the workers
-            timings[jobs] = best(args.repeat, lambda: pool.map(batch))
+            timings[jobs] = best_of(args.repeat, lambda: pool.map(batch))
         print(f"   {jobs} process{'es' if jobs > 1 else ''}: {timings[jobs]:6.2f} s")
     if args.jobs > 1:
         print(f"   speed-up {timings[1] / timings[args.jobs]:.2f}x on {args.jobs} processes")
