@@ -96,3 +96,11 @@ def test_jacobian_is_sparse_for_large_layouts():
     ev = s.evaluate(s.to_descriptor(random_state(s, 0)), np.array([1000.0, 0.0]), jacobian=True)
     assert sp.issparse(ev.df)
     assert ev.df.nnz < 20 * s.n_states  # banded: a few dozen entries per row, not n
+
+
+def test_observe_equals_evaluate(paper_system, irregular_system):
+    for s in (paper_system, irregular_system):
+        xt = s.to_descriptor(random_state(s, 7))
+        ev = s.evaluate(xt, np.linspace(100.0, 900.0, len(s.input_names)))
+        e, H, y = s.observe(xt)
+        assert np.array_equal(e, ev.e) and H == ev.H and np.allclose(y, ev.y, rtol=1e-15, atol=0)

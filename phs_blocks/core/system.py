@@ -164,6 +164,7 @@ class PortHamiltonianSystem:
         # e -> [(J - R) e, R e, G_p^T e] in one product
         self._op_out = _Linear(sp.vstack([self._JR, self._R, self._ports_T]), self.dense)
         self._op_ports = _Linear(self._ports, self.dense)
+        self._op_ports_T = _Linear(self._ports_T, self.dense)
         self._op_mass = _Linear(self._mass, self.dense)
         k = self._kinetic
         contiguous = k.size and np.array_equal(k, np.arange(k[0], k[0] + k.size))
@@ -325,6 +326,21 @@ class PortHamiltonianSystem:
             (np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))), shape=self._ports.shape
         )
         return (self._ports + dynamic).tocsr()
+
+    def observe(self, xt: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
+        """Efforts ``e``, energy ``H`` and conjugate outputs ``y`` at one descriptor state.
+
+        What an observer (an FMU's outputs) needs, without the rates: cheaper than
+        :meth:`evaluate`. ``y = G(x)^T e`` does not depend on the inputs.
+        """
+        X = np.asarray(xt, float)[None]
+        e, energy, _ = self._effort(X, hessian=False)
+        y_ports = self._op_ports_T(e)
+        values = self._port_values(X)
+        for gi, port, used, own, col, all_used in self._dynamic:
+            g = values[gi][port][0]
+            y_ports[:, col] += ((g if all_used else g[:, used]) * e[:, own]).sum(axis=-1)
+        return e[0], float(energy[0]), (y_ports @ self._B)[0]
 
     def evaluate(self, xt: np.ndarray, u: np.ndarray, jacobian: bool = False) -> Evaluation:
         """Evaluate the descriptor form ``E xt' = f(xt, u)``.

@@ -314,10 +314,9 @@ class ScenarioSlave(Fmi2Slave):
     def _refresh_efforts(self) -> None:
         """Outputs that need the efforts (one evaluation of the system)."""
         system = self._base_system if self._stepper is None else self._stepper.system
-        u = self._values[: self._n_inputs] if self._stepper is None else self._stepper.inputs
-        ev = system.evaluate(self._xt, np.nan_to_num(u))
+        e, H, y = system.observe(self._xt)
         for vr, o in self._effort_out:
-            self._values[vr] = ev.H if o.source == "H" else (ev.e if o.source == "e" else ev.y)[o.index]
+            self._values[vr] = H if o.source == "H" else (e if o.source == "e" else y)[o.index]
         self._efforts_stale = False
 
     # -- FMU state ---------------------------------------------------------------------------
