@@ -75,3 +75,13 @@ def test_mesh_with_nodes_at_chamber_interfaces_works():
     A = dense(system.jacobian(x, np.array([1000.0, 0.0])))
     assert np.all(np.isfinite(A))
     assert np.linalg.cond(system.E.toarray()) < 1e12
+
+
+def test_block_helpers_equal_the_formulas():
+    from reference_hasel import TABLE1, capacitance, coupling_d
+
+    c = pb.Chamber(eta=0.46)
+    for theta, l_p in ((0.0, 0.015), (0.07, 0.0152), (-0.05, 0.0149)):
+        assert c.electrics().capacitance(theta, l_p) == pytest.approx(capacitance(TABLE1, theta, l_p), rel=1e-13)
+        assert c.hydraulics().eta_d(theta, l_p) == pytest.approx(0.46 * coupling_d(TABLE1, theta, l_p), rel=1e-13)
+    assert c.electrics().capacitance(0.0, 0.015) == pytest.approx(4.05808e-10, rel=1e-5)  # model.md check value

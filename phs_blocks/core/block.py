@@ -204,13 +204,6 @@ class Block:
         """
         return {}
 
-    # -- conveniences ----------------------------------------------------------------------
-    def state_names(self) -> list[str]:
-        return [s.name for s in self.states()]
-
-    def local_names(self) -> list[str]:
-        return [s.name for s in self.states()] + [r.name for r in self.references()]
-
 
 def as_sparse(matrix: ArrayLike | None, shape: tuple[int, int]) -> sp.csr_matrix:
     """A block's matrix (dense, sparse or None) as CSR of the given shape."""
