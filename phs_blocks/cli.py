@@ -33,6 +33,7 @@ def _scenario(path: str | None):
 def cmd_check(args: argparse.Namespace) -> int:
     from .core.checks import structure_report
     from .core.system import describe_layout
+    from .simulate import state_scales
 
     sc = _scenario(args.scenario)
     model = sc.interconnection()
@@ -43,7 +44,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     print(f"state layout ({system.n_states} states; inputs {', '.join(system.input_names)}):")
     print(describe_layout(system))
     print()
-    print(structure_report(system))
+    print(structure_report(system, state_scales(system, {name: 1.0 for name in system.input_names})))
     return 0
 
 

@@ -56,6 +56,6 @@ def irregular_system() -> pb.PortHamiltonianSystem:
 def random_state(system: pb.PortHamiltonianSystem, seed: int, spread: float = 1.0) -> np.ndarray:
     """A momentum-form state with every component near its natural scale."""
     rng = np.random.default_rng(seed)
-    scales = system.state_scales({name: 1000.0 for name in system.input_names})
+    scales = pb.simulate.state_scales(system, {name: 1000.0 for name in system.input_names})
     xt = system.x0 + spread * scales * rng.uniform(-1, 1, system.n_states)
     return system.from_descriptor(xt)

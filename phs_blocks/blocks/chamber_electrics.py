@@ -19,6 +19,7 @@ import numpy as np
 
 from ..core.block import Block, Port, Reference, State
 from .chamber_geometry import passive_area, total_area
+from .compiled import kernel
 
 # Local variables: own states, then references.
 PHI, Q, THETA, L_P = range(4)
@@ -95,6 +96,11 @@ class ChamberElectrics(Block):
         p.slope = eps * (1 / thin - 1 / thick) / p.X_h  # dC/dA_s
         p.A_T = total_area(p.L_p, p.L_v)
         return p
+
+    @classmethod
+    def compiled_kernel(cls):
+        return kernel(energy="chamber_energy", ports="chamber_ports",
+                      parameters=("L_v", "C_rest", "slope", "A_T", "alpha", "beta", "R"))
 
     def capacitance(self, theta: float, l_p: float) -> float:
         """``C(theta, l_p)`` of (10), in F."""

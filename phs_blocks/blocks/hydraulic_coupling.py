@@ -22,6 +22,7 @@ import numpy as np
 from ..core.block import Block, Port, Reference, State
 from .beam import ANGLE_SCALE
 from .chamber_geometry import coupling
+from .compiled import kernel
 
 L_P, THETA = range(2)
 
@@ -76,6 +77,10 @@ class HydraulicCoupling(Block):
 
     def port_vector(self, port: str) -> None:
         return None  # state-dependent: port_terms
+
+    @classmethod
+    def compiled_kernel(cls):
+        return kernel(ports="hydraulic_ports", parameters=("L_v", "eta"))
 
     @classmethod
     def port_terms(cls, p: SimpleNamespace, w: np.ndarray, derivatives: bool):

@@ -204,6 +204,13 @@ class Block:
         """
         return {}
 
+    @classmethod
+    def compiled_kernel(cls):
+        """The compiled versions of :meth:`energy_terms` / :meth:`port_terms`
+        (a :class:`~phs_blocks.core.plan.CompiledKernel`), or None: a class with nonlinear hooks
+        and no compiled kernel runs on the numpy path. Blocks with constant matrices only need none."""
+        return None
+
 
 def as_sparse(matrix: ArrayLike | None, shape: tuple[int, int]) -> sp.csr_matrix:
     """A block's matrix (dense, sparse or None) as CSR of the given shape."""

@@ -23,10 +23,9 @@ def structure_errors(system: PortHamiltonianSystem, x: np.ndarray) -> dict[str, 
     }
 
 
-def structure_report(system: PortHamiltonianSystem, seed: int = 0) -> str:
-    """The checks at rest and at a random state near the natural scales, as text."""
+def structure_report(system: PortHamiltonianSystem, scales: np.ndarray, seed: int = 0) -> str:
+    """The checks at rest and at a random state within ``scales`` (descriptor form) of rest, as text."""
     rng = np.random.default_rng(seed)
-    scales = system.state_scales({name: 1.0 for name in system.input_names})
     states = {"rest": system.x0, "random state": system.from_descriptor(system.x0 + scales * rng.uniform(-1, 1, scales.size))}
     lines = ["structure checks:"]
     ok = True

@@ -16,7 +16,8 @@ import scipy.sparse as sp
 
 from ..core.block import as_sparse
 from ..core.errors import InterconnectionError
-from ..core.system import EnergyGroup, PortGroup, PortHamiltonianSystem, ScaleSource
+from ..core.plan import build_plan
+from ..core.system import PortHamiltonianSystem, ScaleSource
 
 if TYPE_CHECKING:
     from .graph import Interconnection
@@ -174,19 +175,16 @@ def assemble(model: "Interconnection") -> PortHamiltonianSystem:
     input_map = sp.csr_matrix((np.ones(len(in_r)), (in_r, in_c)), shape=(n_ports, len(inputs)))
     input_units = [graph.nodes[f"input:{name}"]["unit"] for name in inputs]
 
-    energy_groups = [
-        EnergyGroup(cls, cls.stack([b for _, b, _ in members]), np.array([i for _, _, i in members]))
-        for (cls, _, _), members in energy_members.items()
-    ]
-    port_groups = []
+    energy_list = [(cls, [b for _, b, _ in members], np.array([i for _, _, i in members]))
+                   for (cls, _, _), members in energy_members.items()]
+    port_list = []
     for (cls, n_own, _), members in port_members.items():
         dynamic_ports = [p.name for p in members[0][1].ports() if members[0][1].port_vector(p.name) is None]
         cols = {
             port: np.array([columns.get(f"{name}.{port}", -1) for name, _, _ in members])
             for port in dynamic_ports
         }
-        idx = np.array([i for _, _, i in members])
-        port_groups.append(PortGroup(cls, cls.stack([b for _, b, _ in members]), idx, idx[:, :n_own], cols))
+        port_list.append((cls, [b for _, b, _ in members], np.array([i for _, _, i in members]), n_own, cols))
 
     R_total = _matrix(r_rows, r_cols, r_vals, (n, n))
     J_total = _matrix(j_rows, j_cols, j_vals, (n, n))
@@ -195,10 +193,7 @@ def assemble(model: "Interconnection") -> PortHamiltonianSystem:
     if _max_abs(R_total - R_total.T) > 1e-12 * _max_abs(R_total):
         raise InterconnectionError("a block's R is not symmetric", model.name)
 
-    return PortHamiltonianSystem(
-        state_names=names,
-        state_units=units,
-        state_descriptions=texts,
+    plan = build_plan(
         x_rest=np.array(rest, float),
         kinetic=np.array(kinetic, dtype=int),
         mass=_matrix(m_rows, m_cols, m_vals, (len(kinetic), len(kinetic))),
@@ -208,10 +203,16 @@ def assemble(model: "Interconnection") -> PortHamiltonianSystem:
         port_matrix=_matrix(p_rows, p_cols, p_vals, (n, n_ports)),
         connection=connection,
         input_map=input_map,
+        energy_members=energy_list,
+        port_members=port_list,
+    )
+    return PortHamiltonianSystem(
+        plan=plan,
+        state_names=names,
+        state_units=units,
+        state_descriptions=texts,
         input_names=inputs,
         input_units=input_units,
-        energy_groups=energy_groups,
-        port_groups=port_groups,
         scale_sources=scale_sources,
         rate_pairs=rate_pairs,
         blocks=block_slices,

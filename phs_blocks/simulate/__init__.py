@@ -4,6 +4,7 @@ from .radau import Radau, RadauState, SolverError
 from .result import Result
 from .run import SolverSettings, Trajectory, output_times, segments, simulate_system
 from .stepper import Stepper, StepperState
+from .tolerances import state_scales
 from .signals import SIGNAL_KINDS, Constant, Pulse, Ramp, Signal, Sine, Square, Step, Table
 
 __all__ = [
@@ -16,6 +17,7 @@ __all__ = [
     "simulate_system",
     "output_times",
     "segments",
+    "state_scales",
     "Stepper",
     "StepperState",
     "Signal",

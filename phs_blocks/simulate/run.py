@@ -1,23 +1,24 @@
-"""Run an assembled system: piecewise Radau integration across input breakpoints, with the
-energy audit integrated along the trajectory.
+"""Run an assembled system: piecewise integration across input breakpoints, with the energy
+audit integrated along the trajectory.
 
 The integrated state is the descriptor state ``xt`` plus two quadratures,
 ``E_supplied' = y . u`` and ``E_dissipated' = e . R e``, under the same error control, so
 ``H(t) - H(0) - (E_supplied - E_dissipated)`` measures how well the run kept the energy balance.
+The integrator is any :class:`~phs_blocks.simulate.integrator.Method` (Radau IIA by default).
 """
 
 from __future__ import annotations
 
 import time as _time
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
-import scipy.sparse as sp
 
 from ..core.system import PortHamiltonianSystem
-from .radau import Radau
+from .integrator import resolve
 from .signals import Signal
+from .tolerances import state_scales
 
 # Distinct instants closer than this (relative to t_end) are one instant.
 TIME_TOL = 1e-12
@@ -37,12 +38,19 @@ class SolverSettings:
         Largest step in s.
     stages : {3, 5, 7}
         Radau IIA stages (orders 5, 9, 13).
+    method : str or Method
+        ``"radau"``, or any object following the integrator protocol
+        (:class:`phs_blocks.simulate.integrator.Method`).
+    engine : {"auto", "compiled", "numpy"}
+        Radau's implementation: compiled where the system and inputs allow (``"auto"``), or forced.
     """
 
     rtol: float = 1e-6
     atol_factor: float = 1.0
     max_step: float = np.inf
     stages: int = 7
+    method: Any = "radau"
+    engine: str = "auto"
 
 
 @dataclass
@@ -90,58 +98,11 @@ def segments(signals: Sequence[Signal], t_end: float) -> list[tuple[float, float
     return list(zip(merged, merged[1:]))
 
 
-class AugmentedSystem:
-    """The descriptor form plus the two energy quadratures, as the integrator sees it.
-
-    One per input segment ``[a, b]``: inputs are evaluated on the open segment, their left
-    limits at ``b``.
-    """
-
-    def __init__(self, system: PortHamiltonianSystem, signals: Sequence[Signal]) -> None:
-        self.system = system
-        self.signals = list(signals)
-        n = system.n_states
-        self.n = n
-        if system.dense:
-            mass = np.eye(n + 2)
-            mass[:n, :n] = system.E.toarray()
-        else:
-            mass = sp.block_diag([system.E, sp.identity(2)]).tocsc()
-        self.mass = mass
-        self.segment_end = np.inf
-
-    def inputs(self, t: float) -> np.ndarray:
-        left = t >= self.segment_end
-        return np.array([s.at(t, left) for s in self.signals])
-
-    def fun(self, t: np.ndarray, Y: np.ndarray) -> np.ndarray:
-        """Batched: times ``(k,)``, states ``(k, n + 2)``."""
-        U = np.array([self.inputs(ti) for ti in t]).reshape(len(t), len(self.signals))
-        ev = self.system.evaluate(Y[:, : self.n], U)
-        out = np.empty(Y.shape)
-        out[:, : self.n] = ev.f
-        out[:, self.n] = ev.p_supplied
-        out[:, self.n + 1] = ev.p_dissipated
-        return out
-
-    def jac(self, t: float, y: np.ndarray):
-        ev = self.system.evaluate(y[: self.n], self.inputs(t), jacobian=True)
-        n = self.n
-        if self.system.dense:
-            out = np.zeros((n + 2, n + 2))
-            out[:n, :n] = ev.df
-            out[n, :n] = ev.dp_supplied
-            out[n + 1, :n] = ev.dp_dissipated
-            return out
-        rows = sp.csr_matrix(np.vstack([ev.dp_supplied, ev.dp_dissipated]))
-        return sp.bmat([[ev.df, None], [rows, sp.csr_matrix((2, 2))]]).tocsc()
-
-
 def tolerances(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end: float,
                settings: SolverSettings) -> np.ndarray:
     """Absolute tolerances of the augmented state from the natural scale of every state."""
     magnitudes = {name: s.magnitude(t_end) for name, s in zip(system.input_names, signals)}
-    scales = system.state_scales(magnitudes)
+    scales = state_scales(system, magnitudes)
     _, energy = system.effort_and_energy(system.x0 + scales)
     energy_scale = max(abs(energy), np.finfo(float).tiny)
     return settings.atol_factor * settings.rtol * np.concatenate([scales, [energy_scale, energy_scale]])
@@ -178,7 +139,7 @@ def simulate_system(
 def _simulate(system, signals, t_end, output_interval, settings, x0, progress) -> Trajectory:
     start = _time.perf_counter()
     n = system.n_states
-    aug = AugmentedSystem(system, signals)
+    method = resolve(settings.method)
     atol = tolerances(system, signals, t_end, settings)
     times = output_times(t_end, output_interval)
     Y = np.empty((times.size, n + 2))
@@ -187,25 +148,13 @@ def _simulate(system, signals, t_end, output_interval, settings, x0, progress) -
     k = 1
     stats = dict(steps=0, rejected=0, f_evals=0, jacobians=0, factorisations=0, segments=0)
     for a, b in segments(signals, t_end):
-        aug.segment_end = b
-        solver = Radau(aug.fun, aug.jac, aug.mass, a, y, settings.rtol, atol,
-                       stages=settings.stages, max_step=settings.max_step)
-        while solver.state.t < b:
-            solver.step(b)
-            t_new = solver.state.t
-            j = k
-            while j < times.size and times[j] <= t_new + TIME_TOL * t_end:
-                j += 1
-            if j > k:
-                Y[k:j] = solver.dense(np.minimum(times[k:j], t_new)).T
-                k = j
-            if progress is not None:
-                progress(t_new)
-        y = solver.state.y
+        solver = method.start(system, signals, a, b, y, settings, atol)
+        k = solver.run(b, b, times, Y, k, TIME_TOL * t_end, progress)
+        y = solver.y
         stats["segments"] += 1
-        for key, attr in (("steps", "nstep"), ("rejected", "nreject"), ("f_evals", "nfev"),
-                          ("jacobians", "njev"), ("factorisations", "nlu")):
-            stats[key] += getattr(solver, attr)
+        for key, value in solver.stats().items():
+            stats[key] += value
+        stats["engine"] = getattr(solver, "engine", type(solver).__name__)
     X = Y[:, :n]
     U = np.array([[s.at(t) for s in signals] for t in times]).reshape(times.size, len(signals))
     ev = system.evaluate(X, U)

@@ -15,8 +15,8 @@ from typing import Mapping
 import numpy as np
 
 from ..core.system import Evaluation, PortHamiltonianSystem
-from .radau import Radau, RadauState
-from .run import AugmentedSystem, SolverSettings, tolerances
+from .integrator import Integrator, resolve
+from .run import SolverSettings, tolerances
 from .signals import Constant
 
 
@@ -27,7 +27,7 @@ class StepperState:
     t: float
     y: np.ndarray
     u: np.ndarray
-    solver: RadauState | None
+    solver: object | None
     solver_u: np.ndarray | None
 
 
@@ -60,14 +60,15 @@ class Stepper:
         magnitudes = dict(input_magnitudes or {})
         signals = [Constant(magnitudes.get(name, 1.0)) for name in system.input_names]
         self.atol = tolerances(system, signals, 1.0, settings)
-        self._aug = AugmentedSystem(system, [Constant(0.0)] * m)
+        self._method = resolve(settings.method)
         y0 = np.concatenate([system.to_descriptor(system.x0 if x0 is None else x0), [0.0, 0.0]])
         self._t = float(t0)
         self._y = y0
         self._u = np.zeros(m)
-        self._solver: Radau | None = None
+        self._solver: Integrator | None = None
         self._solver_u: np.ndarray | None = None
-        self.steps = 0
+        self._out = np.zeros(1)
+        self._y_out = np.zeros((1, y0.size))
 
     # -- inputs and time -----------------------------------------------------------------
     @property
@@ -94,19 +95,24 @@ class Stepper:
         solver = self._solver
         if solver is None or not np.array_equal(self._solver_u, self._u):
             solver = self._restart()
-        while solver.state.t < t_new:
-            solver.step(np.inf)
-            self.steps += 1
-        self._y = solver.dense(np.array([t_new]))[:, 0] if solver.state.t > t_new else solver.state.y.copy()
+        if solver.t < t_new:  # the integrator writes the state at t_new as it passes it
+            self._out[0] = t_new
+            solver.run(t_new, np.inf, self._out, self._y_out, 0)
+            self._y = self._y_out[0].copy() if solver.t > t_new else solver.y
+        else:  # it ran ahead in an earlier step
+            self._y = solver.dense(np.array([t_new]))[:, 0]
         self._t = float(t_new)
 
-    def _restart(self) -> Radau:
-        self._aug.signals = [Constant(float(v)) for v in self._u]
+    def _signals(self, u: np.ndarray) -> list[Constant]:
+        return [Constant(float(v)) for v in u]
+
+    def _restart(self) -> Integrator:
+        signals = self._signals(self._u)
         if self._solver is None:
-            self._solver = Radau(self._aug.fun, self._aug.jac, self._aug.mass, self._t, self._y,
-                                 self.settings.rtol, self.atol, stages=self.settings.stages,
-                                 max_step=self.settings.max_step)
+            self._solver = self._method.start(self.system, signals, self._t, np.inf, self._y, self.settings,
+                                              self.atol)
         else:
+            self._solver.set_inputs(signals, np.inf)
             self._solver.restart_at(self._t, self._y)
         self._solver_u = self._u.copy()
         return self._solver
@@ -145,9 +151,12 @@ class Stepper:
         if state.solver is None:
             self._solver = self._solver_u = None
             return
-        self._aug.signals = [Constant(float(v)) for v in state.solver_u]
-        solver = Radau(self._aug.fun, self._aug.jac, self._aug.mass, state.solver.t, state.solver.y,
-                       self.settings.rtol, self.atol, stages=self.settings.stages,
-                       max_step=self.settings.max_step, first_step=state.solver.h_abs)
+        solver = self._method.start(self.system, self._signals(state.solver_u), state.solver.t, np.inf,
+                                    state.solver.y, self.settings, self.atol, first_step=state.solver.h_abs)
         solver.set_state(state.solver)
         self._solver, self._solver_u = solver, state.solver_u.copy()
+
+    @property
+    def steps(self) -> int:
+        """Integrator steps taken by the current integrator."""
+        return 0 if self._solver is None else self._solver.stats()["steps"]

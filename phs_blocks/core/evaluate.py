@@ -1,0 +1,201 @@
+"""Evaluation of an :class:`~phs_blocks.core.plan.EvaluationPlan` with numpy.
+
+Functions over the plan (the descriptor form ``E xt' = (J - R) e + P s``, ``s = C y_p + B u``):
+:func:`efforts`, :func:`evaluate` (rates, energy, outputs, powers; batched over states) and,
+inside it, the analytic Jacobian by executing the plan's Jacobian program. This is the path
+for blocks written only in Python; the compiled engine executes the same plan.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from .plan import EvaluationPlan
+
+
+@dataclass
+class Evaluation:
+    """Everything the simulator needs at one descriptor state.
+
+    Attributes
+    ----------
+    e : effort (gradient of H), ``f`` : ``(J - R) e + G u``, ``H`` : energy,
+    y : outputs conjugate to the inputs, ``p_supplied = y . u``, ``p_dissipated = e . R e``.
+    With ``jacobian=True`` also ``df`` (d f / d xt: dense for small systems, else sparse),
+    ``dp_supplied`` and ``dp_dissipated`` (gradients of the powers with respect to ``xt``).
+    """
+
+    e: np.ndarray
+    f: np.ndarray
+    H: float
+    y: np.ndarray
+    p_supplied: float
+    p_dissipated: float
+    df: np.ndarray | sp.csr_matrix | None = None
+    dp_supplied: np.ndarray | None = None
+    dp_dissipated: np.ndarray | None = None
+
+
+class _Linear:
+    """A constant matrix applied to a batch of row vectors: ``X (k, n) -> X @ A^T``."""
+
+    def __init__(self, matrix: sp.spmatrix, dense: bool) -> None:
+        self.AT = matrix.toarray().T.copy() if dense else None
+        self.A = None if dense else sp.csr_matrix(matrix)
+
+    def __call__(self, X: np.ndarray) -> np.ndarray:
+        if self.AT is not None:
+            return X @ self.AT
+        return np.asarray((self.A @ X.T).T)
+
+
+def _ops(plan: EvaluationPlan) -> dict:
+    """Hot-path forms of the plan's constant matrices (built once per plan, not pickled)."""
+    ops = plan.cache.get("numpy")
+    if ops is None:
+        P0 = plan.ports.to_matrix(plan.ports_constant, dense=False)
+        k = plan.kinetic
+        contiguous = k.size and np.array_equal(k, np.arange(k[0], k[0] + k.size))
+        ops = dict(
+            K=_Linear(plan.K, plan.dense),
+            out=_Linear(sp.vstack([plan.JR, plan.R, P0.T]), plan.dense),  # e -> [(J-R) e, R e, P0^T e]
+            P0=_Linear(P0, plan.dense),
+            P0T=_Linear(P0.T, plan.dense),
+            mass=_Linear(plan.mass, plan.dense),
+            CT=plan.connection.toarray().T,
+            B=plan.input_map.toarray(),
+            kinetic=slice(int(k[0]), int(k[0]) + k.size) if contiguous else k,
+        )
+        plan.cache["numpy"] = ops
+    return ops
+
+
+def efforts(plan: EvaluationPlan, X: np.ndarray, hessian: bool = False):
+    """Efforts ``e (k, n)``, energies ``H (k,)`` and, with ``hessian``, the nonlinear Hessian
+    values on the pattern of ``de`` (of the first state) for states ``X (k, n)``."""
+    ops = _ops(plan)
+    D = X - plan.x_rest
+    e = ops["K"](D)  # zero in the kinetic columns
+    energy = 0.5 * np.einsum("ij,ij->i", D, e)
+    if plan.kinetic.size:
+        k = ops["kinetic"]
+        V = X[:, k]
+        e[:, k] = V
+        energy += 0.5 * np.einsum("ij,ij->i", V, ops["mass"](V))
+    hess = np.zeros(plan.jacobian.de.nnz) if hessian else None
+    for group in plan.energy_groups:
+        idx = group.local_index
+        h, dh, d2h = group.block_class.energy_terms(group.params, X[:, idx], hessian)
+        energy += h.sum(axis=-1)
+        if group.unique:
+            e[:, idx] += dh
+        else:
+            for row, d in zip(e, dh):
+                row += np.bincount(idx.ravel(), weights=d.ravel(), minlength=plan.n)
+        if hessian:
+            hess += np.bincount(group.hessian_at.ravel(), weights=d2h[0].ravel(), minlength=hess.size)
+    return e, energy, hess
+
+
+def port_values(plan: EvaluationPlan, X: np.ndarray, derivatives: bool = False) -> list[dict]:
+    """``{port: (g, dg)}`` of every port group for states ``X (k, n)``."""
+    return [g.block_class.port_terms(g.params, X[:, g.local_index], derivatives) for g in plan.port_groups]
+
+
+def _dynamic(plan: EvaluationPlan, values: list[dict]):
+    """``(port, g of the blocks using it (k, n_used, n_own), dg or None)`` of every dynamic port."""
+    for group, terms in zip(plan.port_groups, values):
+        for port in group.ports:
+            g, dg = terms[port.name]
+            g = g if port.all_used else g[:, port.used]
+            dg = None if dg is None else (dg if port.all_used else dg[:, port.used])
+            yield port, g, dg
+
+
+def observe(plan: EvaluationPlan, xt: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
+    """Efforts, energy and conjugate outputs ``y = B^T P^T e`` at one state (no rates)."""
+    X = np.asarray(xt, float)[None]
+    e, energy, _ = efforts(plan, X)
+    y_ports = _ops(plan)["P0T"](e)
+    for port, g, _ in _dynamic(plan, port_values(plan, X)):
+        y_ports[:, port.column] += (g * e[:, port.own]).sum(axis=-1)
+    return e[0], float(energy[0]), (y_ports @ _ops(plan)["B"])[0]
+
+
+def evaluate(plan: EvaluationPlan, xt: np.ndarray, u: np.ndarray, jacobian: bool = False) -> Evaluation:
+    """Evaluate the descriptor form ``E xt' = f(xt, u)``.
+
+    Parameters
+    ----------
+    xt : ndarray (n,) or (k, n)
+        Descriptor state(s); ``k`` states are evaluated in one vectorised pass.
+    u : ndarray (m,) or (k, m)
+        Inputs.
+    jacobian : bool
+        Also the Jacobian and the power gradients (one state only).
+    """
+    single = np.ndim(xt) == 1
+    if jacobian and not single:
+        raise ValueError("the Jacobian is evaluated at one state at a time")
+    ops = _ops(plan)
+    n = plan.n
+    X = np.atleast_2d(xt)
+    U = np.broadcast_to(np.asarray(u, float), (X.shape[0], ops["B"].shape[1]))
+    e, energy, hess = efforts(plan, X, hessian=jacobian)
+    values = port_values(plan, X, derivatives=jacobian)
+    out = ops["out"](e)
+    f, Re, y_ports = out[:, :n], out[:, n:2 * n], out[:, 2 * n:]
+    dynamic = list(_dynamic(plan, values))
+    for port, g, _ in dynamic:
+        y_ports[:, port.column] += (g * e[:, port.own]).sum(axis=-1)
+    source = y_ports @ ops["CT"] + U @ ops["B"].T
+    f += ops["P0"](source)
+    for port, g, _ in dynamic:
+        f[:, port.own] += g * source[:, port.column][..., None]
+    y = y_ports @ ops["B"]
+    p_supplied = np.einsum("ij,ij->i", y, U)
+    p_dissipated = np.einsum("ij,ij->i", e, Re)
+    if not single:
+        return Evaluation(e=e, f=f, H=energy, y=y, p_supplied=p_supplied, p_dissipated=p_dissipated)
+    ev = Evaluation(e=e[0], f=f[0], H=float(energy[0]), y=y[0], p_supplied=float(p_supplied[0]),
+                    p_dissipated=float(p_dissipated[0]))
+    if jacobian:
+        ev.df, ev.dp_supplied, ev.dp_dissipated = _jacobian(plan, e[0], hess, dynamic, source[0], Re[0], U[0])
+    return ev
+
+
+def _jacobian(plan: EvaluationPlan, e, hess, dynamic, source, Re, u):
+    """Execute the Jacobian program at one state (see :mod:`phs_blocks.core.plan`)."""
+    prog = plan.jacobian
+    de = prog.de_constant + hess
+    P = plan.ports_constant.copy()
+    for port, g, _ in dynamic:
+        np.add.at(P, port.g_at, g[0])
+    t = prog.p_de
+    dy = np.bincount(t.c, weights=P[t.a] * de[t.b], minlength=prog.dy.nnz)
+    for port, _, dg in dynamic:
+        np.add.at(dy, port.dy_at, np.einsum("uo,uol->ul", e[port.own], dg[0]))
+    t = prog.c_dy
+    cdy = np.bincount(t.c, weights=t.coef * dy[t.b], minlength=prog.cdy.nnz)
+    df = prog.df_constant.copy()
+    t = prog.jr_hessian
+    df += np.bincount(t.c, weights=t.coef * hess[t.b], minlength=df.size)
+    t = prog.p_cdy
+    df += np.bincount(t.c, weights=P[t.a] * cdy[t.b], minlength=df.size)
+    for port, _, dg in dynamic:
+        np.add.at(df, port.ds_at, dg[0] * source[port.column][:, None, None])
+    bu = plan.input_map @ u
+    dp_supplied = np.bincount(prog.dy.cols, weights=dy * bu[prog.dy.rows], minlength=plan.n)
+    dp_dissipated = 2.0 * np.bincount(prog.de.cols, weights=de * Re[prog.de.rows], minlength=plan.n)
+    return prog.df.to_matrix(df, plan.dense), dp_supplied, dp_dissipated
+
+
+def port_matrix(plan: EvaluationPlan, xt: np.ndarray) -> sp.csr_matrix:
+    """All port maps (constant and state-dependent) at one state as a sparse ``(n, n_ports)`` matrix."""
+    P = plan.ports_constant.copy()
+    for port, g, _ in _dynamic(plan, port_values(plan, np.atleast_2d(xt))):
+        np.add.at(P, port.g_at, g[0])
+    return plan.ports.to_matrix(P, dense=False)

@@ -1,0 +1,240 @@
+"""The compiled engine from Python: plans as arrays, input pieces, and :class:`CompiledRadau`.
+
+The extension ``_radau`` (Cython, built by ``pip install``) runs the Radau IIA step loop and the
+evaluation of a plan whose nonlinear blocks provide compiled kernels
+(:meth:`~phs_blocks.core.block.Block.compiled_kernel`) with inputs that are, on every segment
+between breakpoints, ``c0 + c1 (t - t0) + amp sin(omega t + phase)`` (every shipped signal kind).
+Anything else runs on the numpy path; :func:`why_not_compiled` says why.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+from ..blocks import compiled as _block_kernels
+from ..core.plan import EvaluationPlan
+from .radau import SolverError, radau_tableau
+from .signals import Constant, Pulse, Ramp, Signal, Sine, Square, Step, Table
+
+try:
+    from . import _radau
+except ImportError as err:  # not built: the numpy path
+    _radau = None
+    IMPORT_ERROR: str | None = f"{type(err).__name__}: {err}"
+else:
+    IMPORT_ERROR = None
+
+#: Signal kinds that are linear between their breakpoints.
+_LINEAR = (Constant, Step, Pulse, Ramp, Square, Table)
+
+
+def available() -> bool:
+    """True when the compiled engine and the compiled block kernels are built and load."""
+    return _radau is not None and _block_kernels.IMPORT_ERROR is None
+
+
+def build_error() -> str | None:
+    """Why the extensions do not load (None when they do)."""
+    if _radau is None:
+        return f"phs_blocks.simulate._radau: {IMPORT_ERROR}"
+    if _block_kernels.IMPORT_ERROR is not None:
+        return f"phs_blocks.blocks._kernels: {_block_kernels.IMPORT_ERROR}"
+    return None
+
+
+def signal_piece(signal: Signal, a: float, b: float) -> tuple[float, ...] | None:
+    """``(c0, c1, t0, amp, omega, phase)`` of a signal on the segment ``(a, b]`` between two of
+    its breakpoints, or None when the signal has no such form."""
+    if type(signal) is Sine:
+        return (signal.offset, 0.0, a, signal.amplitude, 2 * math.pi * signal.frequency, signal.phase)
+    if type(signal) in _LINEAR:
+        c0 = signal.at(a)
+        slope = (signal.at(b, left=True) - c0) / (b - a) if math.isfinite(b) and b > a else 0.0
+        return (c0, slope, a, 0.0, 0.0, 0.0)
+    return None
+
+
+def pieces(signals: Sequence[Signal], a: float, b: float) -> np.ndarray:
+    """The pieces of all inputs on ``(a, b]`` as an ``(m, 6)`` array."""
+    rows = [signal_piece(s, a, b) for s in signals]
+    if any(r is None for r in rows):
+        raise ValueError("a signal without a compiled form")
+    return np.array(rows, float).reshape(len(signals), 6)
+
+
+def why_not_compiled(plan: EvaluationPlan, signals: Sequence[Signal] = ()) -> str | None:
+    """Why a run of ``plan`` with ``signals`` cannot use the compiled engine (None if it can)."""
+    error = build_error()
+    if error:
+        return f"the compiled engine is not built ({error})"
+    for group in plan.energy_groups:
+        k = group.block_class.compiled_kernel()
+        if k is None or k.energy is None:
+            return f"block class {group.block_class.__name__} has a nonlinear energy without a compiled kernel"
+    for group in plan.port_groups:
+        k = group.block_class.compiled_kernel()
+        if k is None or k.ports is None:
+            return f"block class {group.block_class.__name__} has state-dependent ports without a compiled kernel"
+    for s in signals:
+        if signal_piece(s, 0.0, 1.0) is None:
+            return f"input signal {type(s).__name__} has no compiled form"
+    return None
+
+
+def _parameters(block_class, params, names: Sequence[str]) -> np.ndarray:
+    return np.column_stack([np.asarray(getattr(params, name), float) for name in names])
+
+
+def plan_arrays(plan: EvaluationPlan) -> dict[str, Any]:
+    """The plan as the mapping of arrays that ``_radau.PlanProblem`` reads (cached on the plan)."""
+    cached = plan.cache.get("compiled_arrays")
+    if cached is not None:
+        return cached
+    prog = plan.jacobian
+    energy = []
+    for g in plan.energy_groups:
+        k = g.block_class.compiled_kernel()
+        energy.append(dict(capsule=k.energy, par=_parameters(g.block_class, g.params, k.parameters),
+                           idx=g.local_index, hess_at=g.hessian_at))
+    ports = []
+    for g in plan.port_groups:
+        k = g.block_class.compiled_kernel()
+        dynamic = [dict(slot=p.slot, used=p.used, column=p.column, own=p.own, g_at=p.g_at, dy_at=p.dy_at,
+                        ds_at=p.ds_at) for p in g.ports]
+        ports.append(dict(capsule=k.ports, par=_parameters(g.block_class, g.params, k.parameters),
+                          idx=g.local_index, n_own=g.own_index.shape[1], n_slots=len(g.port_names),
+                          dynamic=dynamic))
+    E = sp.coo_matrix(plan.E)
+
+    def csr(m):
+        out = sp.csr_matrix(m, dtype=float)
+        out.sum_duplicates()
+        return out
+
+    arrays = dict(
+        n=plan.n, m=plan.n_inputs, n_ports=plan.n_ports, x_rest=plan.x_rest, kinetic=plan.kinetic,
+        K=csr(plan.K), JR=csr(plan.JR), R=csr(plan.R), C=csr(plan.connection), B=csr(plan.input_map),
+        mass=csr(plan.mass), p_rows=plan.ports.rows, p_cols=plan.ports.cols, p_const=plan.ports_constant,
+        energy=energy, ports=ports,
+        de_rows=prog.de.rows, de_cols=prog.de.cols, de_const=prog.de_constant,
+        dy_rows=prog.dy.rows, dy_cols=prog.dy.cols,
+        pde_a=prog.p_de.a, pde_b=prog.p_de.b, pde_c=prog.p_de.c,
+        cdy_coef=prog.c_dy.coef, cdy_b=prog.c_dy.b, cdy_c=prog.c_dy.c, n_cdy=prog.cdy.nnz,
+        df_rows=prog.df.rows, df_cols=prog.df.cols, df_const=prog.df_constant,
+        jrh_coef=prog.jr_hessian.coef, jrh_b=prog.jr_hessian.b, jrh_c=prog.jr_hessian.c,
+        pcdy_a=prog.p_cdy.a, pcdy_b=prog.p_cdy.b, pcdy_c=prog.p_cdy.c,
+        E_rows=E.row, E_cols=E.col, E_vals=E.data,
+        order=band_order(plan.n, (prog.df.rows, prog.df.cols), (E.row, E.col)),
+    )
+    plan.cache["compiled_arrays"] = arrays
+    return arrays
+
+
+def band_order(n: int, *coordinates: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """A bandwidth-reducing ordering (reverse Cuthill-McKee of the symmetrised pattern)."""
+    rows = np.concatenate([np.asarray(r) for r, _ in coordinates])
+    cols = np.concatenate([np.asarray(c) for _, c in coordinates])
+    graph = sp.csr_matrix((np.ones(2 * rows.size), (np.r_[rows, cols], np.r_[cols, rows])), shape=(n, n))
+    return np.asarray(reverse_cuthill_mckee(graph, symmetric_mode=True), dtype=np.intp)
+
+
+def plan_problem(plan: EvaluationPlan):
+    """A fresh ``_radau.PlanProblem`` of the plan (its own input pieces and work arrays)."""
+    return _radau.PlanProblem(plan_arrays(plan))
+
+
+def py_problem(fun: Callable, jac: Callable, mass) -> Any:
+    """A ``_radau.PyProblem``: ``E y' = fun(t, Y)`` given by Python callables (dense)."""
+    return _radau.PyProblem(fun, jac, mass)
+
+
+@dataclass(frozen=True)
+class CompiledRadauState:
+    """A snapshot of :class:`CompiledRadau` (plain arrays and numbers; picklable)."""
+
+    data: dict
+
+    @property
+    def t(self) -> float:
+        return self.data["t"]
+
+    @property
+    def y(self) -> np.ndarray:
+        return self.data["y"]
+
+    @property
+    def h_abs(self) -> float:
+        return self.data["h_abs"]
+
+
+class CompiledRadau:
+    """Radau IIA (3, 5 or 7 stages) in compiled code on a ``_radau`` problem.
+
+    Same algorithm and parameters as :class:`phs_blocks.simulate.radau.Radau`; ``order`` is the
+    band ordering of the ``x`` components (RCM of the Jacobian and mass patterns by default).
+    """
+
+    def __init__(self, problem, t0: float, y0: np.ndarray, rtol: float, atol: np.ndarray, *,
+                 stages: int = 5, first_step: float | None = None, max_step: float = np.inf,
+                 order: np.ndarray | None = None) -> None:
+        tab = radau_tableau(stages)
+        tableau = dict(s=tab.s, c=tab.c, gamma=tab.gamma, mu=tab.mu, T=tab.T, TI=tab.TI, error=tab.error,
+                       dense=tab.dense)
+        if order is None:
+            jr, jc, mr, mc = problem.pattern()
+            order = band_order(problem.n, (jr, jc), (mr, mc))
+        self.problem = problem
+        self.core = _radau.RadauCore(problem, tableau, float(rtol), np.asarray(atol, float), float(max_step),
+                                     float(t0), np.asarray(y0, float),
+                                     float("nan") if first_step is None else float(first_step), order)
+
+    # -- the integrator protocol -------------------------------------------------------------
+    @property
+    def t(self) -> float:
+        return self.core.t
+
+    @property
+    def y(self) -> np.ndarray:
+        return self.core.y_now
+
+    def _check(self, status: int) -> None:
+        if status == 2:
+            raise SolverError(f"step size underflow at t = {self.core.t:.9g} s (the model may be singular there)")
+        if status:
+            raise SolverError(f"the model left its domain at t = {self.core.t:.9g} s "
+                              "(the Jacobian could not be evaluated at an accepted state)")
+
+    def step(self, t_bound: float) -> None:
+        """One accepted step, ending at ``t_bound`` at the latest."""
+        self._check(self.core.step(float(t_bound)))
+
+    def run(self, t_stop: float, t_bound: float, times: np.ndarray, out: np.ndarray, k: int,
+            tol: float = 0.0, progress: Callable[[float], None] | None = None) -> int:
+        """Step until ``t >= t_stop`` (steps end at ``t_bound`` at the latest), writing the states
+        at ``times[k:]`` passed on the way into the rows of ``out``; returns the next ``k``."""
+        k, status = self.core.run(float(t_bound), float(t_stop), times, out, int(k), float(tol), progress)
+        self._check(status)
+        return k
+
+    def dense(self, t) -> np.ndarray:
+        """States at times ``t`` inside the last step, ``(N, len(t))``."""
+        return self.core.dense(t)
+
+    def restart_at(self, t: float, y: np.ndarray) -> None:
+        self.core.restart_at(float(t), np.asarray(y, float))
+
+    def get_state(self) -> CompiledRadauState:
+        return CompiledRadauState(self.core.get_state())
+
+    def set_state(self, state: CompiledRadauState) -> None:
+        self.core.set_state(state.data)
+
+    def stats(self) -> dict[str, int]:
+        return dict(steps=self.core.nstep, rejected=self.core.nreject, f_evals=self.problem.nfev,
+                    jacobians=self.problem.njev, factorisations=self.core.nlu)

@@ -1,0 +1,19 @@
+"""Compiled parts of phs_blocks, built by ``pip install`` (Cython, LAPACK from scipy).
+
+Everything else is in pyproject.toml. The extensions are optional: where they cannot be built,
+phs_blocks runs on its numpy path (and says so once).
+"""
+
+from Cython.Build import cythonize
+from setuptools import Extension, setup
+
+# C99 complex arithmetic without the NaN-recovery calls of Annex G: the integrator checks for
+# non-finite values itself, and the products here stay far from overflow.
+COMPLEX = dict(define_macros=[("CYTHON_CCOMPLEX", "1")], extra_compile_args=["-fcx-limited-range"])
+
+EXTENSIONS = [
+    Extension("phs_blocks.blocks._kernels", ["phs_blocks/blocks/_kernels.pyx"], optional=True),
+    Extension("phs_blocks.simulate._radau", ["phs_blocks/simulate/_radau.pyx"], optional=True, **COMPLEX),
+]
+
+setup(ext_modules=cythonize(EXTENSIONS, compiler_directives={"language_level": 3}, quiet=True))
