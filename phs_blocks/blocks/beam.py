@@ -13,6 +13,7 @@ Ports at every free node: ``force[k]`` (force in, vertical velocity out) and ``t
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Mapping
 
 import numpy as np
@@ -144,6 +145,10 @@ class EulerBernoulliBeam(Block):
 
     def matrices(self) -> tuple[sp.csr_matrix, sp.csr_matrix]:
         """``(K, M)`` of the free DOFs."""
+        return self._matrices
+
+    @cached_property
+    def _matrices(self) -> tuple[sp.csr_matrix, sp.csr_matrix]:
         return assemble_cantilever(np.asarray(self.nodes), self.E * self.I, self.rho * self.A)
 
     # -- block interface -------------------------------------------------------------------

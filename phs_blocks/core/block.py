@@ -212,11 +212,19 @@ class Block:
         return None
 
 
-def as_sparse(matrix: ArrayLike | None, shape: tuple[int, int]) -> sp.csr_matrix:
-    """A block's matrix (dense, sparse or None) as CSR of the given shape."""
+def entries(matrix: ArrayLike | None, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(rows, cols, values)`` of a block's matrix (dense, sparse or None) of the given shape."""
     if matrix is None:
-        return sp.csr_matrix(shape)
-    out = sp.csr_matrix(matrix, dtype=float)
-    if out.shape != shape:
-        raise ValueError(f"matrix of shape {out.shape}, expected {shape}")
-    return out
+        empty = np.zeros(0, np.int64)
+        return empty, empty, np.zeros(0)
+    if sp.issparse(matrix):
+        if matrix.shape != shape:
+            raise ValueError(f"matrix of shape {matrix.shape}, expected {shape}")
+        coo = matrix.tocoo()
+        keep = coo.data != 0
+        return coo.row[keep].astype(np.int64), coo.col[keep].astype(np.int64), coo.data[keep].astype(float)
+    a = np.asarray(matrix, float)
+    if a.shape != shape:
+        raise ValueError(f"matrix of shape {a.shape}, expected {shape}")
+    r, c = np.nonzero(a)
+    return r.astype(np.int64), c.astype(np.int64), a[r, c]

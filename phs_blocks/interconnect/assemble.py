@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import scipy.sparse as sp
 
-from ..core.block import as_sparse
+from ..core.block import entries
 from ..core.errors import InterconnectionError
 from ..core.plan import build_plan
 from ..core.system import PortHamiltonianSystem, ScaleSource
@@ -23,15 +23,28 @@ if TYPE_CHECKING:
     from .graph import Interconnection
 
 
-def _scatter(rows: list, cols: list, vals: list, matrix, index_r: np.ndarray, index_c: np.ndarray) -> None:
-    coo = sp.coo_matrix(matrix)
-    rows.append(index_r[coo.row])
-    cols.append(index_c[coo.col])
-    vals.append(coo.data)
+def _scatter(rows: list, cols: list, vals: list, triplets, index_r: np.ndarray, index_c: np.ndarray) -> None:
+    r, c, v = triplets
+    rows.append(index_r[r])
+    cols.append(index_c[c])
+    vals.append(v)
 
 
 def _max_abs(matrix: sp.spmatrix) -> float:
     return float(abs(matrix).max()) if matrix.nnz else 0.0
+
+
+def _asymmetry(triplets, n: int) -> tuple[float, float]:
+    """``max|A - A^T|`` and ``max|A|`` of a block matrix given by its triplets."""
+    r, c, v = triplets
+    if not v.size:
+        return 0.0, 0.0
+    if n <= 256:
+        A = np.zeros((n, n))
+        np.add.at(A, (r, c), v)
+        return float(np.abs(A - A.T).max()), float(np.abs(A).max())
+    A = sp.csr_matrix((v, (r, c)), shape=(n, n))
+    return _max_abs(A - A.T), _max_abs(A)
 
 
 def _matrix(rows: list, cols: list, vals: list, shape: tuple[int, int]) -> sp.csr_matrix:
@@ -99,14 +112,15 @@ def assemble(model: "Interconnection") -> PortHamiltonianSystem:
         block_slices[name] = slice(offsets[name], offsets[name] + n_own)
         where = f"{name} ({type(block).__name__})"
         try:
-            K = as_sparse(block.stiffness(), (n_local, n_local))
-            J, R = (as_sparse(m, (n_own, n_own)) for m in block.structure())
+            K = entries(block.stiffness(), (n_local, n_local))
+            J, R = (entries(m, (n_own, n_own)) for m in block.structure())
         except ValueError as err:
             raise InterconnectionError(str(err), where) from None
-        if _max_abs(K - K.T) > 1e-12 * _max_abs(K):
+        asym, size = _asymmetry(K, n_local)
+        if asym > 1e-12 * size:
             raise InterconnectionError("stiffness matrix is not symmetric", where)
         kin_local = np.array([s.kinetic for s in states] + [False] * (n_local - n_own))
-        if K.nnz and np.any(kin_local[sp.coo_matrix(K).row]):
+        if np.any(kin_local[K[0]]):
             raise InterconnectionError("kinetic states must not appear in the stiffness matrix", where)
         _scatter(k_rows, k_cols, k_vals, K, idx, idx)
         _scatter(j_rows, j_cols, j_vals, J, own, own)
@@ -116,7 +130,11 @@ def assemble(model: "Interconnection") -> PortHamiltonianSystem:
             M = block.mass_matrix()
             if M is None:
                 raise InterconnectionError("kinetic states need a mass matrix", where)
-            _scatter(m_rows, m_cols, m_vals, as_sparse(M, (k_own.size, k_own.size)), k_own, k_own)
+            try:
+                M = entries(M, (k_own.size, k_own.size))
+            except ValueError as err:
+                raise InterconnectionError(f"mass {err}", where) from None
+            _scatter(m_rows, m_cols, m_vals, M, k_own, k_own)
         dynamic = False
         port_inputs = {}
         for port in block.ports():
