@@ -24,7 +24,7 @@ from functools import lru_cache
 from typing import Callable
 
 import numpy as np
-import numpy.polynomial.polynomial as npoly
+import numpy.polynomial.legendre as legendre
 from scipy.linalg import lapack
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -65,13 +65,20 @@ def radau_tableau(s: int) -> RadauTableau:
     """Derive the ``s``-stage Radau IIA constants (``s`` odd)."""
     if s % 2 == 0 or s < 3:
         raise ValueError("Radau IIA with an odd number of stages >= 3")
-    # Nodes: zeros of d^(s-1)/dx^(s-1) [x^(s-1) (x - 1)^s] (the right Radau points).
-    p = npoly.polymul(npoly.polypow([0, 1], s - 1), npoly.polypow([-1, 1], s))
-    c = np.sort(np.real(npoly.polyroots(npoly.polyder(p, s - 1))))
+    # Nodes: zeros of P_s - P_(s-1) (shifted Legendre polynomials on [0, 1]), the right Radau
+    # points; A_ij = int_0^c_i l_j in the Legendre basis (a monomial Vandermonde matrix loses
+    # four digits at s = 7, which became an error floor of 2e-13).
+    radau = np.zeros(s + 1)
+    radau[s], radau[s - 1] = 1.0, -1.0
+    c = np.sort(np.real(legendre.legroots(radau)) + 1) / 2
     c[-1] = 1.0
-    V = np.vander(c, s, increasing=True)  # c_i^(k-1)
+    x = 2 * c - 1
+    V = legendre.legvander(x, s - 1)
+    integrals = np.column_stack([0.5 * legendre.legval(x, legendre.legint(np.eye(s)[k], lbnd=-1))
+                                 for k in range(s)])
+    A = integrals @ np.linalg.inv(V)
     powers = np.arange(1, s + 1)
-    A = (c[:, None] ** powers / powers) @ np.linalg.inv(V)  # A_ij = int_0^c_i l_j
+    V = np.vander(c, s, increasing=True)  # c_i^(k-1), for the embedded and dense formulas
     w, vec = np.linalg.eig(np.linalg.inv(A))
     real = int(np.argmin(np.abs(w.imag)))
     columns = [vec[:, real].real]
