@@ -54,9 +54,13 @@ def signal_piece(signal: Signal, a: float, b: float) -> tuple[float, ...] | None
     if type(signal) is Sine:
         return (signal.offset, 0.0, a, signal.amplitude, 2 * math.pi * signal.frequency, signal.phase)
     if type(signal) in _LINEAR:
-        c0 = signal.at(a)
-        slope = (signal.at(b, left=True) - c0) / (b - a) if math.isfinite(b) and b > a else 0.0
-        return (c0, slope, a, 0.0, 0.0, 0.0)
+        if not (math.isfinite(b) and b > a):
+            return (signal.at(a), 0.0, a, 0.0, 0.0, 0.0)
+        # two interior points: edges are where rounding decides which side a value belongs to
+        t1, t2 = a + (b - a) / 3, a + 2 * (b - a) / 3
+        v1, v2 = signal.at(t1), signal.at(t2)
+        slope = (v2 - v1) / (t2 - t1)
+        return (v1 - slope * (t1 - a), slope, a, 0.0, 0.0, 0.0)
     return None
 
 

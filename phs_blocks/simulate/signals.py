@@ -125,11 +125,16 @@ class Square(Signal):
     def at(self, t: float, left: bool = False) -> float:
         if t < 0 or (left and t <= 0):
             return self.offset
-        k = math.floor(t / self.period)
-        phase = t - k * self.period
-        if left and phase == 0.0:  # at an edge the left limit belongs to the previous period
-            phase = self.period
-        high = phase < self.duty * self.period or (left and phase == self.duty * self.period)
+        # the edges k period and k period + duty period, rounded exactly as breakpoints() rounds
+        # them, so that the left limit at a breakpoint is the value before it
+        period, high_for = self.period, self.duty * self.period
+        k = math.floor(t / period)
+        if t < k * period or (left and t <= k * period):
+            k -= 1
+        elif t >= (k + 1) * period and not (left and t == (k + 1) * period):
+            k += 1
+        fall = k * period + high_for
+        high = t <= fall if left else t < fall
         return self.offset + (self.amplitude if high else 0.0)
 
     def breakpoints(self, t_end: float) -> list[float]:
