@@ -12,9 +12,12 @@ from ..core.errors import LayoutError
 from ..interconnect import Chamber, check_layout
 from ..interconnect.hasel import POSITION_TOL
 from ..simulate.signals import SIGNAL_KINDS, Constant, Pulse, Ramp, Signal, Sine, Square, Step, Table
-from .schema import Reader, ScenarioError
+from .schema import Reader, ScenarioError, check_magnitude, is_number, is_sequence, suggest
 from .spec import (
     CHAMBER_PARAMETERS,
+    MAX_ELEMENTS,
+    MAX_OUTPUTS,
+    MAX_STEPS,
     NONNEGATIVE_PARAMETERS,
     TIP_FORCE,
     BeamSpec,
@@ -26,13 +29,21 @@ from .spec import (
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
+_TOP_KEYS = {"name", "description", "beam", "sheet", "chamber_defaults", "chambers", "inputs", "simulation"}
+
+
 def parse_scenario(data: Mapping[str, Any], source: str | None = None) -> Scenario:
-    top = Reader(data, "", source, 1)
+    # A mapping read from YAML knows its lines; a plain one only its file.
+    top = Reader(data, "", source, 1 if hasattr(data, "lines") else None).allow(_TOP_KEYS)
     name = top.string("name", Path(source).stem if source else "scenario")
     description = top.string("description", "")
     if top.has("beam") and top.has("sheet"):
         top.fail("give either 'beam' (large-scale model) or 'sheet' (low-scale model), not both", "sheet")
     if not top.has("beam") and not top.has("sheet"):
+        typo = top.typo_of("beam", "sheet")
+        if typo is not None:
+            top.fail(f"unknown key; did you mean {suggest(typo, ['beam', 'sheet'])!r}? (the structure, "
+                     "'beam' or 'sheet', is missing)", typo)
         top.fail("missing the structure: a 'beam' (large-scale model) or a 'sheet' (low-scale model)")
     inputs = _inputs(top.mapping("inputs", required=True), source)
     chambers = _chambers(top, inputs)
@@ -48,7 +59,8 @@ def parse_scenario(data: Mapping[str, Any], source: str | None = None) -> Scenar
         if input_name not in used:
             top.mapping("inputs").fail("input is not used by any chamber", input_name)
     simulation = _simulation(top.mapping("simulation", required=True))
-    top.finish({"name", "description", "beam", "sheet", "chamber_defaults", "chambers", "inputs", "simulation"})
+    _check_run_size(top, inputs, simulation)
+    top.finish()
     return Scenario(
         name=name,
         description=description,
@@ -74,18 +86,19 @@ def _chambers(top: Reader, inputs: Mapping[str, Signal]) -> tuple[Chamber, ...]:
     defaults = top.mapping("chamber_defaults")
     base: dict[str, float] = {}
     if defaults is not None:
+        defaults.allow(set(CHAMBER_PARAMETERS) | {"eta", "input"})
         base = _chamber_values(defaults, {})
         for key in ("eta", "input"):
             if defaults.has(key):
                 base[key] = defaults.number(key, positive=True) if key == "eta" else defaults.string(key)
-        defaults.finish(set(CHAMBER_PARAMETERS) | {"eta", "input"})
+        defaults.finish()
     entries = top.items("chambers", required=True)
     if not entries:
         top.fail("at least one chamber is needed", "chambers")
     chambers = []
     voltages = [n for n in inputs if n != TIP_FORCE]
     for i, item, line in entries:
-        r = Reader(item, f"chambers[{i}]", top.source, line)
+        r = Reader(item, f"chambers[{i}]", top.source, line).allow(set(CHAMBER_PARAMETERS) | {"start", "eta", "input"})
         values = _chamber_values(r, base)
         start = r.number("start", required=True, nonnegative=True)
         eta = r.number("eta", base.get("eta", 1.0), positive=True)
@@ -94,13 +107,13 @@ def _chambers(top: Reader, inputs: Mapping[str, Signal]) -> tuple[Chamber, ...]:
             if len(voltages) == 1:
                 input_name = voltages[0]
             else:
-                r.fail("missing required key (which input drives this chamber)", "input")
+                r.missing("input", "missing required key (which input drives this chamber)")
         if input_name not in inputs:
             defined = ", ".join(n for n in inputs if n != TIP_FORCE) or "none"
             r.fail(f"input {input_name!r} is not defined under 'inputs' (defined: {defined})", "input")
         if input_name == TIP_FORCE:
             r.fail("'tip_force' drives the beam's tip, not a chamber", "input")
-        r.finish(set(CHAMBER_PARAMETERS) | {"start", "eta", "input"})
+        r.finish()
         values = {k: v for k, v in values.items() if k in CHAMBER_PARAMETERS}
         chamber = Chamber(start=start, eta=eta, input=input_name, **values)
         if chamber.L_p <= chamber.L_v:
@@ -110,7 +123,12 @@ def _chambers(top: Reader, inputs: Mapping[str, Signal]) -> tuple[Chamber, ...]:
     return tuple(chambers)
 
 
+_BEAM_KEYS = {"length", "width", "thickness", "area", "inertia", "density", "youngs_modulus", "rayleigh",
+              "nodes", "max_element_length"}
+
+
 def _beam(r: Reader, chambers: tuple[Chamber, ...], chamber_lines: list) -> BeamSpec:
+    r.allow(_BEAM_KEYS)
     length = r.number("length", required=True, positive=True)
     width = r.number("width", positive=True)
     thickness = r.number("thickness", positive=True)
@@ -119,6 +137,10 @@ def _beam(r: Reader, chambers: tuple[Chamber, ...], chamber_lines: list) -> Beam
     if area is None or inertia is None:
         if width is None or thickness is None:
             missing = "area" if area is None else "inertia"
+            typo = r.typo_of(missing, "width", "thickness")
+            if typo is not None:
+                r.fail(f"unknown key; did you mean {suggest(typo, [missing, 'width', 'thickness'])!r}? (give "
+                       f"'{missing}' or both 'width' and 'thickness')", typo)
             r.fail(f"give '{missing}' or both 'width' and 'thickness'", missing)
     A = area if area is not None else width * thickness
     I = inertia if inertia is not None else width * thickness**3 / 12
@@ -127,15 +149,25 @@ def _beam(r: Reader, chambers: tuple[Chamber, ...], chamber_lines: list) -> Beam
     a_M = a_K = 0.0
     rayleigh = r.mapping("rayleigh")
     if rayleigh is not None:
+        rayleigh.allow({"a_M", "a_K"})
         a_M = rayleigh.number("a_M", 0.0, nonnegative=True)
         a_K = rayleigh.number("a_K", 0.0, nonnegative=True)
-        rayleigh.finish({"a_M", "a_K"})
+        rayleigh.finish()
     nodes = r.numbers("nodes")
     max_element = r.number("max_element_length", positive=True)
     if nodes is not None and max_element is not None:
         r.fail("give either 'nodes' or 'max_element_length', not both", "max_element_length")
     if nodes is None and max_element is None:
+        typo = r.typo_of("nodes", "max_element_length")
+        if typo is not None:
+            r.fail(f"unknown key; did you mean {suggest(typo, ['nodes', 'max_element_length'])!r}? (the mesh, "
+                   "'nodes' or 'max_element_length', is missing)", typo)
         r.fail("give the mesh: 'nodes' (m) or 'max_element_length' (m)")
+    if nodes is not None and len(nodes) - 1 > MAX_ELEMENTS:
+        r.fail(f"{len(nodes) - 1} elements; a beam may have at most {MAX_ELEMENTS}", "nodes")
+    if max_element is not None and length / max_element > MAX_ELEMENTS:
+        r.fail(f"a {length:g} m beam in elements of at most {max_element:g} m needs "
+               f"{length / max_element:.3g} elements; a beam may have at most {MAX_ELEMENTS}", "max_element_length")
     try:
         check_layout(length, chambers)
     except LayoutError as err:
@@ -151,10 +183,17 @@ def _beam(r: Reader, chambers: tuple[Chamber, ...], chamber_lines: list) -> Beam
             check_layout(length, chambers, nodes)
         except LayoutError as err:
             raise ScenarioError(err.message + " (beam.nodes)", err.path, _chamber_line(r, err.path, chamber_lines)) from None
-    r.finish({"length", "width", "thickness", "area", "inertia", "density", "youngs_modulus", "rayleigh",
-              "nodes", "max_element_length"})
-    return BeamSpec(length=length, E=E, rho=rho, A=A, I=I, a_M=a_M, a_K=a_K, nodes=nodes,
+    r.finish()
+    for derived, value in (("area", A), ("inertia", I)):
+        problem = check_magnitude(value, positive=True)
+        if problem:
+            r.fail(f"the {derived} from width and thickness: {problem}", "thickness")
+    spec = BeamSpec(length=length, E=E, rho=rho, A=A, I=I, a_M=a_M, a_K=a_K, nodes=nodes,
                     max_element_length=max_element, width=width, thickness=thickness)
+    if max_element is not None and len(spec.mesh(chambers)) - 1 > MAX_ELEMENTS:
+        r.fail(f"the generated mesh has {len(spec.mesh(chambers)) - 1} elements; a beam may have at most "
+               f"{MAX_ELEMENTS}", "max_element_length")
+    return spec
 
 
 def _chamber_line(r: Reader, path: str, lines: list) -> str | None:
@@ -168,10 +207,10 @@ def _chamber_line(r: Reader, path: str, lines: list) -> str | None:
 def _per_chamber(r: Reader, key: str, n: int, default: float | None) -> tuple[float, ...]:
     if not r.has(key):
         if default is None:
-            r.fail("missing required key", key)
+            r.missing(key)
         return (default,) * n
     value = r.raw(key)
-    if isinstance(value, list):
+    if is_sequence(value):
         values = r.numbers(key)
         if len(values) != n:
             r.fail(f"expected one value per chamber ({n}), got {len(values)}", key)
@@ -179,16 +218,22 @@ def _per_chamber(r: Reader, key: str, n: int, default: float | None) -> tuple[fl
         values = (r.number(key),) * n
     if any(v < 0 for v in values) or (key == "inertia" and any(v <= 0 for v in values)):
         r.fail("must be positive" if key == "inertia" else "must not be negative", key)
+    for v in values:
+        problem = check_magnitude(v, positive=True)
+        if problem:
+            r.fail(problem, key)
     return values
 
 
 def _sheet(r: Reader, n: int) -> SheetSpec:
+    r.allow({"inertia", "damping"})
     sheet = SheetSpec(inertia=_per_chamber(r, "inertia", n, None), damping=_per_chamber(r, "damping", n, 0.0))
-    r.finish({"inertia", "damping"})
+    r.finish()
     return sheet
 
 
 def _simulation(r: Reader) -> SimulationSpec:
+    r.allow({"t_end", "output_interval", "rtol", "stages", "max_step"})
     t_end = r.number("t_end", required=True, positive=True)
     interval = r.number("output_interval", required=True, positive=True)
     if interval > t_end:
@@ -202,7 +247,14 @@ def _simulation(r: Reader) -> SimulationSpec:
         if stages not in (3, 5, 7) or isinstance(stages, bool):
             r.fail(f"stages must be 3, 5 or 7 (Radau IIA orders 5, 9, 13), got {stages!r}", "stages")
     max_step = r.number("max_step", float("inf"), positive=True, allow_inf=True)
-    r.finish({"t_end", "output_interval", "rtol", "stages", "max_step"})
+    outputs = t_end / interval + 1
+    if outputs > MAX_OUTPUTS:
+        r.fail(f"{outputs:.3g} output instants over t_end {t_end:g} s; a run may write at most {MAX_OUTPUTS} "
+               "(raise output_interval)", "output_interval")
+    if t_end / max_step > MAX_STEPS:
+        r.fail(f"t_end / max_step = {t_end / max_step:.3g} steps; a run may take at most {MAX_STEPS} "
+               "(raise max_step)", "max_step")
+    r.finish()
     return SimulationSpec(t_end=t_end, output_interval=interval, rtol=rtol, stages=stages, max_step=max_step)
 
 
@@ -228,14 +280,14 @@ def _inputs(r: Reader, source: str | None) -> dict[str, Signal]:
 
 
 def _signal(r: Reader, source: str | None) -> Signal:
+    r.allow(set().union(*_SIGNAL_KEYS.values()) | {"kind"})
     kind = r.string("kind", required=True)
     if kind not in SIGNAL_KINDS:
-        import difflib
-
-        hint = difflib.get_close_matches(kind, list(SIGNAL_KINDS), n=1)
-        extra = f"; did you mean {hint[0]!r}?" if hint else ""
+        hint = suggest(kind, SIGNAL_KINDS)
+        extra = f"; did you mean {hint!r}?" if hint else ""
         r.fail(f"unknown signal kind {kind!r}{extra} (kinds: {', '.join(SIGNAL_KINDS)})", "kind")
     keys = _SIGNAL_KEYS[kind]
+    r.allow(keys | {"kind"})
     signal: Signal
     if kind == "constant":
         signal = Constant(r.number("value", required=True))
@@ -265,7 +317,7 @@ def _signal(r: Reader, source: str | None) -> Signal:
                         duty, r.number("offset", 0.0))
     else:
         signal = _table(r, source)
-    r.finish(keys | {"kind"})
+    r.finish()
     return signal
 
 
@@ -275,12 +327,12 @@ def _table(r: Reader, source: str | None) -> Table:
     if r.has("points"):
         points = []
         for i, item, line in r.items("points"):
-            ok = isinstance(item, list) and len(item) == 2 and all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in item
-            )
-            if not ok:
-                raise ScenarioError("expected a pair [t, value] of finite numbers",
-                                    f"{r.path}.points[{i}]", f"{source}:{line}" if source and line else source)
+            ok = is_sequence(item) and len(item) == 2 and all(is_number(v) and math.isfinite(v) for v in item)
+            problem = None if ok else "expected a pair [t, value] of finite numbers"
+            if ok:
+                problem = check_magnitude(float(item[0])) or check_magnitude(float(item[1]))
+            if problem:
+                raise ScenarioError(problem, f"{r.path}.points[{i}]", f"{source}:{line}" if source and line else source)
             points.append((float(item[0]), float(item[1])))
     else:
         points = _table_file(r, source)
@@ -302,6 +354,11 @@ def _table_file(r: Reader, source: str | None) -> list[tuple[float, float]]:
             rows = [row for row in csv.reader(f) if row and not row[0].lstrip().startswith("#")]
     except OSError as err:
         r.fail(f"cannot read table file {str(path)!r}: {err.strerror or err}", "file")
+    except UnicodeDecodeError as err:
+        r.fail(f"table file {str(path)!r} is not UTF-8 text (byte 0x{err.object[err.start]:02x} at offset "
+               f"{err.start})", "file")
+    except csv.Error as err:
+        r.fail(f"table file {str(path)!r} is not a readable CSV: {err}", "file")
     if not rows:
         r.fail(f"table file {str(path)!r} is empty", "file")
     header = [h.strip() for h in rows[0]]
@@ -333,5 +390,30 @@ def _table_file(r: Reader, source: str | None) -> list[tuple[float, float]]:
             r.fail(f"{path}:{first_line + k}: expected numbers in columns {t_col + 1} and {v_col + 1}", "file")
         if not (math.isfinite(t) and math.isfinite(v)):
             r.fail(f"{path}:{first_line + k}: values must be finite", "file")
+        problem = check_magnitude(t) or check_magnitude(v)
+        if problem:
+            r.fail(f"{path}:{first_line + k}: {problem}", "file")
         points.append((t, v))
     return points
+
+
+def _check_run_size(top: Reader, inputs: Mapping[str, Signal], simulation: SimulationSpec) -> None:
+    """Refuse inputs that need more integration steps than a run may take: every jump or kink
+    starts a new segment (one step at least), a sine needs two steps per period at least."""
+    t_end = simulation.t_end
+    needed = t_end / simulation.max_step
+    section = top.mapping("inputs")
+    for name, signal in inputs.items():
+        if isinstance(signal, Square):
+            own, key, why = 2 * t_end / signal.period, "period", "edges"
+        elif isinstance(signal, Sine):
+            own, key, why = 2 * t_end * signal.frequency, "frequency", "steps (two per period)"
+        else:
+            own, key, why = len(signal.breakpoints(t_end)), None, "breakpoints"
+        if own > MAX_STEPS:
+            section.mapping(name).fail(f"{own:.3g} {why} over t_end {t_end:g} s; a run may take at most "
+                                       f"{MAX_STEPS} steps", key)
+        needed += own
+    if needed > MAX_STEPS:
+        top.mapping("simulation").fail(f"the inputs and max_step need at least {needed:.3g} steps over t_end; "
+                                       f"a run may take at most {MAX_STEPS}", "t_end")

@@ -24,6 +24,13 @@ from ..simulate.signals import SIGNAL_KINDS, Signal
 
 TIP_FORCE = "tip_force"
 
+#: Limits on what one run may need, checked when a scenario is read (beyond them a run would
+#: exhaust memory or never end): output instants (rows of results.csv), beam elements, and
+#: integration steps (t_end / max_step, one per input edge or breakpoint, two per sine period).
+MAX_OUTPUTS = 1_000_000
+MAX_ELEMENTS = 2_000
+MAX_STEPS = 1_000_000
+
 #: Beam parameters (model.md names, fields of :class:`BeamSpec`), their units and meaning.
 BEAM_PARAMETERS: dict[str, tuple[str, str]] = {
     "E": ("Pa", "Young's modulus of the strip"),

@@ -12,6 +12,7 @@ import re
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from ..core.errors import PhsBlocksError
@@ -56,15 +57,29 @@ for first in list("-+0123456789."):
 _Loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT, list("-+0123456789."))
 
 
+_MERGE = "tag:yaml.org,2002:merge"
+
+
 def _mapping(loader: _Loader, node: yaml.MappingNode) -> LineDict:
+    """A mapping with its key lines; merge keys (``<<: *defaults``) give defaults that the
+    mapping's own keys override; an own key given twice is an error."""
+    own = [(k, v) for k, v in node.value if k.tag != _MERGE]
+    loader.flatten_mapping(node)  # node.value = merged pairs (later merges win), then own pairs
+    merged = node.value[: len(node.value) - len(own)]
     out = LineDict()
     out.lines = {}
-    for key_node, value_node in node.value:
+    for key_node, value_node in merged:
         key = loader.construct_object(key_node, deep=True)
-        if key in out:
+        out[key] = loader.construct_object(value_node, deep=True)
+        out.lines[key] = key_node.start_mark.line + 1
+    seen = set()
+    for key_node, value_node in own:
+        key = loader.construct_object(key_node, deep=True)
+        if key in seen:
             raise yaml.constructor.ConstructorError(
                 None, None, f"duplicate key {key!r}", key_node.start_mark
             )
+        seen.add(key)
         out[key] = loader.construct_object(value_node, deep=True)
         out.lines[key] = key_node.start_mark.line + 1
     return out
@@ -119,6 +134,9 @@ def _represent_float(dumper: yaml.SafeDumper, value: float):
 _Dumper.add_representer(float, _represent_float)
 _Dumper.add_representer(LineDict, _Dumper.represent_dict)
 _Dumper.add_representer(LineList, _Dumper.represent_list)
+_Dumper.add_multi_representer(np.floating, lambda d, v: _represent_float(d, float(v)))
+_Dumper.add_multi_representer(np.integer, lambda d, v: d.represent_int(int(v)))
+_Dumper.add_representer(np.ndarray, lambda d, v: d.represent_list(v.tolist()))
 
 
 def dump_yaml(data: Any) -> str:
