@@ -1,29 +1,128 @@
-"""Files of a run: results.csv and the plots, written only once everything is computed."""
+"""Files of a run: results.csv, its units and the plots, written as one set.
+
+The folder is checked before the run (:func:`check_output_folder`), so a bad ``--out`` fails in
+a second, not after the simulation. The set is written into a hidden staging folder inside the
+output folder and moved into place only when complete, with interrupts held back during the
+moves: an interrupted or failed write leaves the earlier set (or nothing), never a CSV without
+its plots, and no temporary files.
+"""
 
 from __future__ import annotations
 
+import os
+import shutil
+import signal
+import tempfile
+from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Iterator
 
+from .core.errors import PhsBlocksError
 from .simulate.result import Result
 
+#: Every file a run may write; a run replaces the whole set (an earlier plot it does not
+#: redraw is removed, so the folder never mixes two runs).
+RUN_FILES = ("results.csv", "results.units.json", "tip.png", "angles.png", "profile.png", "energy.png")
 
-def write_run(scenario, result: Result, out: Path, plots: bool = True) -> list[Path]:
-    """Write ``results.csv`` (and the plots) to ``out``; returns the files written."""
+
+@dataclass(frozen=True)
+class WrittenRun:
+    """What :func:`write_run` did: the files written, and the earlier ones replaced or removed."""
+
+    files: list[Path]
+    replaced: list[str]
+    removed: list[str]
+
+
+def check_output_folder(out: str | Path) -> Path:
+    """Raise :class:`PhsBlocksError` unless results can be written to the folder ``out``.
+
+    ``out`` may not exist yet (it is created when the results are written); then its nearest
+    existing parent must be a folder that can be written. Nothing is left on disk.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise PhsBlocksError("exists and is not a folder", str(out))
+    base = out
+    while not base.exists() and base != base.parent:
+        base = base.parent
+    if not base.is_dir():
+        raise PhsBlocksError(f"cannot create a folder here: {base} is a file", str(out))
+    try:  # os.access is no use here (a superuser passes it everywhere): try to write
+        fd, probe = tempfile.mkstemp(dir=base, prefix=".phs-blocks-probe-")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as err:
+        where = "" if base == out else f" (in {base})"
+        raise PhsBlocksError(f"cannot write there{where}: {err.strerror or err}", str(out)) from None
+    return out
+
+
+def write_run(scenario, result: Result, out: str | Path, plots: bool = True) -> WrittenRun:
+    """Write ``results.csv``, ``results.units.json`` and (``plots``) the figures to ``out``."""
+    out = Path(out)
     figures = []
     if plots:
         from .plots import run_figures
 
         figures = run_figures(scenario, result)
-    out.mkdir(parents=True, exist_ok=True)
-    files = [out / "results.csv"]
-    result.to_csv(files[0])
-    for name, fig in figures:
-        path = out / name
-        fig.savefig(path, dpi=120)
-        files.append(path)
-    if figures:
-        import matplotlib.pyplot as plt
+    created = _missing_parents(out)
+    stage = None
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        stage = Path(tempfile.mkdtemp(dir=out, prefix=".phs-blocks-"))
+        names = ["results.csv", "results.units.json"]
+        result.to_csv(stage / names[0])
+        result.write_units(stage / names[1])
+        for name, fig in figures:
+            fig.savefig(stage / name, dpi=120)
+            names.append(name)
+        with _interrupts_held():
+            replaced = [n for n in names if (out / n).exists()]
+            for name in names:
+                os.replace(stage / name, out / name)
+            removed = [n for n in RUN_FILES if n not in names and (out / n).is_file()]
+            for name in removed:
+                (out / name).unlink()
+            stage.rmdir()
+    except BaseException:
+        if stage is not None:
+            shutil.rmtree(stage, ignore_errors=True)
+        for folder in created:  # deepest first; only folders this call made, if still empty
+            try:
+                folder.rmdir()
+            except OSError:
+                break
+        raise
+    finally:
+        if figures:
+            import matplotlib.pyplot as plt
 
-        for _, fig in figures:
-            plt.close(fig)
-    return files
+            for _, fig in figures:
+                plt.close(fig)
+    return WrittenRun([out / n for n in names], replaced, removed)
+
+
+def _missing_parents(out: Path) -> list[Path]:
+    """``out`` and its parents that do not exist yet, deepest first."""
+    missing = []
+    folder = out
+    while not folder.exists() and folder != folder.parent:
+        missing.append(folder)
+        folder = folder.parent
+    return missing
+
+
+@contextmanager
+def _interrupts_held() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM back (they arrive when the block ends) where the platform can."""
+    signals = {signal.SIGINT, signal.SIGTERM}
+    if not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, signals)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)

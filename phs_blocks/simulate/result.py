@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import os
-import tempfile
+import secrets
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -11,9 +12,17 @@ import numpy as np
 
 
 def write_atomic(path: str | Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file, so a failure leaves nothing half-written."""
+    """Write ``text`` to ``path`` through a temporary file in the same folder, so a failure or an
+    interrupt leaves either the old file or the new one, never a half-written one (nor the
+    temporary). The file gets the usual permissions (0666 less the umask)."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    while True:
+        tmp = path.parent / f".{path.name}.{secrets.token_hex(4)}.tmp"
+        try:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+            break
+        except FileExistsError:
+            continue
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
             f.write(text)
@@ -61,13 +70,32 @@ class Result:
         """``H(t) - H(0) - (E_supplied - E_dissipated)`` in J."""
         return self["H"] - self["H"][0] - (self["E_supplied"] - self["E_dissipated"])
 
+    @property
+    def energy_scale(self) -> float:
+        """The largest ``|E_supplied|`` of the run (J): the scale of its energy balance."""
+        return float(np.max(np.abs(self["E_supplied"])))
+
+    @property
+    def column_units(self) -> dict[str, str]:
+        """``{column: SI unit}`` for ``time`` and every column, in CSV order ("1": dimensionless)."""
+        return {"time": "s", **{name: self.units.get(name, "") for name in self.columns}}
+
     def to_csv(self, path: str | Path) -> None:
-        """Write ``time`` and every column to ``path`` (shortest round-trip decimal form)."""
+        """Write ``time`` and every column to ``path`` (shortest round-trip decimal form).
+
+        Missing parent folders are created. Units: :attr:`column_units` (``write_units``).
+        """
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
         names = ["time", *self.columns]
         data = np.column_stack([self.time, *self.columns.values()]) + 0.0  # no "-0"
         lines = [",".join(names)]
         lines += [",".join(map(repr, row)) for row in data.tolist()]
         write_atomic(path, "\n".join(lines) + "\n")
+
+    def write_units(self, path: str | Path) -> None:
+        """Write :attr:`column_units` as JSON (``results.units.json`` next to ``results.csv``)."""
+        write_atomic(path, json.dumps(self.column_units, indent=1) + "\n")
 
     def summary(self) -> str:
         """Peak tip deflection, energy-balance residual and wall time, one per line."""
@@ -78,7 +106,7 @@ class Result:
             lines.append(f"peak tip deflection: {tip[i] * 1e3:.6g} mm at t = {self.time[i]:.6g} s")
         if "H" in self.columns:
             residual = float(np.max(np.abs(self.energy_residual)))
-            supplied = float(np.max(np.abs(self["E_supplied"])))
+            supplied = self.energy_scale
             rel = f" ({residual / supplied:.2e} of E_supplied)" if supplied > 0 else ""
             lines.append(f"energy-balance residual: {residual:.3e} J{rel}")
         if "wall_time" in self.info:
