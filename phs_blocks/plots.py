@@ -3,7 +3,8 @@
 * ``tip.png``: tip deflection against time, the input voltage(s) on a second axis (Fig. 7, 8);
 * ``profile.png``: the beam's deflection along its length at several instants, reconstructed
   from the Hermite shape functions, with the chambers drawn (Fig. 9);
-* ``energy.png``: H, E_supplied, E_dissipated and the energy-balance residual.
+* ``energy.png``: H, E_supplied, E_dissipated and the energy-balance residual (in J and relative
+  to the run's largest E_supplied).
 
 Each ``*_figure`` function returns the figure and the data it plots, so tests can check them.
 """
@@ -25,6 +26,14 @@ def _pyplot():
     return plt
 
 
+def _title(ax, text: str, width: int = 60) -> None:
+    """An axes title wrapped to lines of at most ``width`` characters (a 7 inch figure holds
+    about 70 at 10 pt), so a long scenario name does not push it off the figure."""
+    import textwrap
+
+    ax.set_title("\n".join(textwrap.wrap(text, width, break_on_hyphens=False)), fontsize=10)
+
+
 def tip_figure(scenario, result: Result):
     """Tip deflection (mm) and the voltage inputs (kV) against time."""
     plt = _pyplot()
@@ -41,7 +50,7 @@ def tip_figure(scenario, result: Result):
     twin.set_ylabel("input voltage [kV]")
     lines = ax.get_lines() + twin.get_lines()
     ax.legend(lines, [line.get_label() for line in lines], loc="upper right", fontsize=8)
-    ax.set_title(f"{scenario.name}: tip deflection")
+    _title(ax, f"{scenario.name}: tip deflection")
     fig.tight_layout()
     return fig, {"time": t, "tip_deflection": result["tip_deflection"]}
 
@@ -77,7 +86,7 @@ def profile_figure(scenario, result: Result, instants: np.ndarray | None = None,
     ax.plot(nodes * 1e3, np.concatenate([[0.0], q[instants[-1], 0::2]]) * 1e3, "k.", ms=3, label="nodes (last)")
     ax.set_xlabel("position along the beam [mm]")
     ax.set_ylabel("deflection [mm]")
-    ax.set_title(f"{scenario.name}: deflection profile (chambers shaded)")
+    _title(ax, f"{scenario.name}: deflection profile (chambers shaded)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     fig.tight_layout()
@@ -85,23 +94,34 @@ def profile_figure(scenario, result: Result, instants: np.ndarray | None = None,
 
 
 def energy_figure(scenario, result: Result):
-    """H, E_supplied, E_dissipated (J) and the residual of the energy balance."""
+    """H, E_supplied, E_dissipated (J) and the energy-balance residual, in J and relative to the
+    run's largest E_supplied (right axis).
+
+    Returns the figure and ``{"time", "residual", "relative_residual"}``.
+    """
     plt = _pyplot()
-    fig, (ax, res) = plt.subplots(2, 1, figsize=(7, 5), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+    fig, (ax, res) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
     t = result.time
     for name in ("H", "E_supplied", "E_dissipated"):
         ax.plot(t, result[name], label=name)
     ax.set_ylabel("energy [J]")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    ax.set_title(f"{scenario.name}: energy balance H(t) - H(0) = E_supplied - E_dissipated")
+    _title(ax, f"{scenario.name}: energy")
     residual = result.energy_residual
+    scale = result.energy_scale
     res.plot(t, residual, color="C3")
     res.set_ylabel("residual [J]")
     res.set_xlabel("time [s]")
     res.grid(alpha=0.3)
+    _title(res, "residual H(t) - H(0) - (E_supplied - E_dissipated)")
+    relative = residual / scale if scale > 0 else np.zeros_like(residual)
+    if scale > 0:
+        right = res.secondary_yaxis("right", functions=(lambda r: r / scale, lambda q: q * scale))
+        right.set_ylabel("/ max E_supplied", fontsize=8)
+        right.tick_params(labelsize=7)
     fig.tight_layout()
-    return fig, {"time": t, "residual": residual}
+    return fig, {"time": t, "residual": residual, "relative_residual": relative}
 
 
 def angles_figure(scenario, result: Result):
@@ -112,7 +132,7 @@ def angles_figure(scenario, result: Result):
         ax.plot(result.time, result[f"theta_{i}"], label=f"theta_{i}")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("bending angle [rad]")
-    ax.set_title(f"{scenario.name}: chamber angles")
+    _title(ax, f"{scenario.name}: chamber angles")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
