@@ -57,8 +57,9 @@ def cmd_identify(args: argparse.Namespace) -> int:
             raise PhsBlocksError(f"must be at least {low}, got {value}", option)
     if not 0 <= args.input_tolerance < 1:
         raise PhsBlocksError(f"must be in [0, 1), got {args.input_tolerance:g}", "--input-tolerance")
-    if not args.max_uncertainty > 0:
-        raise PhsBlocksError(f"must be positive, got {args.max_uncertainty:g}", "--max-uncertainty")
+    if not 0 < args.max_uncertainty < float("inf"):
+        raise PhsBlocksError(f"must be a positive finite relative uncertainty (e.g. 0.1; a large value such as 1e6 "
+                             f"holds nothing), got {args.max_uncertainty:g}", "--max-uncertainty")
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise PhsBlocksError("exists and is not a folder", str(out))
