@@ -9,7 +9,6 @@ from __future__ import annotations
 import contextlib
 import io
 import json
-import sys
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
@@ -25,8 +24,12 @@ from phs_blocks.identify.parameters import apply_parameters
 from phs_blocks.scenario import SimulationSpec, dump_yaml
 from phs_blocks.simulate import Table
 
-sys.path.insert(0, str(ROOT / "tools"))
-from make_synthetic_data import main as make_data, synthetic_data, write_csv  # noqa: E402
+from phs_blocks.identify.synthetic import synthetic_data, write_csv
+
+
+def make_data(argv: list[str]) -> int:
+    return cli(["synthesize", *argv])
+
 
 TRUTH = {"L_ind": 100.0, "a_K": 0.03, "K_f": 2.5, "alpha": 29.0}
 #: Slow ramps up to 1 kV and back: the tip follows alpha^2/K_f quasi-statically.
