@@ -1,7 +1,7 @@
 """The ``phs-blocks`` command line: a thin shell over scenarios.
 
-User errors (bad scenario, missing file, bad data) print one line and exit with status 2; no
-traceback, nothing written.
+User errors (bad scenario, missing file, bad data, an output folder that cannot be written) print
+one line and exit with status 2; no traceback, nothing written.
 """
 
 from __future__ import annotations
@@ -17,17 +17,73 @@ from typing import Callable, Sequence
 from .core.errors import PhsBlocksError
 
 EXIT_USER_ERROR = 2
+DEFAULT_SCENARIO = "paper-6-chambers-pulse"
+
+EXAMPLES = """\
+examples:
+  phs-blocks scenarios                          list the scenarios shipped with the package
+  phs-blocks simulate                           the paper's actuator, a 1 kV pulse -> results/
+  phs-blocks simulate paper-6-chambers-negative --out negative
+                                                a shipped scenario by name
+  phs-blocks simulate my.yaml --out runs/a      your own scenario (start from a shipped one)
+  phs-blocks check my.yaml                      validate; print the graph, state layout, structure
+  phs-blocks synthesize paper-6-chambers-pulse -o measured.csv --set L_ind=100 --noise 0.01
+                                                synthetic measurements to try identification on
+  phs-blocks identify paper-6-chambers-pulse --data measured.csv --params L_ind,K_f
+  phs-blocks fmu build -o actuator.fmu          an FMI 2.0 co-simulation FMU
+
+A SCENARIO is a YAML file or the name of a shipped one. Docs: README.md, docs/model.md,
+docs/scenario-reference.md (every key and unit), docs/identification.md, docs/fmu.md.
+"""
 
 
-def shipped_scenario(name: str = "paper-6-chambers-pulse") -> Path:
+def shipped_scenario(name: str = DEFAULT_SCENARIO) -> Path:
     """Path of a scenario shipped inside the package."""
     return Path(str(resources.files("phs_blocks") / "scenarios" / f"{name}.yaml"))
+
+
+def shipped_scenarios() -> list[str]:
+    """Names of the scenarios shipped inside the package."""
+    folder = resources.files("phs_blocks") / "scenarios"
+    return sorted(p.name[: -len(".yaml")] for p in folder.iterdir() if p.name.endswith(".yaml"))
+
+
+def resolve_scenario(text: str | None) -> Path:
+    """A scenario argument as a path: a file if there is one, else a shipped scenario's name
+    (with or without ``.yaml``); no argument: the shipped paper scenario."""
+    if not text:
+        return shipped_scenario()
+    path = Path(text)
+    if path.exists():
+        return path
+    name = path.name[: -len(".yaml")] if path.name.endswith(".yaml") else path.name
+    if path.parent == Path(".") and name in shipped_scenarios():
+        return shipped_scenario(name)
+    from .scenario.schema import suggest
+
+    hint = suggest(name, shipped_scenarios())
+    extra = f"; did you mean the shipped {hint!r}?" if hint else " (`phs-blocks scenarios` lists the shipped ones)"
+    raise PhsBlocksError(f"file not found, and no shipped scenario has that name{extra}", text)
 
 
 def _scenario(path: str | None):
     from .scenario import load_scenario
 
-    return load_scenario(path if path else shipped_scenario())
+    return load_scenario(resolve_scenario(path))
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    from .scenario import load_yaml
+
+    names = shipped_scenarios()
+    width = max(len(n) for n in names)
+    for name in names:
+        data = load_yaml(shipped_scenario(name))
+        description = data.get("description", "") if isinstance(data, dict) else ""
+        print(f"{name:<{width}}  {description}")
+    print(f"\nrun one by name: phs-blocks simulate {DEFAULT_SCENARIO}; start your own from a copy of one in "
+          f"{shipped_scenario().parent}")
+    return 0
 
 
 def cmd_check(args: argparse.Namespace) -> int:
@@ -48,16 +104,33 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from .reporting import write_run
+    from .reporting import check_output_folder, write_run
 
     sc = _scenario(args.scenario)
-    out = Path(args.out)
+    out = check_output_folder(args.out)
     result = sc.simulate(progress=_progress(sc.simulation.t_end, args.quiet))
-    files = write_run(sc, result, out, plots=not args.no_plots)
+    written = write_run(sc, result, out, plots=not args.no_plots)
     print(f"scenario {sc.name}: {sc.model} model, {result.info['states']} states")
     print(result.summary())
-    print("wrote " + ", ".join(str(f) for f in files))
+    _warn_energy_balance(result)
+    if written.replaced or written.removed:
+        removed = f"; removed the earlier {', '.join(written.removed)}" if written.removed else ""
+        print(f"replaced the earlier {', '.join(written.replaced)} in {out}{removed}")
+    print("wrote " + ", ".join(str(f) for f in written.files))
     return 0
+
+
+#: A run whose energy balance is off by more than this fraction of E_supplied is flagged.
+ENERGY_WARNING = 1e-3
+
+
+def _warn_energy_balance(result) -> None:
+    if "H" not in result or result.energy_scale == 0:
+        return
+    error = float(abs(result.energy_residual).max()) / result.energy_scale
+    if error > ENERGY_WARNING:
+        print(f"warning: the energy balance is off by {error:.2g} of E_supplied: do not trust these results "
+              "(parameters at extreme magnitudes? try a smaller rtol)", file=sys.stderr)
 
 
 def _progress(t_end: float, quiet: bool) -> Callable[[float], None] | None:
@@ -87,19 +160,49 @@ def _progress(t_end: float, quiet: bool) -> Callable[[float], None] | None:
 
 
 #: Subcommands living in their own modules: each has ``register(subparsers)``.
-EXTENSIONS = ("phs_blocks.fmu.command", "phs_blocks.identify.command")
+EXTENSIONS = ("phs_blocks.identify.synthetic", "phs_blocks.identify.command", "phs_blocks.fmu.command")
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("phs_blocks")
+    except Exception:  # not installed (run from a source tree)
+        from . import __version__
+
+        return __version__
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="phs-blocks", description="Port-Hamiltonian soft-actuator models.")
-    sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("check", help="validate a scenario and print its assembled graph and state layout")
-    p.add_argument("scenario", nargs="?", help="scenario YAML (default: the shipped paper scenario)")
+    parser = argparse.ArgumentParser(
+        prog="phs-blocks", epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Port-Hamiltonian models of soft actuators (curling HASEL chambers on an Euler-Bernoulli "
+                    "strip): check and simulate scenarios, identify parameters from measurements, export FMUs.")
+    parser.add_argument("--version", action="version", version=f"phs-blocks {_version()}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    p = sub.add_parser("scenarios", help="list the scenarios shipped with the package",
+                       description="List the shipped scenarios; run one by name: phs-blocks simulate NAME.")
+    p.set_defaults(func=cmd_scenarios)
+    p = sub.add_parser(
+        "check", help="validate a scenario and print its assembled graph and state layout",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Validate a scenario; print the interconnection graph (blocks, ports, connections, shared "
+                    "states), the state layout and the structure checks (J = -J^T, R = R^T >= 0).",
+        epilog="examples:\n  phs-blocks check\n  phs-blocks check low-scale-4-chambers\n  phs-blocks check my.yaml")
+    p.add_argument("scenario", nargs="?", help="scenario YAML or shipped name (default: the paper scenario)")
     p.set_defaults(func=cmd_check)
-    p = sub.add_parser("simulate", help="run a scenario; write results.csv and plots")
-    p.add_argument("scenario", nargs="?", help="scenario YAML (default: the shipped paper scenario)")
-    p.add_argument("--out", default="results", help="output folder (default: ./results)")
-    p.add_argument("--no-plots", action="store_true", help="write only results.csv")
+    p = sub.add_parser(
+        "simulate", help="run a scenario; write results.csv, its units and plots",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Run a scenario and write DIR/results.csv (SI units; units per column in "
+                    "DIR/results.units.json) and the plots tip.png (or angles.png), profile.png, energy.png. "
+                    "An earlier run's files in DIR are replaced as a set.",
+        epilog="examples:\n  phs-blocks simulate\n  phs-blocks simulate paper-6-chambers-negative --out negative\n"
+               "  phs-blocks simulate my.yaml --out runs/a --no-plots")
+    p.add_argument("scenario", nargs="?", help="scenario YAML or shipped name (default: the paper scenario)")
+    p.add_argument("--out", default="results", metavar="DIR", help="output folder (default: ./results)")
+    p.add_argument("--no-plots", action="store_true", help="write only results.csv and results.units.json")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_simulate)
     for module in EXTENSIONS:
@@ -117,6 +220,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        if getattr(args, "scenario", None):  # every command takes a file or a shipped name
+            args.scenario = str(resolve_scenario(args.scenario))
         return args.func(args)
     except PhsBlocksError as err:
         print(f"error: {err}", file=sys.stderr)
