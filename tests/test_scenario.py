@@ -22,8 +22,9 @@ def test_example_scenario_loads_and_builds_the_paper_actuator():
 def test_the_shipped_example_equals_the_spec_example():
     shipped = (ROOT / "scenarios" / "paper-6-chambers-pulse.yaml").read_text()
     spec = (ROOT.parent / "shared" / "spec" / "scenario-example.yaml")
-    if spec.exists():
-        assert pb.Scenario.from_dict(load_yaml_text(shipped)) == pb.Scenario.from_dict(load_yaml_text(spec.read_text()))
+    if not spec.exists():
+        pytest.skip(f"the project's shared spec is not next to this checkout ({spec})")
+    assert pb.Scenario.from_dict(load_yaml_text(shipped)) == pb.Scenario.from_dict(load_yaml_text(spec.read_text()))
 
 
 @pytest.mark.parametrize("text, value", [("x: 2.66e7", 2.66e7), ("x: 5e-6", 5e-6), ("x: 1.0e-6", 1e-6),
