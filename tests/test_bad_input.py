@@ -10,7 +10,7 @@ import pytest
 import phs_blocks as pb
 from conftest import PAPER_SCENARIO
 from phs_blocks.cli import main
-from phs_blocks.scenario import dump_yaml
+from phs_blocks.scenario import SimulationSpec, dump_yaml
 from phs_blocks.scenario.spec import MAX_ELEMENTS, MAX_OUTPUTS, MAX_STEPS
 from phs_blocks.scenario.yaml_io import load_yaml_text
 
@@ -217,3 +217,79 @@ def test_yaml_merge_keys(tmp_path):
     path.write_text(MERGED.replace("start: 0.02, eta: 0.28}", "start: 0.02, eta: 0.28, eta: 0.3}"))
     with pytest.raises(pb.PhsBlocksError, match="duplicate key 'eta'"):
         pb.load_scenario(path)
+
+
+# -- the other commands ---------------------------------------------------------------------
+def test_identify_refuses_an_infinite_max_uncertainty_before_fitting(tmp_path, capsys, monkeypatch):
+    import phs_blocks.identify.fit as fit
+
+    def never(*args, **kwargs):
+        raise AssertionError("fitted before the options were checked")
+
+    monkeypatch.setattr(fit, "identify", never)
+    data = tmp_path / "d.csv"
+    data.write_text("time,u_H,tip_deflection\n0,0,0\n1,1000,0.001\n")
+    out = tmp_path / "id"
+    assert main(["identify", "paper-6-chambers-pulse", "--data", str(data), "--params", "L_ind",
+                 "--max-uncertainty", "inf", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--max-uncertainty: must be a positive finite" in err and not out.exists()
+
+
+@pytest.mark.parametrize("args, where, reason", [
+    (["--interval", "1e-9", "--t-end", "1000"], "--interval", f"at most {MAX_OUTPUTS}"),
+    (["--noise", "nan"], "--noise", "finite fraction"),
+    (["--set", "K_F=2"], "--set", "did you mean 'K_f'"),
+])
+def test_synthesize_checks_its_options_before_simulating(tmp_path, capsys, args, where, reason):
+    out = tmp_path / "d.csv"
+    assert main(["synthesize", "paper-6-chambers-pulse", "-o", str(out), *args]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{where}: " in err and reason in err and not out.exists()
+
+
+def test_synthesize_refuses_a_folder_or_a_path_below_a_file(tmp_path, capsys):
+    (tmp_path / "file").write_text("")
+    for out, reason in ((tmp_path, "is a folder"), (tmp_path / "file" / "d.csv", "file: exists and is not a folder")):
+        assert main(["synthesize", "paper-6-chambers-pulse", "-o", str(out)]) == 2
+        assert reason in capsys.readouterr().err
+
+
+def test_synthesize_writes_what_identify_reads_and_says_when_it_replaces(tmp_path, capsys):
+    from phs_blocks.identify import read_data
+
+    out = tmp_path / "new" / "d.csv"
+    argv = ["synthesize", "paper-6-chambers-pulse", "-o", str(out), "--t-end", "2", "--interval", "0.05"]
+    assert main(argv) == 0 and capsys.readouterr().out.startswith(f"wrote {out}: 41 samples")
+    sc = pb.load_scenario(PAPER_SCENARIO)
+    data = read_data(out, sc)
+    u = dict(data.inputs)["u_H"]
+    assert u[0] == 0.0 and u[np.searchsorted(data.time, 1.0)] == 1000.0  # the scenario's pulse, sampled
+    # noise-free data are what the model gives when driven by the file's own (interpolated) input
+    driven = sc.replace(inputs=(("u_H", pb.simulate.Table(tuple(zip(data.time, u)))), sc.inputs[1]),
+                        simulation=SimulationSpec(t_end=2.0, output_interval=0.05))
+    tip = driven.simulate()["tip_deflection"]  # the same to the integration tolerance (rtol 1e-6)
+    assert np.max(np.abs(data.tip - tip)) <= 2e-6 * np.max(np.abs(tip))
+    assert main(argv) == 0 and capsys.readouterr().out.startswith(f"replaced {out}")
+    assert out.stat().st_mode & 0o066 == 0o666 & ~_umask() & 0o066
+
+
+def _umask() -> int:
+    import os
+
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def test_a_run_whose_energy_balance_is_off_is_flagged(capsys):
+    from phs_blocks.cli import ENERGY_WARNING, _warn_energy_balance
+
+    t = np.linspace(0.0, 1.0, 11)
+    supplied = 10.0 * t
+    for error, flagged in ((0.5 * ENERGY_WARNING, False), (2 * ENERGY_WARNING, True)):
+        H = supplied - 2.0 * t + error * 10.0 * t  # residual = error * max(E_supplied) at t = 1
+        result = pb.Result(t, {"H": H, "E_supplied": supplied, "E_dissipated": 2.0 * t})
+        _warn_energy_balance(result)
+        err = capsys.readouterr().err
+        assert ("warning: the energy balance is off by" in err) == flagged

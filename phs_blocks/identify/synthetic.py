@@ -203,7 +203,10 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
         raise PhsBlocksError("is a folder; give a file name", str(out))
     from ..reporting import check_output_folder
 
-    check_output_folder(out.parent)
+    try:
+        check_output_folder(out.parent)
+    except PhsBlocksError as err:
+        raise PhsBlocksError(f"cannot write there: {err}", str(out)) from None
     for option, value in (("--noise", args.noise), ("--input-noise", args.input_noise)):
         if not (np.isfinite(value) and value >= 0):
             raise PhsBlocksError(f"must be a finite fraction >= 0, got {value:g}", option)
