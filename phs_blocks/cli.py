@@ -37,6 +37,13 @@ docs/scenario-reference.md (every key and unit), docs/identification.md, docs/fm
 """
 
 
+def wrap_help(text: str, width: int = 88) -> str:
+    """A help paragraph wrapped for a terminal (the raw formatter keeps the examples' layout)."""
+    import textwrap
+
+    return textwrap.fill(text, width)
+
+
 def shipped_scenario(name: str = DEFAULT_SCENARIO) -> Path:
     """Path of a scenario shipped inside the package."""
     return Path(str(resources.files("phs_blocks") / "scenarios" / f"{name}.yaml"))
@@ -177,27 +184,28 @@ def _version() -> str:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="phs-blocks", epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="Port-Hamiltonian models of soft actuators (curling HASEL chambers on an Euler-Bernoulli "
-                    "strip): check and simulate scenarios, identify parameters from measurements, export FMUs.")
+        description=wrap_help("Port-Hamiltonian models of soft actuators (curling HASEL chambers on an "
+                              "Euler-Bernoulli strip): check and simulate scenarios, identify parameters from "
+                              "measurements, export FMUs."))
     parser.add_argument("--version", action="version", version=f"phs-blocks {_version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     p = sub.add_parser("scenarios", help="list the scenarios shipped with the package",
-                       description="List the shipped scenarios; run one by name: phs-blocks simulate NAME.")
+                       description=wrap_help("List the shipped scenarios; run one by name: phs-blocks simulate NAME."))
     p.set_defaults(func=cmd_scenarios)
     p = sub.add_parser(
         "check", help="validate a scenario and print its assembled graph and state layout",
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="Validate a scenario; print the interconnection graph (blocks, ports, connections, shared "
-                    "states), the state layout and the structure checks (J = -J^T, R = R^T >= 0).",
+        description=wrap_help("Validate a scenario; print the interconnection graph (blocks, ports, connections, "
+                              "shared states), the state layout and the structure checks (J = -J^T, R = R^T >= 0)."),
         epilog="examples:\n  phs-blocks check\n  phs-blocks check low-scale-4-chambers\n  phs-blocks check my.yaml")
     p.add_argument("scenario", nargs="?", help="scenario YAML or shipped name (default: the paper scenario)")
     p.set_defaults(func=cmd_check)
     p = sub.add_parser(
         "simulate", help="run a scenario; write results.csv, its units and plots",
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="Run a scenario and write DIR/results.csv (SI units; units per column in "
-                    "DIR/results.units.json) and the plots tip.png (or angles.png), profile.png, energy.png. "
-                    "An earlier run's files in DIR are replaced as a set.",
+        description=wrap_help("Run a scenario and write DIR/results.csv (SI units; units per column in "
+                              "DIR/results.units.json) and the plots tip.png (or angles.png), profile.png, "
+                              "energy.png. An earlier run's files in DIR are replaced as a set."),
         epilog="examples:\n  phs-blocks simulate\n  phs-blocks simulate paper-6-chambers-negative --out negative\n"
                "  phs-blocks simulate my.yaml --out runs/a --no-plots")
     p.add_argument("scenario", nargs="?", help="scenario YAML or shipped name (default: the paper scenario)")

@@ -12,6 +12,7 @@ by the true parameters.
 from __future__ import annotations
 
 import argparse
+import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping
@@ -180,8 +181,9 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "synthesize", help="simulate synthetic measurements (a data CSV for identify)",
         formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EXAMPLES,
-        description="Simulate a scenario with chosen true parameters and write a data CSV (time, the inputs, "
-                    "tip_deflection) with Gaussian noise, as `phs-blocks identify --data` reads it.")
+        description=textwrap.fill("Simulate a scenario with chosen true parameters and write a data CSV (time, the "
+                                  "inputs, tip_deflection) with Gaussian noise, as `phs-blocks identify --data` "
+                                  "reads it.", 88))
     p.add_argument("scenario", help="scenario YAML or shipped name")
     p.add_argument("-o", "--out", required=True, metavar="FILE.csv", help="data CSV to write")
     p.add_argument("--set", metavar="NAME=VALUE,...",
