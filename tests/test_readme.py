@@ -92,3 +92,15 @@ def test_the_readme_commands_run_literally_in_a_fresh_venv(tmp_path):
     assert {"identified.yaml", "identification.png", "validation.png"} <= {
         p.name for p in (clone / "identification").iterdir()}
     assert (clone / "results-negative" / "results.csv").exists()
+
+
+def test_no_run_output_is_committed():
+    if shutil.which("git") is None or not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+    proc = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True)
+    if proc.returncode != 0:
+        pytest.skip("git cannot read this checkout")
+    tracked = proc.stdout.split()
+    assert tracked and "README.md" in tracked
+    outputs = [f for f in tracked if f.endswith((".csv", ".png", ".fmu", ".units.json")) or f.startswith("results")]
+    assert outputs == []
