@@ -19,7 +19,8 @@ from typing import Mapping
 import numpy as np
 import scipy.sparse as sp
 
-from ..core.block import Block, Port, State
+from ..core.block import Block, Port, State, check_parameters
+from ..core.errors import ParameterError
 
 #: Beam rotations of a typical run (rad), the base of all mechanical tolerances.
 ANGLE_SCALE = 1e-2
@@ -111,19 +112,23 @@ class EulerBernoulliBeam(Block):
     a_K: float = 0.0
 
     def __post_init__(self) -> None:
-        nodes = np.asarray(self.nodes, float)
+        where = f"{type(self).__name__}.nodes"
+        try:
+            nodes = np.asarray(self.nodes, float)
+        except (TypeError, ValueError):
+            raise ParameterError(f"expected a sequence of positions in m, got {self.nodes!r}", where) from None
         if nodes.ndim != 1 or nodes.size < 2:
-            raise ValueError("nodes: need at least two nodes")
+            raise ParameterError("need at least two nodes", where)
+        if not np.all(np.isfinite(nodes)):
+            raise ParameterError("node positions must be finite", where)
         if nodes[0] != 0.0:
-            raise ValueError("nodes: the first node must be at 0 (the clamped end)")
+            raise ParameterError(f"the first node must be at 0 (the clamped end), got {nodes[0]:g} m", where)
         if np.any(np.diff(nodes) <= 0):
-            raise ValueError("nodes: must be strictly increasing")
-        for name in ("E", "I", "rho", "A"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name}: must be positive")
-        if self.a_M < 0 or self.a_K < 0:
-            raise ValueError("a_M, a_K: must be non-negative")
+            k = int(np.flatnonzero(np.diff(nodes) <= 0)[0])
+            raise ParameterError(f"nodes must be strictly increasing (node {k} at {nodes[k]:g} m, node {k + 1} at "
+                                 f"{nodes[k + 1]:g} m)", where)
         object.__setattr__(self, "nodes", tuple(float(z) for z in nodes))
+        check_parameters(self, positive=("E", "I", "rho", "A"), nonnegative=("a_M", "a_K"))
 
     # -- geometry ---------------------------------------------------------------------------
     @property

@@ -17,7 +17,8 @@ from typing import Mapping
 
 import numpy as np
 
-from ..core.block import Block, Port, Reference, State
+from ..core.block import Block, Port, Reference, State, check_parameters
+from ..core.errors import ParameterError
 from .chamber_geometry import passive_area, total_area
 from .compiled import kernel
 
@@ -62,6 +63,13 @@ class ChamberElectrics(Block):
     beta: float
 
     nonlinear_energy = True
+
+    def __post_init__(self) -> None:
+        check_parameters(self, positive=("L_p", "L_v", "L_e", "X_h", "w", "h_f", "eps_r", "eps0", "R", "L_ind"),
+                         nonnegative=("r",))
+        if not self.L_p > self.L_v:
+            raise ParameterError(f"L_p ({self.L_p:g} m) must exceed L_v ({self.L_v:g} m): the passive compartment "
+                                 "is a triangle on the bottom film", f"{type(self).__name__}.L_p")
 
     def states(self) -> tuple[State, ...]:
         return (

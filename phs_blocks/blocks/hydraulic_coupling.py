@@ -19,7 +19,8 @@ from typing import Mapping
 
 import numpy as np
 
-from ..core.block import Block, Port, Reference, State
+from ..core.block import Block, Port, Reference, State, check_parameters
+from ..core.errors import ParameterError
 from .beam import ANGLE_SCALE
 from .chamber_geometry import coupling
 from .compiled import kernel
@@ -50,6 +51,12 @@ class HydraulicCoupling(Block):
     K_l: float
     K_f: float
     eta: float = 1.0
+
+    def __post_init__(self) -> None:
+        check_parameters(self, positive=("L_p", "L_v", "K_l", "eta"), nonnegative=("K_f",))
+        if not self.L_p > self.L_v:
+            raise ParameterError(f"L_p ({self.L_p:g} m) must exceed L_v ({self.L_v:g} m): the passive compartment "
+                                 "is a triangle on the bottom film", f"{type(self).__name__}.L_p")
 
     def states(self) -> tuple[State, ...]:
         return (State("l_p", "m", rest=self.L_p, description="deformed top-film length"),)

@@ -16,19 +16,26 @@ from typing import Mapping
 import numpy as np
 
 from ..core.block import Block, Port, State
+from ..core.errors import ParameterError
 from .beam import ANGLE_SCALE
 
 
 def _matrix(value, n: int, name: str) -> tuple[tuple[float, ...], ...]:
-    a = np.asarray(value, float)
+    where = f"LumpedSheet.{name}"
+    try:
+        a = np.asarray(value, float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"expected a scalar, {n} values or a {n}x{n} matrix, got {value!r}", where) from None
     if a.ndim == 0:
         a = a * np.eye(n)
     elif a.ndim == 1:
         a = np.diag(a)
     if a.shape != (n, n):
-        raise ValueError(f"{name}: expected a scalar, {n} values or a {n}x{n} matrix")
+        raise ParameterError(f"expected a scalar, {n} values or a {n}x{n} matrix", where)
+    if not np.all(np.isfinite(a)):
+        raise ParameterError("must be finite", where)
     if not np.allclose(a, a.T):
-        raise ValueError(f"{name}: must be symmetric")
+        raise ParameterError("must be symmetric", where)
     return tuple(tuple(row) for row in a)
 
 
@@ -51,15 +58,21 @@ class LumpedSheet(Block):
     b: tuple[tuple[float, ...], ...]
 
     def __post_init__(self) -> None:
-        K_f = tuple(float(k) for k in np.atleast_1d(np.asarray(self.K_f, float)))
+        try:
+            K_f = tuple(float(k) for k in np.atleast_1d(np.asarray(self.K_f, float)))
+        except (TypeError, ValueError):
+            raise ParameterError(f"expected stiffnesses in N m/rad, got {self.K_f!r}", "LumpedSheet.K_f") from None
+        if not all(np.isfinite(K_f)) or min(K_f, default=0.0) < 0 or not K_f:
+            raise ParameterError(f"expected one finite non-negative stiffness per angle, got {self.K_f!r}",
+                                 "LumpedSheet.K_f")
         n = len(K_f)
         object.__setattr__(self, "K_f", K_f)
         object.__setattr__(self, "M_H", _matrix(self.M_H, n, "M_H"))
         object.__setattr__(self, "b", _matrix(self.b, n, "b"))
         if np.linalg.eigvalsh(np.array(self.M_H)).min() <= 0:
-            raise ValueError("M_H: must be positive definite")
+            raise ParameterError("must be positive definite", "LumpedSheet.M_H")
         if np.linalg.eigvalsh(np.array(self.b)).min() < -1e-12 * np.abs(self.b).max(initial=0.0):
-            raise ValueError("b: must be positive semidefinite")
+            raise ParameterError("must be positive semidefinite", "LumpedSheet.b")
 
     @property
     def n_angles(self) -> int:

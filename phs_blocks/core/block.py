@@ -16,15 +16,28 @@ states). A block talks to the rest of a model in two ways:
   the partial derivatives of every block's energy that depends on it (the HASEL chamber's
   ``theta`` is the beam's rotation at the coupling node in this way).
 
-Local variables of a block are ``w = [own states..., references...]``. The energy is split in
+Local variables of a block are ``w = [own states..., references...]``, in the order
+:meth:`Block.states` and :meth:`Block.references` list them; every matrix a block returns is
+over them in that order. The energy is split in
 
-* a quadratic part ``1/2 (w - w_rest)^T K (w - w_rest)`` (:meth:`Block.stiffness`) plus, for
-  momentum states, the kinetic energy ``1/2 p^T M^-1 p`` (:meth:`Block.mass_matrix`);
+* a quadratic part ``1/2 (w - w_rest)^T K (w - w_rest)`` (:meth:`Block.stiffness`, over all
+  local variables) plus, for momentum states, the kinetic energy ``1/2 v^T M v`` in the
+  velocities ``v`` (:meth:`Block.mass_matrix`, over the kinetic local variables);
 * an optional nonlinear part (:meth:`Block.energy_terms`).
 
 Ports have constant maps ``g`` (:meth:`Block.port_vector`) or state-dependent ones
 (:meth:`Block.port_terms`). ``J_b`` and ``R_b`` are constant (:meth:`Block.structure`);
 state-dependent interconnection arises from modulated port maps.
+
+A *kinetic* reference (``Reference(..., kinetic=True)``) shares another block's momentum: the
+block may add mass to it (a point mass on a beam node) or damp it (``R`` over the local
+variables: a damper to the frame), without a power port, so several such blocks can act on one
+node while its ports stay free. Kinetic local variables appear only in ``mass_matrix`` and
+``structure``, never in the stiffness or the nonlinear energy.
+
+Every block is checked against this protocol when it is added to an
+:class:`~phs_blocks.interconnect.Interconnection` (:mod:`phs_blocks.core.validation`), and its
+nonlinear hooks once at the assembled rest state.
 
 The nonlinear hooks are evaluated *batched*: the assembler stacks the parameters of all blocks
 of one class (:meth:`Block.stack`, arrays of shape ``(n_blocks,)``) and calls the hook once with
@@ -41,6 +54,8 @@ from typing import Any, ClassVar, Literal, Mapping, Sequence
 
 import numpy as np
 import scipy.sparse as sp
+
+from .errors import ParameterError
 
 ArrayLike = Any
 
@@ -80,12 +95,20 @@ class State:
 class Reference:
     """A state of another block that this block reads (shared, not duplicated).
 
-    Only non-kinetic states can be referenced.
+    Parameters
+    ----------
+    name, unit, description : str
+        As for :class:`State`.
+    kinetic : bool
+        Binds a momentum state (else a displacement or any non-kinetic state). The block then
+        sees its velocity and may only add mass (:meth:`Block.mass_matrix`) or structure
+        (:meth:`Block.structure` over the local variables) to it.
     """
 
     name: str
     unit: str
     description: str = ""
+    kinetic: bool = False
 
 
 @dataclass(frozen=True)
@@ -154,15 +177,19 @@ class Block:
 
     # -- linear part ---------------------------------------------------------------------
     def mass_matrix(self) -> ArrayLike | None:
-        """Mass matrix ``M`` of the kinetic states (in their order), or None."""
+        """Mass matrix ``M`` over the kinetic local variables (own kinetic states, then kinetic
+        references, in local order), or None. Symmetric, positive definite on the own ones."""
         return None
 
     def stiffness(self) -> ArrayLike | None:
-        """Matrix ``K`` of the quadratic energy over the local variables, or None."""
+        """Matrix ``K`` of the quadratic energy over the local variables ``[own states...,
+        references...]``, or None. Symmetric; zero in the kinetic rows and columns."""
         return None
 
     def structure(self) -> tuple[ArrayLike | None, ArrayLike | None]:
-        """Constant ``(J_b, R_b)`` over the own states (None for zero)."""
+        """Constant ``(J_b, R_b)`` (None for zero): skew ``J_b``, symmetric positive
+        semidefinite ``R_b``, either over the own states or over all local variables (to act
+        on shared states too, e.g. a damper on a referenced momentum)."""
         return None, None
 
     def port_vector(self, port: str) -> np.ndarray | None:
@@ -210,6 +237,36 @@ class Block:
         (a :class:`~phs_blocks.core.plan.CompiledKernel`), or None: a class with nonlinear hooks
         and no compiled kernel runs on the numpy path. Blocks with constant matrices only need none."""
         return None
+
+
+def check_parameters(block: Any, *, positive: Sequence[str] = (), nonnegative: Sequence[str] = (),
+                     label: str | None = None) -> None:
+    """Refuse parameters out of their physical range, naming the class, the field and the reason.
+
+    Every numeric field (a number or a sequence of numbers) must be finite; those in
+    ``positive`` must be > 0, those in ``nonnegative`` >= 0. ``label`` replaces the class name
+    in the message path (``"Chamber.R"``).
+
+    Raises
+    ------
+    ParameterError
+    """
+    owner = label or type(block).__name__
+    for f in fields(block):
+        value = getattr(block, f.name)
+        if isinstance(value, (bool, np.bool_, str)) or value is None:
+            continue
+        try:
+            array = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            continue
+        where = f"{owner}.{f.name}"
+        if not np.all(np.isfinite(array)):
+            raise ParameterError(f"must be finite, got {value!r}", where)
+        if f.name in positive and not np.all(array > 0):
+            raise ParameterError(f"must be positive, got {value!r}", where)
+        if f.name in nonnegative and not np.all(array >= 0):
+            raise ParameterError(f"must not be negative, got {value!r}", where)
 
 
 def entries(matrix: ArrayLike | None, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -1,9 +1,10 @@
 """Exceptions for user errors.
 
-Every error a user can cause (a bad scenario, an invalid interconnection, bad data) is a
-:class:`PhsBlocksError`. It carries a ``path`` naming where the problem is (a key path such as
-``chambers[2].start``, a port such as ``beam.torque[3]``, or ``file:line``) so that the command
-line can print one actionable line and exit with status 2.
+Every error a user can cause (a bad scenario, an invalid interconnection, a block that breaks
+the protocol, a parameter out of range, bad data) is a :class:`PhsBlocksError`. It carries a
+``path`` naming where the problem is (a key path such as ``chambers[2].start``, a port such as
+``beam.torque[3]``, a block parameter such as ``Chamber.R``, or ``file:line``) so that the
+command line can print one actionable line and exit with status 2.
 """
 
 from __future__ import annotations
@@ -32,8 +33,23 @@ class PhsBlocksError(Exception):
         return (type(self), (self.message, self.path))
 
 
+class ParameterError(PhsBlocksError, ValueError):
+    """A parameter outside its physical range (not finite, negative where it must be positive,
+    a mesh that is not increasing...). ``path`` is ``Class.parameter`` (``Chamber.R``)."""
+
+
+class ShapeError(PhsBlocksError, ValueError):
+    """An array of the wrong length given to an assembled system (a state, an input vector)."""
+
+
 class InterconnectionError(PhsBlocksError):
     """An interconnection graph that cannot be assembled into a port-Hamiltonian system."""
+
+
+class BlockError(InterconnectionError):
+    """A block that breaks the block protocol: declared states, references or ports that do not
+    match its matrices and port maps, ``R`` not positive semidefinite, ``J`` not skew, a hook of
+    the wrong shape, a misspelled protocol method. ``path`` names the block."""
 
 
 class LayoutError(InterconnectionError):

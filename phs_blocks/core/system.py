@@ -26,6 +26,7 @@ import scipy.sparse.linalg as spla
 
 from . import evaluate as _ev
 from .block import Block
+from .errors import ShapeError
 from .evaluate import Evaluation
 from .plan import EvaluationPlan
 
@@ -114,6 +115,13 @@ class PortHamiltonianSystem:
         except KeyError:
             raise KeyError(f"no state named {name!r}") from None
 
+    def _state(self, x: np.ndarray, what: str = "x") -> np.ndarray:
+        """``x`` as floats, refused unless its last axis has one entry per state."""
+        return _checked(x, self.n_states, what, "states", self.state_names)
+
+    def _inputs(self, u: np.ndarray) -> np.ndarray:
+        return _checked(u, len(self.input_names), "u", "inputs", self.input_names)
+
     def _solve_mass(self, p: np.ndarray) -> np.ndarray:
         if self._mass_lu is None:
             self._mass_lu = spla.splu(sp.csc_matrix(self.plan.mass))
@@ -121,7 +129,7 @@ class PortHamiltonianSystem:
 
     def to_descriptor(self, x: np.ndarray) -> np.ndarray:
         """Momentum-form state -> descriptor state (momenta replaced by velocities)."""
-        xt = np.array(x, dtype=float)
+        xt = np.array(self._state(x), dtype=float)
         k = self.plan.kinetic
         if k.size:
             xt[k] = self._solve_mass(xt[k])
@@ -129,7 +137,7 @@ class PortHamiltonianSystem:
 
     def from_descriptor(self, xt: np.ndarray) -> np.ndarray:
         """Descriptor state -> momentum-form state."""
-        x = np.array(xt, dtype=float)
+        x = np.array(self._state(xt, "xt"), dtype=float)
         k = self.plan.kinetic
         if k.size:
             x[..., k] = xt[..., k] @ self.plan.mass.T
@@ -163,11 +171,11 @@ class PortHamiltonianSystem:
 
     def rhs(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """``(J - R) grad_H + G u`` in the momentum form."""
-        return self.evaluate(self.to_descriptor(x), np.asarray(u, float)).f
+        return self.evaluate(self.to_descriptor(x), self._inputs(u)).f
 
     def jacobian(self, x: np.ndarray, u: np.ndarray) -> sp.csr_matrix:
         """Analytic ``d rhs / d x`` in the momentum form (sparse; dense in the momentum columns)."""
-        df = sp.csc_matrix(self.evaluate(self.to_descriptor(x), np.asarray(u, float), jacobian=True).df)
+        df = sp.csc_matrix(self.evaluate(self.to_descriptor(x), self._inputs(u), jacobian=True).df)
         k = self.plan.kinetic
         if not k.size:
             return df.tocsr()
@@ -183,7 +191,7 @@ class PortHamiltonianSystem:
 
     def effort_and_energy(self, xt: np.ndarray) -> tuple[np.ndarray, float]:
         """Efforts and the Hamiltonian (J) at a descriptor state."""
-        e, energy, _ = _ev.efforts(self.plan, np.asarray(xt, float)[None])
+        e, energy, _ = _ev.efforts(self.plan, self._state(xt, "xt")[None])
         return e[0], float(energy[0])
 
     def observe(self, xt: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
@@ -192,7 +200,7 @@ class PortHamiltonianSystem:
         What an observer (an FMU's outputs) needs, without the rates: cheaper than
         :meth:`evaluate`. ``y = G(x)^T e`` does not depend on the inputs.
         """
-        return _ev.observe(self.plan, xt)
+        return _ev.observe(self.plan, self._state(xt, "xt"))
 
     def evaluate(self, xt: np.ndarray, u: np.ndarray, jacobian: bool = False) -> Evaluation:
         """Evaluate the descriptor form ``E xt' = f(xt, u)``.
@@ -208,13 +216,26 @@ class PortHamiltonianSystem:
             Also return ``d f / d xt`` (dense for small systems, else sparse) and the gradients
             of the two powers. Only for a single state.
         """
-        return _ev.evaluate(self.plan, xt, u, jacobian)
+        return _ev.evaluate(self.plan, self._state(xt, "xt"), self._inputs(u), jacobian)
 
     def __repr__(self) -> str:
         return (
             f"<PortHamiltonianSystem: {self.n_states} states, {len(self.blocks)} blocks, "
             f"inputs {self.input_names}>"
         )
+
+
+def _checked(value, n: int, what: str, kind: str, names: Sequence[str]) -> np.ndarray:
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ShapeError(f"expected an array of {n} numbers (one per {kind[:-1]}), got {type(value).__name__}",
+                         what) from None
+    if a.ndim == 0 or a.shape[-1] != n:
+        got = "a scalar" if a.ndim == 0 else f"{a.shape[-1]} entries" + (f" (shape {a.shape})" if a.ndim > 1 else "")
+        shown = ", ".join(names[:4]) + (", ..." if len(names) > 4 else "")
+        raise ShapeError(f"got {got}; the system has {n} {kind} ({shown or 'none'})", what)
+    return a
 
 
 def describe_layout(system: PortHamiltonianSystem) -> str:

@@ -18,6 +18,7 @@ from ..core.block import entries
 from ..core.errors import InterconnectionError
 from ..core.plan import build_plan
 from ..core.system import PortHamiltonianSystem, ScaleSource
+from ..core.validation import check_hooks
 
 if TYPE_CHECKING:
     from .graph import Interconnection
@@ -32,19 +33,6 @@ def _scatter(rows: list, cols: list, vals: list, triplets, index_r: np.ndarray, 
 
 def _max_abs(matrix: sp.spmatrix) -> float:
     return float(abs(matrix).max()) if matrix.nnz else 0.0
-
-
-def _asymmetry(triplets, n: int) -> tuple[float, float]:
-    """``max|A - A^T|`` and ``max|A|`` of a block matrix given by its triplets."""
-    r, c, v = triplets
-    if not v.size:
-        return 0.0, 0.0
-    if n <= 256:
-        A = np.zeros((n, n))
-        np.add.at(A, (r, c), v)
-        return float(np.abs(A - A.T).max()), float(np.abs(A).max())
-    A = sp.csr_matrix((v, (r, c)), shape=(n, n))
-    return _max_abs(A - A.T), _max_abs(A)
 
 
 def _matrix(rows: list, cols: list, vals: list, shape: tuple[int, int]) -> sp.csr_matrix:
@@ -110,31 +98,20 @@ def assemble(model: "Interconnection") -> PortHamiltonianSystem:
         n_own, n_local = len(states), idx.size
         own = idx[:n_own]
         block_slices[name] = slice(offsets[name], offsets[name] + n_own)
-        where = f"{name} ({type(block).__name__})"
-        try:
-            K = entries(block.stiffness(), (n_local, n_local))
-            J, R = (entries(m, (n_own, n_own)) for m in block.structure())
-        except ValueError as err:
-            raise InterconnectionError(str(err), where) from None
-        asym, size = _asymmetry(K, n_local)
-        if asym > 1e-12 * size:
-            raise InterconnectionError("stiffness matrix is not symmetric", where)
-        kin_local = np.array([s.kinetic for s in states] + [False] * (n_local - n_own))
-        if np.any(kin_local[K[0]]):
-            raise InterconnectionError("kinetic states must not appear in the stiffness matrix", where)
+        # Shapes, symmetry and definiteness were checked when the block was added.
+        K = entries(block.stiffness(), (n_local, n_local))
         _scatter(k_rows, k_cols, k_vals, K, idx, idx)
-        _scatter(j_rows, j_cols, j_vals, J, own, own)
-        _scatter(r_rows, r_cols, r_vals, R, own, own)
-        k_own = np.array([kin_pos[g] for g, s in zip(own, states) if s.kinetic], dtype=int)
-        if k_own.size:
+        for matrix, (rows, cols, vals) in zip(block.structure(), ((j_rows, j_cols, j_vals), (r_rows, r_cols, r_vals))):
+            if matrix is not None:
+                size = matrix.shape[0] if sp.issparse(matrix) else np.shape(matrix)[0]
+                at = own if size == n_own else idx
+                _scatter(rows, cols, vals, entries(matrix, (at.size, at.size)), at, at)
+        kin_local = np.array([s.kinetic for s in states] + [r.kinetic for r in block.references()], dtype=bool)
+        if kin_local.any():
             M = block.mass_matrix()
-            if M is None:
-                raise InterconnectionError("kinetic states need a mass matrix", where)
-            try:
-                M = entries(M, (k_own.size, k_own.size))
-            except ValueError as err:
-                raise InterconnectionError(f"mass {err}", where) from None
-            _scatter(m_rows, m_cols, m_vals, M, k_own, k_own)
+            if M is not None:
+                k_at = np.array([kin_pos[g] for g in idx[kin_local]], dtype=int)
+                _scatter(m_rows, m_cols, m_vals, entries(M, (k_at.size, k_at.size)), k_at, k_at)
         dynamic = False
         port_inputs = {}
         for port in block.ports():
@@ -204,6 +181,8 @@ def assemble(model: "Interconnection") -> PortHamiltonianSystem:
         }
         port_list.append((cls, [b for _, b, _ in members], np.array([i for _, _, i in members]), n_own, cols))
 
+    _check_hooks(energy_members, port_members, np.array(rest, float), kinetic)
+
     R_total = _matrix(r_rows, r_cols, r_vals, (n, n))
     J_total = _matrix(j_rows, j_cols, j_vals, (n, n))
     if _max_abs(J_total + J_total.T) > 1e-12 * _max_abs(J_total):
@@ -235,6 +214,19 @@ def assemble(model: "Interconnection") -> PortHamiltonianSystem:
         rate_pairs=rate_pairs,
         blocks=block_slices,
     )
+
+
+def _check_hooks(energy_members, port_members, x_rest: np.ndarray, kinetic: list[int]) -> None:
+    """The nonlinear hooks of every block class, once at the rest state (shapes, finiteness)."""
+    is_kinetic = np.zeros(x_rest.size, dtype=bool)
+    is_kinetic[kinetic] = True
+    for groups, energy in ((energy_members, True), (port_members, False)):
+        for (cls, n_own, _), members in groups.items():
+            idx = np.array([i for _, _, i in members])
+            blocks = [b for _, b, _ in members]
+            dynamic = [] if energy else [p.name for p in blocks[0].ports() if blocks[0].port_vector(p.name) is None]
+            check_hooks(cls, cls.stack(blocks), [m for m, _, _ in members], x_rest[idx], n_own,
+                        is_kinetic[idx[0]], energy=energy, dynamic_ports=dynamic)
 
 
 def describe(model: "Interconnection") -> str:

@@ -19,6 +19,7 @@ import networkx as nx
 from ..core.block import Block, Port, Reference, State
 from ..core.errors import InterconnectionError
 from ..core.system import PortHamiltonianSystem
+from ..core.validation import check_block
 
 
 class Interconnection:
@@ -42,13 +43,25 @@ class Interconnection:
 
     # -- building ------------------------------------------------------------------------
     def add(self, name: str, block: Block) -> str:
-        """Add ``block`` under ``name``; returns the name."""
+        """Add ``block`` under ``name``; returns the name.
+
+        The block is checked against the block protocol first
+        (:func:`~phs_blocks.core.validation.check_block`).
+
+        Raises
+        ------
+        BlockError
+            For a block that breaks the protocol (naming the block and the problem).
+        InterconnectionError
+            For a name that is taken or malformed.
+        """
         if not isinstance(block, Block):
             raise InterconnectionError(f"{type(block).__name__} is not a Block", name)
-        if not name or any(c.isspace() for c in name) or name.startswith("input:"):
+        if not isinstance(name, str) or not name or any(c.isspace() for c in name) or name.startswith("input:"):
             raise InterconnectionError("block names must be non-empty, without spaces", repr(name))
         if name in self.graph:
             raise InterconnectionError("a block of this name is already in the graph", name)
+        check_block(block, name)
         self.graph.add_node(name, kind="block", block=block)
         items: list[tuple[str, State | Port | Reference]] = (
             [(s.name, s) for s in block.states()]
@@ -79,6 +92,9 @@ class Interconnection:
 
         if type(block) is not type(old) or interface(block) != interface(old):
             raise InterconnectionError("the new block must have the same class, states, references and ports", name)
+        if block == old:
+            return
+        check_block(block, name)
         self.graph.nodes[name]["block"] = block
         for s in block.states():
             self.graph.nodes[f"{name}.{s.name}"]["spec"] = s
@@ -207,8 +223,11 @@ class Interconnection:
         r: Reference = self.graph.nodes[ref]["spec"]
         s: State = self.graph.nodes[state]["spec"]
         where = f"{ref} == {state}"
-        if s.kinetic:
-            raise InterconnectionError("momentum states cannot be shared; share a displacement", where)
+        if s.kinetic and not r.kinetic:
+            raise InterconnectionError("momentum states cannot be shared; share a displacement (or declare "
+                                       "the reference kinetic=True to add mass or damping to it)", where)
+        if r.kinetic and not s.kinetic:
+            raise InterconnectionError("a kinetic reference binds a momentum state", where)
         if r.unit != s.unit:
             raise InterconnectionError(f"units differ: {r.unit} against {s.unit}", where)
         if self.graph.nodes[ref]["block"] == self.graph.nodes[state]["block"]:

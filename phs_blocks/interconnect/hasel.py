@@ -17,11 +17,17 @@ from typing import Sequence
 import numpy as np
 
 from ..blocks import ChamberElectrics, EulerBernoulliBeam, HydraulicCoupling, LumpedSheet
-from ..core.errors import LayoutError
+from ..core.block import check_parameters
+from ..core.errors import LayoutError, ParameterError
 from .graph import Interconnection
 
 #: Relative tolerance (times the beam length) for positions: node matching, overlaps, bounds.
 POSITION_TOL = 1e-9
+
+
+#: Chamber parameters that must be positive (``beta`` may be zero, ``start`` is any position).
+CHAMBER_POSITIVE = ("eta", "L_p", "L_v", "L_e", "X_h", "w", "h_f", "eps_r", "eps0", "R", "r", "L_ind", "K_l",
+                    "K_f", "alpha")
 
 
 @dataclass(frozen=True)
@@ -29,7 +35,9 @@ class Chamber:
     """One HASEL chamber and where it sits; defaults are the paper's Table 1 (SI units).
 
     ``start`` (m) is where the chamber begins along the structure; it spans
-    ``[start, start + L_e + L_v]`` and couples at ``start + L_e + L_v/2``.
+    ``[start, start + L_e + L_v]`` and couples at ``start + L_e + L_v/2``. Every value is
+    checked at construction (also by ``dataclasses.replace``): finite, positive except ``beta``
+    (>= 0) and ``start``, and ``L_p > L_v``.
     """
 
     start: float = 0.0
@@ -50,6 +58,14 @@ class Chamber:
     K_f: float = 3.0
     alpha: float = 30.5
     beta: float = 2.4
+
+    def __post_init__(self) -> None:
+        check_parameters(self, positive=CHAMBER_POSITIVE, nonnegative=("beta",))
+        if not isinstance(self.input, str) or not self.input:
+            raise ParameterError(f"the input must be a non-empty name, got {self.input!r}", "Chamber.input")
+        if not self.L_p > self.L_v:
+            raise ParameterError(f"L_p ({self.L_p:g} m) must exceed L_v ({self.L_v:g} m): the passive compartment "
+                                 "is a triangle on the bottom film", "Chamber.L_p")
 
     @property
     def coupling_point(self) -> float:
@@ -102,8 +118,9 @@ def check_layout(length: float, chambers: Sequence[Chamber], nodes: Sequence[flo
 def mesh_nodes(length: float, chambers: Sequence[Chamber], max_element_length: float) -> tuple[float, ...]:
     """Nodes at 0, ``length``, every chamber start, coupling point and end, no element longer
     than ``max_element_length`` (each interval divided evenly)."""
-    if not max_element_length > 0:
-        raise ValueError("max_element_length must be positive")
+    for name, value in (("length", length), ("max_element_length", max_element_length)):
+        if not (isinstance(value, (int, float, np.floating, np.integer)) and math.isfinite(value) and value > 0):
+            raise ParameterError(f"must be a positive finite length in m, got {value!r}", f"mesh_nodes.{name}")
     tol = POSITION_TOL * length
     points = sorted({0.0, float(length)} | {p for c in chambers for p in (c.start, c.coupling_point, c.end)})
     points = [p for p in points if -tol <= p <= length + tol]
