@@ -1,14 +1,26 @@
 """phs_blocks: port-Hamiltonian models of soft actuators built from blocks with power ports."""
 
-from .blocks import ChamberElectrics, EulerBernoulliBeam, HydraulicCoupling, LumpedSheet
+from .blocks import (
+    ChamberElectrics,
+    EulerBernoulliBeam,
+    HydraulicCoupling,
+    LumpedSheet,
+    PointMass,
+    RotaryInertia,
+    SpringDamper,
+    TorsionalSpringDamper,
+)
 from .core import (
     Block,
+    BlockError,
     InterconnectionError,
     LayoutError,
+    ParameterError,
     PhsBlocksError,
     Port,
     PortHamiltonianSystem,
     Reference,
+    ShapeError,
     State,
 )
 from .interconnect import Chamber, Interconnection, curling_actuator, low_scale_actuator, mesh_nodes
@@ -25,11 +37,18 @@ __all__ = [
     "PortHamiltonianSystem",
     "PhsBlocksError",
     "InterconnectionError",
+    "BlockError",
+    "ParameterError",
+    "ShapeError",
     "LayoutError",
     "EulerBernoulliBeam",
     "ChamberElectrics",
     "HydraulicCoupling",
     "LumpedSheet",
+    "PointMass",
+    "RotaryInertia",
+    "SpringDamper",
+    "TorsionalSpringDamper",
     "Interconnection",
     "Chamber",
     "curling_actuator",

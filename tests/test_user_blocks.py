@@ -113,3 +113,46 @@ def test_tip_absorber_frequencies_equal_beam_plus_spring_mass():
     assert np.allclose(omega, exact, rtol=1e-8)
     J = s.J(s.x0).toarray()
     assert np.abs(J + J.T).max() == 0
+
+
+def test_tip_mass_and_spring_damper_keep_the_tip_force_and_match_the_fem():
+    """Built-in attachments share the tip's states: the tip force port stays an input, and the
+    assembled system is the hand-derived cantilever with M + m e e^T, K + k e e^T, D + c e e^T."""
+    m, J_tip, k, c, kt, ct = 3e-4, 2e-9, 0.4, 2e-3, 5e-3, 1e-6
+    model = pb.Interconnection()
+    model.add("beam", beam())
+    model.add("tip", pb.PointMass(m=m))
+    model.add("tip_inertia", pb.RotaryInertia(J=J_tip))
+    model.add("spring", pb.SpringDamper(k=k, c=c))
+    model.add("hinge", pb.TorsionalSpringDamper(k=kt, c=ct))
+    model.connect("tip.p", "beam.p_v[12]")
+    model.connect("tip_inertia.p", "beam.p_psi[12]")
+    model.connect("spring.q", "beam.v[12]")
+    model.connect("spring.p", "beam.p_v[12]")
+    model.connect("hinge.q", "beam.psi[5]")
+    model.connect("hinge.p", "beam.p_psi[5]")
+    model.expose("beam.force[12]", "tip_force")
+    s = model.assemble()
+    assert s.input_names == ["tip_force"] and s.n_states == 48
+
+    K, M = cantilever(PAPER_NODES, PAPER_BEAM["E"], PAPER_BEAM["I"], PAPER_BEAM["rho"], PAPER_BEAM["A"])
+    n = K.shape[0]
+    tip, tip_psi, node5 = n - 2, n - 1, 2 * 4 + 1
+    D = PAPER_BEAM["a_M"] * M + PAPER_BEAM["a_K"] * K
+    M[tip, tip] += m
+    M[tip_psi, tip_psi] += J_tip
+    K[tip, tip] += k
+    K[node5, node5] += kt
+    D[tip, tip] += c
+    D[node5, node5] += ct
+    E = np.block([[M, np.zeros((n, n))], [np.zeros((n, n)), np.eye(n)]])
+    A = np.block([[-D, -K], [np.eye(n), np.zeros((n, n))]])  # E [v; q]' = A [v; q] + [e_tip; 0] F
+    assert np.allclose(s.E.toarray(), E, rtol=1e-14, atol=0)
+    ev = s.evaluate(s.x0, np.zeros(1), jacobian=True)
+    df = ev.df if isinstance(ev.df, np.ndarray) else ev.df.toarray()
+    assert np.allclose(df, A, rtol=1e-12, atol=1e-12 * np.abs(A).max())
+    G = s.G(s.x0)[:, 0]
+    assert G[tip] == 1.0 and np.count_nonzero(G) == 1
+    x = np.random.default_rng(1).normal(size=2 * n) * 1e-3
+    p, q = x[:n], x[n:]
+    assert s.H(x) == pytest.approx(0.5 * p @ np.linalg.solve(M, p) + 0.5 * q @ K @ q, rel=1e-12)

@@ -1,8 +1,19 @@
-"""Port-Hamiltonian blocks: the beam, the chamber's electrics and hydraulics, the lumped sheet."""
+"""Port-Hamiltonian blocks: the beam, the chamber's electrics and hydraulics, the lumped sheet,
+and attachments to a node (point mass, rotary inertia, spring-dampers to the frame)."""
 
+from .attachments import PointMass, RotaryInertia, SpringDamper, TorsionalSpringDamper
 from .beam import EulerBernoulliBeam
 from .chamber_electrics import ChamberElectrics
 from .hydraulic_coupling import HydraulicCoupling
 from .lumped_sheet import LumpedSheet
 
-__all__ = ["EulerBernoulliBeam", "ChamberElectrics", "HydraulicCoupling", "LumpedSheet"]
+__all__ = [
+    "EulerBernoulliBeam",
+    "ChamberElectrics",
+    "HydraulicCoupling",
+    "LumpedSheet",
+    "PointMass",
+    "RotaryInertia",
+    "SpringDamper",
+    "TorsionalSpringDamper",
+]

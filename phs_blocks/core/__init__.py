@@ -4,7 +4,7 @@ Knows nothing about HASELs.
 """
 
 from .block import Block, Port, Reference, State
-from .errors import InterconnectionError, LayoutError, PhsBlocksError
+from .errors import BlockError, InterconnectionError, LayoutError, ParameterError, PhsBlocksError, ShapeError
 from .system import Evaluation, PortHamiltonianSystem
 
 __all__ = [
@@ -14,6 +14,9 @@ __all__ = [
     "State",
     "PhsBlocksError",
     "InterconnectionError",
+    "BlockError",
+    "ParameterError",
+    "ShapeError",
     "LayoutError",
     "Evaluation",
     "PortHamiltonianSystem",
