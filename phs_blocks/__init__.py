@@ -25,7 +25,21 @@ from .core import (
 )
 from .interconnect import Chamber, Interconnection, curling_actuator, low_scale_actuator, mesh_nodes
 from .scenario import Scenario, ScenarioError, load_scenario
-from .simulate import Result
+from .simulate import Constant, Pulse, Ramp, Result, Signal, Sine, Square, Step, Table
+from . import simulate as _simulation_package
+from .run import simulate as _simulate
+
+
+class _SimulatePackage(type(_simulation_package)):
+    """``phs_blocks.simulate`` is the simulation subpackage and, called, :func:`phs_blocks.run.simulate`."""
+
+    def __call__(self, model, inputs=None, t_end=None, **settings) -> Result:
+        return _simulate(model, inputs, t_end, **settings)
+
+    __call__.__doc__ = _simulate.__doc__
+
+
+_simulation_package.__class__ = _SimulatePackage
 
 __version__ = "0.1.0"
 
@@ -58,4 +72,13 @@ __all__ = [
     "ScenarioError",
     "load_scenario",
     "Result",
+    "simulate",
+    "Signal",
+    "Constant",
+    "Step",
+    "Pulse",
+    "Ramp",
+    "Sine",
+    "Square",
+    "Table",
 ]

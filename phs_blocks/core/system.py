@@ -54,6 +54,8 @@ class PortHamiltonianSystem:
         Global names ``"block.state"``.
     input_names, input_units : list of str
         Inputs ``u`` in the column order of ``G``.
+    output_units : list of str
+        Units of the conjugate outputs ``y`` (``input unit * output unit = W``).
     plan : EvaluationPlan
         The system as data (matrices, kernel groups, Jacobian program).
     scale_sources, rate_pairs :
@@ -72,6 +74,7 @@ class PortHamiltonianSystem:
         scale_sources: Sequence[ScaleSource],
         rate_pairs: np.ndarray,
         blocks: Mapping[str, slice],
+        output_units: Sequence[str] | None = None,
     ) -> None:
         self.plan = plan
         self.state_names = list(state_names)
@@ -80,6 +83,7 @@ class PortHamiltonianSystem:
         self.n_states = len(self.state_names)
         self.input_names = list(input_names)
         self.input_units = list(input_units)
+        self.output_units = list(output_units) if output_units is not None else [""] * len(self.input_names)
         self.blocks = dict(blocks)
         self.scale_sources = list(scale_sources)
         self.rate_pairs = np.asarray(rate_pairs, int).reshape(-1, 2)
@@ -115,8 +119,9 @@ class PortHamiltonianSystem:
         except KeyError:
             raise KeyError(f"no state named {name!r}") from None
 
-    def _state(self, x: np.ndarray, what: str = "x") -> np.ndarray:
-        """``x`` as floats, refused unless its last axis has one entry per state."""
+    def state_vector(self, x: np.ndarray, what: str = "x") -> np.ndarray:
+        """``x`` as floats, refused (:class:`ShapeError` naming ``what``) unless its last axis
+        has one entry per state."""
         return _checked(x, self.n_states, what, "states", self.state_names)
 
     def _inputs(self, u: np.ndarray) -> np.ndarray:
@@ -129,7 +134,7 @@ class PortHamiltonianSystem:
 
     def to_descriptor(self, x: np.ndarray) -> np.ndarray:
         """Momentum-form state -> descriptor state (momenta replaced by velocities)."""
-        xt = np.array(self._state(x), dtype=float)
+        xt = np.array(self.state_vector(x), dtype=float)
         k = self.plan.kinetic
         if k.size:
             xt[k] = self._solve_mass(xt[k])
@@ -137,7 +142,7 @@ class PortHamiltonianSystem:
 
     def from_descriptor(self, xt: np.ndarray) -> np.ndarray:
         """Descriptor state -> momentum-form state."""
-        x = np.array(self._state(xt, "xt"), dtype=float)
+        x = np.array(self.state_vector(xt, "xt"), dtype=float)
         k = self.plan.kinetic
         if k.size:
             x[..., k] = xt[..., k] @ self.plan.mass.T
@@ -191,7 +196,7 @@ class PortHamiltonianSystem:
 
     def effort_and_energy(self, xt: np.ndarray) -> tuple[np.ndarray, float]:
         """Efforts and the Hamiltonian (J) at a descriptor state."""
-        e, energy, _ = _ev.efforts(self.plan, self._state(xt, "xt")[None])
+        e, energy, _ = _ev.efforts(self.plan, self.state_vector(xt, "xt")[None])
         return e[0], float(energy[0])
 
     def observe(self, xt: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
@@ -200,7 +205,7 @@ class PortHamiltonianSystem:
         What an observer (an FMU's outputs) needs, without the rates: cheaper than
         :meth:`evaluate`. ``y = G(x)^T e`` does not depend on the inputs.
         """
-        return _ev.observe(self.plan, self._state(xt, "xt"))
+        return _ev.observe(self.plan, self.state_vector(xt, "xt"))
 
     def evaluate(self, xt: np.ndarray, u: np.ndarray, jacobian: bool = False) -> Evaluation:
         """Evaluate the descriptor form ``E xt' = f(xt, u)``.
@@ -216,7 +221,7 @@ class PortHamiltonianSystem:
             Also return ``d f / d xt`` (dense for small systems, else sparse) and the gradients
             of the two powers. Only for a single state.
         """
-        return _ev.evaluate(self.plan, self._state(xt, "xt"), self._inputs(u), jacobian)
+        return _ev.evaluate(self.plan, self.state_vector(xt, "xt"), self._inputs(u), jacobian)
 
     def __repr__(self) -> str:
         return (

@@ -169,6 +169,7 @@ def assemble(model: "Interconnection") -> PortHamiltonianSystem:
         in_c.append(inputs.index(graph.nodes[node]["name"]))
     input_map = sp.csr_matrix((np.ones(len(in_r)), (in_r, in_c)), shape=(n_ports, len(inputs)))
     input_units = [graph.nodes[f"input:{name}"]["unit"] for name in inputs]
+    output_units = [graph.nodes[f"input:{name}"]["output_unit"] for name in inputs]
 
     energy_list = [(cls, [b for _, b, _ in members], np.array([i for _, _, i in members]))
                    for (cls, _, _), members in energy_members.items()]
@@ -210,6 +211,7 @@ def assemble(model: "Interconnection") -> PortHamiltonianSystem:
         state_descriptions=texts,
         input_names=inputs,
         input_units=input_units,
+        output_units=output_units,
         scale_sources=scale_sources,
         rate_pairs=rate_pairs,
         blocks=block_slices,

@@ -132,7 +132,8 @@ class Interconnection:
                 )
         else:
             self.graph.add_node(node, kind="input", name=input_name, unit=spec.input_quantity[1],
-                                quantity=spec.input_quantity[0])
+                                quantity=spec.input_quantity[0], output_unit=spec.output_quantity[1],
+                                output_quantity=spec.output_quantity[0])
             self._inputs.append(input_name)
         self.graph.add_edge(port, node, kind="input")
 

@@ -258,6 +258,17 @@ def _simulation(r: Reader) -> SimulationSpec:
     return SimulationSpec(t_end=t_end, output_interval=interval, rtol=rtol, stages=stages, max_step=max_step)
 
 
+def parse_simulation(data: Mapping[str, Any], path: str = "") -> SimulationSpec:
+    """Validate simulation settings (the ``simulation`` section's keys) given as a mapping."""
+    return _simulation(Reader(data, path))
+
+
+def parse_signal(data: Mapping[str, Any], path: str = "", source: str | None = None) -> Signal:
+    """Validate one signal mapping (``{"kind": "pulse", "amplitude": ...}``); a table ``file`` is
+    relative to ``source``'s folder (default: the working folder)."""
+    return _signal(Reader(data, path, source), source)
+
+
 # -- inputs --------------------------------------------------------------------------------
 _SIGNAL_KEYS = {
     "constant": {"value"},

@@ -216,17 +216,23 @@ class Scenario:
         self,
         progress: Callable[[float], None] | None = None,
         system: PortHamiltonianSystem | None = None,
+        *,
+        settings: SolverSettings | None = None,
+        x0: np.ndarray | None = None,
     ) -> Result:
         """Run the scenario's inputs over its time span; columns as interfaces.md lists.
 
-        ``system`` may be passed to reuse an assembled system of this scenario.
+        ``system`` may be passed to reuse an assembled system of this scenario; ``settings``
+        replace the solver settings of ``simulation``; ``x0`` is the initial state (momentum
+        form, default the rest state).
         """
         from .columns import result_columns
 
         system = system or self.build()
         sim = self.simulation
         traj = simulate_system(
-            system, self.input_signals(system), sim.t_end, sim.output_interval, sim.solver(), progress=progress
+            system, self.input_signals(system), sim.t_end, sim.output_interval, settings or sim.solver(),
+            x0=x0, progress=progress
         )
         columns, units = result_columns(self, system, traj)
         info = dict(traj.stats, scenario=self.name, states=system.n_states)
