@@ -8,6 +8,7 @@ Only unprefixed SI symbols are known (the package computes in SI units: ``mm`` i
 from __future__ import annotations
 
 import re
+from functools import lru_cache
 
 #: Exponents of (kg, m, s, A, K, mol, cd).
 Dimension = tuple[int, int, int, int, int, int, int]
@@ -64,6 +65,7 @@ SECOND = _UNITS["s"]
 KNOWN = tuple(sorted(_UNITS))
 
 
+@lru_cache(maxsize=512)
 def dimension(unit: str) -> Dimension:
     """The dimension of an SI unit string (``"1"`` or ``""``: dimensionless).
 

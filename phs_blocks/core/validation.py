@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+from functools import lru_cache
 from typing import Any, Sequence
 
 import numpy as np
@@ -53,6 +54,7 @@ def overrides(cls: type, name: str) -> bool:
     return any(name in vars(c) for c in _user_classes(cls))
 
 
+@lru_cache(maxsize=256)
 def _lookalike(cls: type) -> tuple[str, str] | None:
     """A method whose name looks like a protocol method the class does not implement."""
     for c in _user_classes(cls):
@@ -226,14 +228,18 @@ def check_block(block: Block, name: str) -> None:
                        "momentum times velocity must be an energy (J)")
     for r in refs:
         c.unit(r.unit, f"reference {r.name!r}")
+    powers: set = set()
     for p in ports:
         if not (isinstance(p.effort, tuple) and isinstance(p.flow, tuple) and len(p.effort) == 2 and len(p.flow) == 2):
             c.fail(f"port {p.name!r}: effort and flow are (quantity, unit) pairs, e.g. ('force', 'N')")
         if p.input not in ("effort", "flow"):
             c.fail(f"port {p.name!r}: input must be 'effort' or 'flow', got {p.input!r}")
-        power = multiply(c.unit(p.effort[1], f"port {p.name!r} effort"), c.unit(p.flow[1], f"port {p.name!r} flow"))
-        if power != WATT:
-            c.fail(f"port {p.name!r}: effort [{p.effort[1]}] times flow [{p.flow[1]}] is not a power (W)")
+        pair = (p.effort[1], p.flow[1])
+        if pair not in powers:
+            power = multiply(c.unit(pair[0], f"port {p.name!r} effort"), c.unit(pair[1], f"port {p.name!r} flow"))
+            if power != WATT:
+                c.fail(f"port {p.name!r}: effort [{p.effort[1]}] times flow [{p.flow[1]}] is not a power (W)")
+            powers.add(pair)
         if not (isinstance(p.resistance, (int, float)) and np.isfinite(p.resistance)):
             c.fail(f"port {p.name!r}: resistance {p.resistance!r} is not a finite number")
         if p.resistance < 0:

@@ -16,7 +16,9 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, fields, replace
 
+from ..core.errors import ParameterError
 from ..core.system import PortHamiltonianSystem
+from ..scenario.schema import ScenarioError
 from ..scenario.columns import probes
 from ..scenario.spec import BEAM_PARAMETERS, CHAMBER_PARAMETERS, NONNEGATIVE_PARAMETERS, TIP_FORCE, Scenario
 
@@ -216,10 +218,13 @@ def apply_parameters(scenario: Scenario, interface: Interface, values: Mapping[s
     if not (beam_changes or shared or own):
         return scenario
     chamber_fields = {f.name for f in fields(type(scenario.chambers[0]))}
-    chambers = tuple(
-        replace(c, **{k: v for k, v in {**shared, **own.get(i, {})}.items() if k in chamber_fields})
-        for i, c in enumerate(scenario.chambers)
-    )
+    chambers = []
+    for i, c in enumerate(scenario.chambers):
+        try:  # a Chamber checks its values itself
+            chambers.append(replace(c, **{k: v for k, v in {**shared, **own.get(i, {})}.items() if k in chamber_fields}))
+        except ParameterError as err:
+            raise ScenarioError(err.message, f"chambers[{i}].{(err.path or '').rsplit('.', 1)[-1]}") from None
+    chambers = tuple(chambers)
     beam = replace(scenario.beam, **beam_changes) if beam_changes else scenario.beam
     updated = scenario.replace(chambers=chambers, beam=beam)
     Scenario.from_dict(updated.to_dict())  # the parser's rules (raises ScenarioError)

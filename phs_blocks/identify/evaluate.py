@@ -14,7 +14,8 @@ from typing import Sequence
 
 import numpy as np
 
-from ..core.errors import PhsBlocksError
+from ..core.errors import ParameterError, PhsBlocksError
+from ..scenario import ScenarioError
 from ..simulate import SolverError
 from .data import Experiment
 from .parameters import Parameter, apply_parameters, parameter_blocks
@@ -46,12 +47,12 @@ class Evaluator:
         return np.interp(self.experiment.time, result.time, result["tip_deflection"])
 
     def try_tip(self, values: Sequence[float]) -> np.ndarray | None:
-        """:meth:`tip`, or None where the simulation fails (the integrator gives up, or the
-        output is not finite): such parameters are far from any that fit."""
+        """:meth:`tip`, or None where the simulation fails (the integrator gives up, the output
+        is not finite, or the model refuses the values): such parameters are far from any that fit."""
         try:
             with np.errstate(all="ignore"):
                 tip = self.tip(values)
-        except (SolverError, ArithmeticError, np.linalg.LinAlgError):
+        except (SolverError, ArithmeticError, np.linalg.LinAlgError, ParameterError, ScenarioError):
             return None
         return tip if np.all(np.isfinite(tip)) else None
 

@@ -77,11 +77,12 @@ def report_dict(result: IdentificationResult) -> dict:
     return out
 
 
-def identified_yaml(result: IdentificationResult) -> str:
-    """The identified scenario as YAML: loads with ``load_scenario`` and runs as it is."""
+def identified_yaml(result: IdentificationResult, folder: Path | None = None) -> str:
+    """The identified scenario as YAML: loads with ``load_scenario`` and runs as it is (from
+    ``folder``, where it is written: user block modules are named relative to it)."""
     header = ("# Written by phs-blocks identify. The identification experiment (its measured inputs,\n"
               "# reduced to their breakpoints) with the identified parameters.\n")
-    return header + dump_yaml(result.scenario().to_dict())
+    return header + dump_yaml(result.scenario().to_dict(relative_to=folder))
 
 
 def figures(result: IdentificationResult) -> list[tuple[str, object]]:
@@ -153,7 +154,7 @@ def write_outputs(result: IdentificationResult, out: Path, plots: bool = True) -
     Returns the files written and, when the figures were skipped, why.
     """
     report = report_dict(result)
-    text_yaml = identified_yaml(result)
+    text_yaml = identified_yaml(result, out)
     drawn, skipped = [], None
     if plots:
         try:

@@ -118,9 +118,9 @@ def assemble(model: "Interconnection") -> PortHamiltonianSystem:
             node = f"{name}.{port.name}"
             if node not in columns:
                 continue
-            partner = model.partner(node)
-            if partner.startswith("input:"):
-                port_inputs[port.name] = graph.nodes[partner]["name"]
+            exposed = model.input_of(node)
+            if exposed is not None:
+                port_inputs[port.name] = exposed
             g = block.port_vector(port.name)
             if g is None:
                 dynamic = True
@@ -229,6 +229,27 @@ def _check_hooks(energy_members, port_members, x_rest: np.ndarray, kinetic: list
             dynamic = [] if energy else [p.name for p in blocks[0].ports() if blocks[0].port_vector(p.name) is None]
             check_hooks(cls, cls.stack(blocks), [m for m, _, _ in members], x_rest[idx], n_own,
                         is_kinetic[idx[0]], energy=energy, dynamic_ports=dynamic)
+
+
+def check_block_hooks(model: "Interconnection", names) -> None:
+    """The nonlinear hooks of the blocks ``names`` once at the rest state, without assembling
+    (their references must be bound; raises :class:`~phs_blocks.core.errors.BlockError`)."""
+    groups: dict = defaultdict(list)
+    for name in names:
+        block = model.graph.nodes[name]["block"]
+        dynamic = [p.name for p in block.ports() if block.port_vector(p.name) is None]
+        if not (block.nonlinear_energy or dynamic):
+            continue
+        refs = block.references()
+        w = [s.rest for s in block.states()] + [model.graph.nodes[model.partner(f"{name}.{r.name}")]["spec"].rest
+                                                 for r in refs]
+        kinetic = np.array([s.kinetic for s in block.states()] + [r.kinetic for r in refs], dtype=bool)
+        groups[(type(block), len(block.states()), len(w))].append((name, block, w, kinetic, dynamic))
+    for (cls, n_own, _), members in groups.items():
+        params = cls.stack([b for _, b, _, _, _ in members])
+        w = np.array([w for _, _, w, _, _ in members], float)
+        check_hooks(cls, params, [m[0] for m in members], w, n_own, members[0][3],
+                    energy=cls.nonlinear_energy, dynamic_ports=members[0][4])
 
 
 def describe(model: "Interconnection") -> str:

@@ -116,11 +116,18 @@ class Interconnection:
             )
 
     def expose(self, port: str, input_name: str) -> None:
-        """Expose an open port as the system input ``input_name`` (ports may share an input)."""
+        """Expose a port as the system input ``input_name`` (ports may share an input).
+
+        A port that takes an effort as input (a force, a torque, a voltage) may also be
+        connected to one other port: the input then adds to the effort the partner applies
+        (a tip force on a node a spring-damper is attached to). Other ports must be open.
+        """
         if self._kind(port) != "port":
             raise InterconnectionError("only ports can be exposed as inputs", port)
         spec: Port = self.graph.nodes[port]["spec"]
-        self._ensure_free(port)
+        if not isinstance(input_name, str) or not input_name or any(c.isspace() for c in input_name):
+            raise InterconnectionError(f"input names must be non-empty, without spaces, got {input_name!r}", port)
+        self._ensure_free(port, allow="power" if spec.input == "effort" else None)
         if spec.resistance:
             raise InterconnectionError("a resistive port must be connected to another port", port)
         node = f"input:{input_name}"
@@ -149,10 +156,21 @@ class Interconnection:
         return list(self._inputs)
 
     def partner(self, node: str) -> str | None:
-        """What a port, reference or state node is connected to (None if open)."""
+        """What a port, reference or state node is connected to (None if open): the other port
+        or the shared state first, else the input node (``"input:<name>"``)."""
+        found = None
         for other, edge in self.graph[node].items():
-            if edge["kind"] in ("power", "identify", "input"):
+            if edge["kind"] in ("power", "identify"):
                 return other
+            if edge["kind"] == "input":
+                found = other
+        return found
+
+    def input_of(self, port: str) -> str | None:
+        """The name of the system input a port is exposed as, or None."""
+        for other, edge in self.graph[port].items():
+            if edge["kind"] == "input":
+                return self.graph.nodes[other]["name"]
         return None
 
     def edges(self, kind: str) -> list[tuple[str, str]]:
@@ -197,10 +215,11 @@ class Interconnection:
             raise InterconnectionError(f"no such port, state or reference{hint}", node)
         return self.graph.nodes[node]["kind"]
 
-    def _ensure_free(self, node: str) -> None:
-        other = self.partner(node)
-        if other is not None:
-            raise InterconnectionError(f"already connected to {other}", node)
+    def _ensure_free(self, node: str, allow: str | None = None) -> None:
+        """Refuse a node that is already connected (``allow``: an edge kind it may already have)."""
+        for other, edge in self.graph[node].items():
+            if edge["kind"] in ("power", "identify", "input") and edge["kind"] != allow:
+                raise InterconnectionError(f"already connected to {other}", node)
 
     def _connect_ports(self, a: str, b: str) -> None:
         pa: Port = self.graph.nodes[a]["spec"]
@@ -216,8 +235,8 @@ class Interconnection:
             raise InterconnectionError(f"both ports take the {pa.input} as input (causality conflict)", where)
         if pa.resistance and pb.resistance:
             raise InterconnectionError("two resistive ports form an algebraic loop", where)
-        self._ensure_free(a)
-        self._ensure_free(b)
+        self._ensure_free(a, allow="input" if pa.input == "effort" else None)
+        self._ensure_free(b, allow="input" if pb.input == "effort" else None)
         self.graph.add_edge(a, b, kind="power")
 
     def _identify(self, ref: str, state: str) -> None:

@@ -1,5 +1,7 @@
 """Result columns of a HASEL scenario (interfaces.md): tip, per-chamber angles, charges, voltages
-and drift currents, the energy audit, and the inputs."""
+and drift currents, the states of the scenario's own blocks (``spring.delta``, momentum form),
+the energy audit, the conjugate output ``y_<input>`` of every input an ``expose`` adds, and the
+inputs."""
 
 from __future__ import annotations
 
@@ -47,10 +49,21 @@ def result_columns(scenario: "Scenario", system: PortHamiltonianSystem, traj: Tr
     for name, (src, index, unit) in probes(scenario, system).items():
         columns[name] = (traj.x if src == "x" else traj.e)[:, index]
         units[name] = unit
+    if scenario.blocks:
+        x = system.from_descriptor(traj.x)
+        for spec in scenario.blocks:
+            states = system.blocks.get(spec.name, slice(0, 0))
+            for i in range(states.start, states.stop):
+                columns[system.state_names[i]] = x[:, i]
+                units[system.state_names[i]] = system.state_units[i]
     for name, values, unit in (("H", traj.H, "J"), ("E_supplied", traj.E_supplied, "J"),
                                ("E_dissipated", traj.E_dissipated, "J")):
         columns[name] = values
         units[name] = unit
+    for name in scenario.exposed_inputs:
+        j = system.input_names.index(name)
+        columns[f"y_{name}"] = traj.y[:, j]
+        units[f"y_{name}"] = system.output_units[j]
     for j, (name, unit) in enumerate(zip(system.input_names, system.input_units)):
         columns[name] = traj.u[:, j]
         units[name] = unit

@@ -8,10 +8,14 @@ import re
 from pathlib import Path
 from typing import Any, Mapping
 
-from ..core.errors import LayoutError
+from dataclasses import MISSING
+
+from ..core.errors import InterconnectionError, LayoutError, ParameterError, PhsBlocksError
 from ..interconnect import Chamber, check_layout
+from ..interconnect.assemble import check_block_hooks
 from ..interconnect.hasel import POSITION_TOL
 from ..simulate.signals import SIGNAL_KINDS, Constant, Pulse, Ramp, Signal, Sine, Square, Step, Table
+from .blocks import RESERVED, BlockSpec, field_kind, load_class, make_block, parameter_fields
 from .schema import Reader, ScenarioError, check_magnitude, is_number, is_sequence, suggest
 from .spec import (
     CHAMBER_PARAMETERS,
@@ -29,12 +33,17 @@ from .spec import (
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
-_TOP_KEYS = {"name", "description", "beam", "sheet", "chamber_defaults", "chambers", "inputs", "simulation"}
+_TOP_KEYS = {"name", "description", "beam", "sheet", "chamber_defaults", "chambers", "blocks", "connections",
+             "expose", "inputs", "simulation"}
 
 
-def parse_scenario(data: Mapping[str, Any], source: str | None = None) -> Scenario:
+def parse_scenario(data: Mapping[str, Any], source: str | None = None, folder: str | None = None) -> Scenario:
+    """Validate ``data``; ``source`` is its file (lines, relative paths), ``folder`` where user
+    block modules are looked up first (default: ``source``'s folder, else the working folder)."""
     # A mapping read from YAML knows its lines; a plain one only its file.
     top = Reader(data, "", source, 1 if hasattr(data, "lines") else None).allow(_TOP_KEYS)
+    if folder is None:
+        folder = str(Path(source).resolve().parent) if source else str(Path.cwd())
     name = top.string("name", Path(source).stem if source else "scenario")
     description = top.string("description", "")
     if top.has("beam") and top.has("sheet"):
@@ -46,7 +55,8 @@ def parse_scenario(data: Mapping[str, Any], source: str | None = None) -> Scenar
                      "'beam' or 'sheet', is missing)", typo)
         top.fail("missing the structure: a 'beam' (large-scale model) or a 'sheet' (low-scale model)")
     inputs = _inputs(top.mapping("inputs", required=True), source)
-    chambers = _chambers(top, inputs)
+    expose = _expose(top)
+    chambers = _chambers(top, inputs, {n for _, n in expose})
     beam = sheet = None
     if top.has("beam"):
         beam = _beam(top.mapping("beam"), chambers, [line for _, _, line in top.items("chambers")])
@@ -54,14 +64,17 @@ def parse_scenario(data: Mapping[str, Any], source: str | None = None) -> Scenar
         sheet = _sheet(top.mapping("sheet"), len(chambers))
         if TIP_FORCE in inputs:
             top.fail("the low-scale model has no tip; remove 'tip_force'", "inputs")
-    used = {c.input for c in chambers} | ({TIP_FORCE} if beam is not None else set())
+    blocks = _blocks(top, folder)
+    connections = _connections(top)
+    used = {c.input for c in chambers} | ({TIP_FORCE} if beam is not None else set()) | {n for _, n in expose}
     for input_name in inputs:
         if input_name not in used:
-            top.mapping("inputs").fail("input is not used by any chamber", input_name)
+            top.mapping("inputs").fail("input is not used by any chamber" + (" or exposed port" if expose else ""),
+                                       input_name)
     simulation = _simulation(top.mapping("simulation", required=True))
     _check_run_size(top, inputs, simulation)
     top.finish()
-    return Scenario(
+    scenario = Scenario(
         name=name,
         description=description,
         beam=beam,
@@ -70,7 +83,132 @@ def parse_scenario(data: Mapping[str, Any], source: str | None = None) -> Scenar
         inputs=tuple(inputs.items()),
         simulation=simulation,
         source=source,
+        blocks=blocks,
+        connections=connections,
+        expose=expose,
     )
+    if blocks or connections or expose:
+        _check_graph(top, scenario)
+    return scenario
+
+
+# -- blocks, connections, expose -------------------------------------------------------------
+def _blocks(top: Reader, folder: str) -> tuple[BlockSpec, ...]:
+    section = top.mapping("blocks")
+    if section is None:
+        return ()
+    out = []
+    for name in section.data:
+        if not isinstance(name, str) or not _NAME.match(name):
+            section.fail("block names must be identifiers (letters, digits, _; not starting with a digit)", name)
+        if RESERVED.match(name):
+            section.fail(f"{name!r} is a block of the actuator itself; choose another name", name)
+        r = section.mapping(name)
+        text = r.string("class", required=True)
+        try:
+            cls = load_class(text, folder)
+        except PhsBlocksError as err:
+            r.fail(err.message, "class")
+        known = parameter_fields(cls)
+        values = []
+        for key in r.data:
+            if key == "class":
+                continue
+            if key not in known:
+                hint = suggest(str(key), known)
+                extra = f"; did you mean {hint!r}?" if hint else ""
+                r.fail(f"{cls.__name__} has no parameter {key!r}{extra} (parameters: {', '.join(known) or 'none'})",
+                       key)
+            values.append((key, _parameter(r, key, field_kind(cls, key))))
+        missing = [k for k, default in known.items() if default is MISSING and k not in r.data]
+        if missing:
+            r.fail(f"missing parameter {missing[0]!r} of {cls.__name__} (parameters: {', '.join(known)})")
+        spec = BlockSpec(name, text, tuple(values), folder)
+        make_block(spec, r.where)
+        out.append(spec)
+    return tuple(out)
+
+
+def _parameter(r: Reader, key: str, kind: str) -> Any:
+    """A block parameter: numbers as floats (integers for ``int`` fields), strings, booleans,
+    lists as tuples of numbers (or of lists of numbers)."""
+    value = r.raw(key)
+    if kind == "bool" or isinstance(value, bool):
+        if not isinstance(value, bool):
+            r.fail(f"expected true or false, got {value!r}", key)
+        return value
+    if kind == "int":
+        if not (is_number(value) and float(value).is_integer()):
+            r.fail(f"expected an integer, got {value!r}", key)
+        return int(value)
+    if isinstance(value, str):
+        return value
+    if is_number(value):
+        return r.number(key)
+    if is_sequence(value):
+        if all(is_sequence(v) for v in value) and value:
+            return tuple(Reader({i: v}, r.key_path(key), r.source, r.line).numbers(i) for i, v in enumerate(value))
+        return r.numbers(key)
+    r.fail("expected a number, a string or a list of numbers", key)
+
+
+def _connections(top: Reader) -> tuple[tuple[str, str], ...]:
+    out = []
+    for i, item, line in top.items("connections"):
+        if not (is_sequence(item) and len(item) == 2 and all(isinstance(v, str) for v in item)):
+            raise ScenarioError('expected a pair of endpoints, e.g. ["spring.q", "beam.v[tip]"] (quoted: [ ] inside '
+                                "a flow list is YAML syntax)", f"connections[{i}]",
+                                f"{top.source}:{line}" if top.source and line else top.source)
+        out.append((item[0], item[1]))
+    return tuple(out)
+
+
+def _expose(top: Reader) -> tuple[tuple[str, str], ...]:
+    r = top.mapping("expose")
+    if r is None:
+        return ()
+    out = []
+    for port in r.data:
+        if not isinstance(port, str):
+            r.fail("keys are ports, e.g. spring.tip")
+        name = r.string(port)
+        if not _NAME.match(name):
+            r.fail("input names must be identifiers (letters, digits, _; not starting with a digit)", port)
+        out.append((port, name))
+    return tuple(out)
+
+
+def _check_graph(top: Reader, scenario: Scenario) -> None:
+    """Wire and assemble the graph once: connections, exposures and the blocks' hooks, with the
+    key path and line of what fails."""
+    def where(section: str, key) -> str | None:
+        reader = top
+        for part in section.split("."):
+            if reader is None or not reader.has(part):
+                return top.where(None)
+            value = reader.raw(part)
+            if not isinstance(value, Mapping):
+                lines = getattr(value, "lines", None)
+                if lines is not None and isinstance(key, int) and key < len(lines):
+                    return f"{top.source}:{lines[key]}" if top.source else None
+                return reader.where(part)
+            reader = reader.mapping(part)
+        return reader.where(key)
+
+    model = scenario.interconnection(where)
+    try:
+        model.check()
+        check_block_hooks(model, [b.name for b in scenario.blocks])
+    except InterconnectionError as err:
+        names = [b.name for b in scenario.blocks]
+        node = (err.path or "").split(" ")[0]
+        owner = next((n for n in names if node.split(".")[0] == n), None)
+        if owner is not None:
+            item = node.split(".", 1)[1] if "." in node else None
+            message = f"{item}: {err.message}" if item else err.message
+            raise ScenarioError(message, f"blocks.{owner}", where(f"blocks.{owner}", None)) from None
+        raise ScenarioError(f"{err.path}: {err.message}" if err.path else err.message, "connections",
+                            top.where("connections")) from None
 
 
 def _chamber_values(r: Reader, base: dict[str, float]) -> dict[str, float]:
@@ -82,7 +220,7 @@ def _chamber_values(r: Reader, base: dict[str, float]) -> dict[str, float]:
     return values
 
 
-def _chambers(top: Reader, inputs: Mapping[str, Signal]) -> tuple[Chamber, ...]:
+def _chambers(top: Reader, inputs: Mapping[str, Signal], exposed: set[str]) -> tuple[Chamber, ...]:
     defaults = top.mapping("chamber_defaults")
     base: dict[str, float] = {}
     if defaults is not None:
@@ -96,7 +234,7 @@ def _chambers(top: Reader, inputs: Mapping[str, Signal]) -> tuple[Chamber, ...]:
     if not entries:
         top.fail("at least one chamber is needed", "chambers")
     chambers = []
-    voltages = [n for n in inputs if n != TIP_FORCE]
+    voltages = [n for n in inputs if n != TIP_FORCE and n not in exposed]
     for i, item, line in entries:
         r = Reader(item, f"chambers[{i}]", top.source, line).allow(set(CHAMBER_PARAMETERS) | {"start", "eta", "input"})
         values = _chamber_values(r, base)
@@ -109,16 +247,21 @@ def _chambers(top: Reader, inputs: Mapping[str, Signal]) -> tuple[Chamber, ...]:
             else:
                 r.missing("input", "missing required key (which input drives this chamber)")
         if input_name not in inputs:
-            defined = ", ".join(n for n in inputs if n != TIP_FORCE) or "none"
+            defined = ", ".join(voltages) or "none"
             r.fail(f"input {input_name!r} is not defined under 'inputs' (defined: {defined})", "input")
         if input_name == TIP_FORCE:
             r.fail("'tip_force' drives the beam's tip, not a chamber", "input")
         r.finish()
         values = {k: v for k, v in values.items() if k in CHAMBER_PARAMETERS}
-        chamber = Chamber(start=start, eta=eta, input=input_name, **values)
-        if chamber.L_p <= chamber.L_v:
-            r.fail(f"L_p ({chamber.L_p:g} m) must exceed L_v ({chamber.L_v:g} m): the passive "
+        L_p, L_v = values.get("L_p", Chamber.L_p), values.get("L_v", Chamber.L_v)
+        if L_p <= L_v:
+            r.fail(f"L_p ({L_p:g} m) must exceed L_v ({L_v:g} m): the passive "
                    "compartment is a triangle on the bottom film", "L_p" if r.has("L_p") else None)
+        try:
+            chamber = Chamber(start=start, eta=eta, input=input_name, **values)
+        except ParameterError as err:
+            field = (err.path or "").rsplit(".", 1)[-1]
+            r.fail(err.message, field if r.has(field) else None)
         chambers.append(chamber)
     return tuple(chambers)
 

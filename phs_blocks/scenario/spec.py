@@ -1,9 +1,10 @@
 """Scenarios: a validated, immutable description of one experiment, and what it runs.
 
 A :class:`Scenario` is pure data (picklable): the structure (a beam or the low-scale sheet),
-the chambers, the named input signals and the simulation settings. ``build()`` assembles the
-port-Hamiltonian system, ``simulate()`` runs it, ``to_dict()`` gives a mapping that
-:meth:`Scenario.from_dict` reads back to the same scenario.
+the chambers, blocks of the user's added to the graph, the named input signals and the
+simulation settings. ``build()`` assembles the port-Hamiltonian system, ``simulate()`` runs it,
+``to_dict()`` gives a mapping that :meth:`Scenario.from_dict` reads back to the same scenario.
+``replace`` and ``with_values`` give changed copies, validated as a file is.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from ..core.system import PortHamiltonianSystem
 from ..interconnect import Chamber, Interconnection, curling_actuator, low_scale_actuator, mesh_nodes
 from ..simulate import Result, SolverSettings, simulate_system
 from ..simulate.signals import SIGNAL_KINDS, Signal
+from .blocks import BlockSpec, attach
 
 TIP_FORCE = "tip_force"
 
@@ -126,6 +128,9 @@ class Scenario:
     sheet: SheetSpec | None = None
     description: str = ""
     source: str | None = None
+    blocks: tuple[BlockSpec, ...] = ()
+    connections: tuple[tuple[str, str], ...] = ()
+    expose: tuple[tuple[str, str], ...] = ()
 
     # -- construction ----------------------------------------------------------------------
     @classmethod
@@ -138,8 +143,13 @@ class Scenario:
 
         return parse_scenario(data, source)
 
-    def to_dict(self) -> dict[str, Any]:
-        """The scenario as a mapping in the YAML format (tables inline)."""
+    def to_dict(self, relative_to: str | Path | None = None) -> dict[str, Any]:
+        """The scenario as a mapping in the YAML format (tables inline).
+
+        ``relative_to``: the folder the mapping will be written to; a user block module found
+        in the scenario's folder is then named by its file relative to it
+        (``"../my_blocks.py:Spring"``), so the written file finds it.
+        """
         out: dict[str, Any] = {"name": self.name}
         if self.description:
             out["description"] = self.description
@@ -165,6 +175,12 @@ class Scenario:
         out["chambers"] = [
             {f.name: getattr(c, f.name) for f in fields(Chamber)} for c in self.chambers
         ]
+        if self.blocks:
+            out["blocks"] = {b.name: b.to_dict(relative_to) for b in self.blocks}
+        if self.connections:
+            out["connections"] = [list(pair) for pair in self.connections]
+        if self.expose:
+            out["expose"] = dict(self.expose)
         out["inputs"] = {name: signal_to_dict(s) for name, s in self.inputs}
         sim = {"t_end": self.simulation.t_end, "output_interval": self.simulation.output_interval,
                "rtol": self.simulation.rtol}
@@ -181,8 +197,59 @@ class Scenario:
         return hashlib.sha256(blob).hexdigest()
 
     def replace(self, **changes: Any) -> "Scenario":
-        """A copy with some fields changed (``simulation=...``, ``chambers=...``)."""
-        return replace(self, **changes)
+        """A copy with some fields changed (``simulation=...``, ``chambers=...``), validated by
+        the rules of the scenario format.
+
+        Raises
+        ------
+        ScenarioError
+            Naming the key path of what the change broke (``chambers[2].K_f``), as for a file.
+        """
+        new = replace(self, **changes)
+        new.validate()
+        return new
+
+    def with_values(self, values: Mapping[str, float] | None = None, **named: float) -> "Scenario":
+        """A copy with physical parameters changed by name, validated.
+
+        Names: beam parameters (``E``, ``rho``, ``A``, ``I``, ``a_M``, ``a_K``); a chamber
+        parameter alone sets every chamber (``K_f``), with a 1-based suffix one chamber
+        (``K_f_3``, like the ``theta_3`` column) or as a key path, 0-based
+        (``chambers[2].K_f``, the same chamber); a user block's as ``block.parameter``
+        (``spring.k``).
+
+        Examples
+        --------
+        >>> sc.with_values(K_f=2.5, a_K=0.02)
+        >>> sc.with_values({"K_f_3": 2.0, "spring.k": 0.4})
+        """
+        from .names import apply_values, resolve_name
+
+        changes = {**(values or {}), **named}
+        return apply_values(self, [(resolve_name(name, self), value) for name, value in changes.items()])
+
+    def validate(self) -> None:
+        """Check the scenario by the rules of the scenario format (raises :class:`ScenarioError`)."""
+        from .parse import parse_scenario
+
+        parse_scenario(self.to_dict(), None, folder=self.folder)
+
+    @property
+    def folder(self) -> str | None:
+        """The folder user block modules are looked up in first (the scenario file's)."""
+        if self.blocks:
+            return self.blocks[0].folder
+        return str(Path(self.source).resolve().parent) if self.source else None
+
+    def user_modules(self) -> dict[str, Path]:
+        """``{module name: file or package folder}`` of the user's block classes (what an FMU of
+        this scenario must carry)."""
+        out: dict[str, Path] = {}
+        for b in self.blocks:
+            path = b.module_file()
+            if path is not None:
+                out[path.stem if path.is_file() else path.name] = path
+        return out
 
     # -- model -----------------------------------------------------------------------------
     @property
@@ -194,19 +261,32 @@ class Scenario:
     def signals(self) -> dict[str, Signal]:
         return dict(self.inputs)
 
-    def interconnection(self) -> Interconnection:
-        """The interconnection graph (printable, checkable) of this scenario."""
+    def interconnection(self, where=None) -> Interconnection:
+        """The interconnection graph (printable, checkable) of this scenario: the actuator, then
+        the ``blocks``, ``connections`` and ``expose`` of the scenario."""
         if self.beam is not None:
-            tip = TIP_FORCE
-            return curling_actuator(self.beam.block(self.chambers), self.chambers, tip_force=tip, name=self.name)
-        return low_scale_actuator(self.chambers, self.sheet.inertia, self.sheet.damping, name=self.name)
+            beam = self.beam.block(self.chambers)
+            model = curling_actuator(beam, self.chambers, tip_force=TIP_FORCE, name=self.name)
+            aliases = {"[tip]": f"[{beam.n_free_nodes}]"}
+        else:
+            model = low_scale_actuator(self.chambers, self.sheet.inertia, self.sheet.damping, name=self.name)
+            aliases = {}
+        if self.blocks or self.connections or self.expose:
+            attach(model, self.blocks, self.connections, self.expose, aliases, *([where] if where else []))
+        return model
+
+    @property
+    def exposed_inputs(self) -> list[str]:
+        """Inputs the ``expose`` section adds (in order, without repeats)."""
+        return list(dict.fromkeys(name for _, name in self.expose))
 
     def build(self) -> PortHamiltonianSystem:
         """Assemble the whole port-Hamiltonian system."""
         return self.interconnection().assemble()
 
     def input_signals(self, system: PortHamiltonianSystem) -> list[Signal]:
-        """Signals in the order of ``system.input_names`` (an undefined ``tip_force`` is zero)."""
+        """Signals in the order of ``system.input_names`` (an undefined ``tip_force`` or exposed
+        input is zero)."""
         from ..simulate.signals import Constant
 
         signals = self.signals
