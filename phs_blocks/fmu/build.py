@@ -159,6 +159,9 @@ def build_fmu(scenario: Scenario, output: str | Path | None = None) -> Path:
     PhsBlocksError
         If pythonfmu is missing or ``output`` cannot be written.
     """
+    if scenario.user_modules():  # issue 12, item 4: the FMU does not carry them yet
+        raise PhsBlocksError(f"FMUs of scenarios with blocks from your own modules "
+                             f"({', '.join(scenario.user_modules())}) are not supported yet", "blocks")
     try:
         from pythonfmu import FmuBuilder
         from pythonfmu import __version__ as pythonfmu_version
