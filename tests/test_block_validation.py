@@ -364,3 +364,25 @@ def test_replace_checks_the_new_block():
     model = attach(Absorber())
     with pytest.raises(BlockError, match="mass_matrix"):
         model.replace("extra", Absorber(m=-2e-4))
+
+
+def test_the_semidefiniteness_check_dense_and_banded():
+    """The check behind R >= 0 and M > 0: a Cholesky factor of A + shift I, banded for large sparse
+    matrices (after reordering), against eigenvalues computed here."""
+    import scipy.sparse as sp
+
+    from phs_blocks.core.validation import semidefinite
+
+    n = 3000
+    rng = np.random.default_rng(0)
+    laplacian = sp.diags([-np.ones(n - 1), 2 * np.ones(n), -np.ones(n - 1)], [-1, 0, 1], format="csr")
+    order = rng.permutation(n)  # a scattered numbering: only the reordering makes it banded
+    scattered = laplacian[order][:, order]
+    assert semidefinite(scattered, 1e-12 * 4) is True
+    k = int(np.flatnonzero(order == n // 2)[0])
+    dent = sp.csr_matrix(([-3.0], ([k], [k])), shape=(n, n))
+    assert semidefinite(scattered + dent, 1e-12 * 4) is False  # one eigenvalue below zero
+    small = laplacian[:50, :50].toarray()
+    assert np.linalg.eigvalsh(small)[0] > 0 and semidefinite(small, 0.0) is True
+    small[0, 0] = -0.5
+    assert np.linalg.eigvalsh(small)[0] < 0 and semidefinite(small, 1e-12) is False

@@ -194,7 +194,8 @@ class Block:
 
     def port_vector(self, port: str) -> np.ndarray | None:
         """Constant map ``g`` (over own states) of a port, or None when it is state-dependent
-        and given by :meth:`port_terms`. The default is a zero map (a purely resistive port)."""
+        and given by :meth:`port_terms`. The default is a zero map: a purely resistive port of a
+        block without states (a block with states that keeps it is refused when added)."""
         return np.zeros(len(self.states()))
 
     def natural_scales(self, input_magnitudes: Mapping[str, float]) -> np.ndarray:

@@ -144,21 +144,31 @@ def _max_abs(A) -> float:
     return float(np.abs(A).max()) if A.size else 0.0
 
 
-def min_eigenvalue(A) -> float | None:
-    """Smallest eigenvalue of a symmetric matrix: dense for small ones, banded (after a reverse
-    Cuthill-McKee ordering) for large sparse ones; None when neither is affordable."""
+def semidefinite(A, shift: float) -> bool | None:
+    """Whether the symmetric ``A + shift I`` has a Cholesky factor (``A`` has no eigenvalue below
+    ``-shift``): dense for small matrices, banded (after a reverse Cuthill-McKee ordering) for
+    large sparse ones; None when neither is affordable."""
     if not sp.issparse(A):
-        return float(np.linalg.eigvalsh(A)[0]) if A.size else 0.0
+        try:
+            np.linalg.cholesky(A + shift * np.eye(A.shape[0]))
+        except np.linalg.LinAlgError:
+            return False
+        return True
     A = sp.csr_matrix(A)
     order = reverse_cuthill_mckee(A, symmetric_mode=True)
     P = A[order][:, order].tocoo()
     band = int(np.abs(P.row - P.col).max()) if P.nnz else 0
     if band > 64:
-        return float(np.linalg.eigvalsh(A.toarray())[0]) if A.shape[0] <= 1500 else None
+        return semidefinite(A.toarray(), shift) if A.shape[0] <= 1500 else None
     lower = np.zeros((band + 1, A.shape[0]))
     keep = P.row >= P.col
     lower[(P.row - P.col)[keep], P.col[keep]] = P.data[keep]
-    return float(sla.eig_banded(lower, lower=True, eigvals_only=True, select="i", select_range=(0, 0))[0])
+    lower[0] += shift
+    try:
+        sla.cholesky_banded(lower, lower=True)
+    except np.linalg.LinAlgError:
+        return False
+    return True
 
 
 def _symmetric(c: _Checker, A, what: str) -> None:
@@ -167,9 +177,10 @@ def _symmetric(c: _Checker, A, what: str) -> None:
 
 
 def _semidefinite(c: _Checker, A, what: str, why: str) -> None:
-    lowest = min_eigenvalue(A)
-    if lowest is not None and lowest < -TOLERANCE * _max_abs(A):
-        c.fail(f"{what} has a negative eigenvalue ({lowest:.3g}): {why}")
+    scale = _max_abs(A)
+    if scale and semidefinite(A, TOLERANCE * scale) is False:
+        lowest = f" ({np.linalg.eigvalsh(A)[0]:.3g})" if not sp.issparse(A) else ""
+        c.fail(f"{what} has a negative eigenvalue{lowest}: {why}")
 
 
 def check_block(block: Block, name: str) -> None:
@@ -265,9 +276,8 @@ def check_block(block: Block, name: str) -> None:
         _semidefinite(c, M, "mass_matrix()", "a negative mass")
         if n_kin_own:
             own = M[:n_kin_own, :n_kin_own]
-            lowest = min_eigenvalue(own)
-            if lowest is not None and not lowest > TOLERANCE * _max_abs(own):
-                c.fail("mass_matrix() is singular on the own kinetic states")
+            if semidefinite(own, -TOLERANCE * _max_abs(own)) is False:
+                c.fail("mass_matrix() is not positive definite on the own kinetic states")
 
     J, R = _pair(c, block.structure())
     for what, value, skew in (("structure() J", J, True), ("structure() R", R, False)):

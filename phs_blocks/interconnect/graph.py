@@ -30,9 +30,9 @@ class Interconnection:
     >>> model = Interconnection()
     >>> model.add("beam", beam)
     >>> model.add("spring", TorsionalSpringDamper(k=0.5, c=1e-4))
-    >>> model.connect("spring.node", "beam.torque[3]")
-    >>> model.connect("spring.psi", "beam.psi[3]")
-    >>> model.expose("beam.force[12]", "tip_force")
+    >>> model.connect("spring.q", "beam.psi[3]")      # a reference shares a state
+    >>> model.connect("spring.p", "beam.p_psi[3]")
+    >>> model.expose("beam.force[12]", "tip_force")   # an open port becomes an input
     >>> system = model.assemble()
     """
 
