@@ -20,6 +20,7 @@ kinetic energy (the node's momentum becomes the momentum of beam and mass togeth
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -27,96 +28,88 @@ from ..core.block import Block, Reference, check_parameters
 
 
 @dataclass(frozen=True)
-class PointMass(Block):
-    """A mass ``m`` (kg) moving with a node: adds ``m`` to the mass of its momentum ``p``."""
+class _Inertia(Block):
+    """Mass on one shared momentum ``p`` of unit :attr:`momentum_unit`."""
+
+    momentum_unit: ClassVar[str]
+    mass_field: ClassVar[str]
+
+    def __post_init__(self) -> None:
+        check_parameters(self, nonnegative=(self.mass_field,))
+
+    def states(self):
+        return ()
+
+    def references(self):
+        return (Reference("p", self.momentum_unit, "momentum of the node", kinetic=True),)
+
+    def mass_matrix(self) -> np.ndarray:
+        return np.array([[getattr(self, self.mass_field)]])
+
+
+@dataclass(frozen=True)
+class PointMass(_Inertia):
+    """A mass ``m`` (kg) moving with a node: adds ``m`` to the mass of its momentum ``p`` (kg m/s)."""
 
     m: float
-
-    def __post_init__(self) -> None:
-        check_parameters(self, nonnegative=("m",))
-
-    def states(self):
-        return ()
-
-    def references(self):
-        return (Reference("p", "kg m/s", "momentum of the node the mass moves with", kinetic=True),)
-
-    def mass_matrix(self) -> np.ndarray:
-        return np.array([[self.m]])
+    momentum_unit = "kg m/s"
+    mass_field = "m"
 
 
 @dataclass(frozen=True)
-class RotaryInertia(Block):
+class RotaryInertia(_Inertia):
     """A moment of inertia ``J`` (kg m^2) turning with a node: adds ``J`` to the mass of its
-    angular momentum ``p``."""
+    angular momentum ``p`` (kg m^2/s)."""
 
     J: float
+    momentum_unit = "kg m^2/s"
+    mass_field = "J"
+
+
+@dataclass(frozen=True)
+class _ToFrame(Block):
+    """A spring ``k`` and a damper ``c`` from a node to the frame: references ``q`` (the node's
+    displacement) and ``p`` (its momentum); energy ``k q^2 / 2``, ``R = c`` on the momentum."""
+
+    k: float
+    c: float = 0.0
+    units: ClassVar[tuple[str, str]]
 
     def __post_init__(self) -> None:
-        check_parameters(self, nonnegative=("J",))
+        check_parameters(self, nonnegative=("k", "c"))
 
     def states(self):
         return ()
 
     def references(self):
-        return (Reference("p", "kg m^2/s", "angular momentum of the node", kinetic=True),)
+        q, p = self.units
+        return (Reference("q", q, "displacement of the node"),
+                Reference("p", p, "momentum of the node (the damper's velocity)", kinetic=True))
 
-    def mass_matrix(self) -> np.ndarray:
-        return np.array([[self.J]])
+    def stiffness(self) -> np.ndarray:
+        return np.diag([self.k, 0.0])
+
+    def structure(self):
+        return None, np.diag([0.0, self.c])
 
 
 @dataclass(frozen=True)
-class SpringDamper(Block):
+class SpringDamper(_ToFrame):
     """A translational spring ``k`` (N/m) and damper ``c`` (N s/m) from a node to the frame.
 
     References ``q`` (the node's displacement, m) and ``p`` (its momentum, kg m/s): energy
     ``k q^2 / 2``, force ``-c v``.
     """
 
-    k: float
-    c: float = 0.0
-
-    def __post_init__(self) -> None:
-        check_parameters(self, nonnegative=("k", "c"))
-
-    def states(self):
-        return ()
-
-    def references(self):
-        return (Reference("q", "m", "displacement of the node"),
-                Reference("p", "kg m/s", "momentum of the node (the damper's velocity)", kinetic=True))
-
-    def stiffness(self) -> np.ndarray:
-        return np.diag([self.k, 0.0])
-
-    def structure(self):
-        return None, np.diag([0.0, self.c])
+    units = ("m", "kg m/s")
 
 
 @dataclass(frozen=True)
-class TorsionalSpringDamper(Block):
+class TorsionalSpringDamper(_ToFrame):
     """A torsional spring ``k`` (N m/rad) and damper ``c`` (N m s/rad) from a node to the frame.
 
     References ``q`` (the node's rotation, rad) and ``p`` (its angular momentum, kg m^2/s):
     energy ``k q^2 / 2``, torque ``-c omega``.
     """
 
-    k: float
-    c: float = 0.0
-
-    def __post_init__(self) -> None:
-        check_parameters(self, nonnegative=("k", "c"))
-
-    def states(self):
-        return ()
-
-    def references(self):
-        return (Reference("q", "rad", "rotation of the node"),
-                Reference("p", "kg m^2/s", "angular momentum of the node (the damper's angular velocity)",
-                          kinetic=True))
-
-    def stiffness(self) -> np.ndarray:
-        return np.diag([self.k, 0.0])
-
-    def structure(self):
-        return None, np.diag([0.0, self.c])
+    units = ("rad", "kg m^2/s")
