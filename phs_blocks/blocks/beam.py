@@ -188,11 +188,20 @@ class EulerBernoulliBeam(Block):
         return self.matrices()[1]
 
     def stiffness(self) -> sp.csr_matrix:
+        return self._stiffness
+
+    def structure(self) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+        return self._structure
+
+    # built once per beam (a frozen block): the checks at add and the assembly both read them
+    @cached_property
+    def _stiffness(self) -> sp.csr_matrix:
         K, _ = self.matrices()
         n = self.n_dofs
         return sp.block_diag([sp.csr_matrix((n, n)), K]).tocsr()
 
-    def structure(self) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+    @cached_property
+    def _structure(self) -> tuple[sp.csr_matrix, sp.csr_matrix]:
         K, M = self.matrices()
         n = self.n_dofs
         I = sp.identity(n)
