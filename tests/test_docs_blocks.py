@@ -20,7 +20,6 @@ def test_the_block_recipe_runs_and_its_numbers_are_right():
         warnings.simplefilter("error")  # the recipe says which warning it silences
         for block in blocks:
             exec(compile(block, "docs/blocks.md", "exec"), namespace)
-    pb = namespace["pb"]
     EI, L = 2.66e7 * 5e-14, 0.12
     static = 1e-4 / (0.5 + 3 * EI / L**3)  # the Hermite FEM is exact for a tip load
     assert namespace["result"]["beam.v[12]"][-1] == pytest.approx(static, rel=1e-6)

@@ -11,7 +11,6 @@ identified through its logarithm, so positivity holds at every iterate.
 from __future__ import annotations
 
 import difflib
-import re
 from dataclasses import dataclass, fields, replace
 from typing import Sequence
 
@@ -22,7 +21,7 @@ from ..core.block import Block
 from ..core import errors
 from ..core.errors import PhsBlocksError
 from ..scenario import Scenario
-from ..scenario.names import resolve_name, unknown_name
+from ..scenario.names import resolve_name
 from ..scenario.spec import BEAM_PARAMETERS, CHAMBER_PARAMETERS
 
 #: Chamber parameters that can be identified: every physical one except those that fix where the
