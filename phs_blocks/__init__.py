@@ -1,6 +1,6 @@
 """phs_blocks: port-Hamiltonian models of soft actuators built from blocks with power ports."""
 
-from .blocks import ChamberElectrics, EulerBernoulliBeam, HydraulicCoupling, LumpedSheet
+from .blocks import ChamberElectrics, EulerBernoulliBeam, GeometricallyExactBeam, HydraulicCoupling, LumpedSheet
 from .core import (
     Block,
     InterconnectionError,
@@ -27,6 +27,7 @@ __all__ = [
     "InterconnectionError",
     "LayoutError",
     "EulerBernoulliBeam",
+    "GeometricallyExactBeam",
     "ChamberElectrics",
     "HydraulicCoupling",
     "LumpedSheet",

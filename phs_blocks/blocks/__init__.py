@@ -2,7 +2,8 @@
 
 from .beam import EulerBernoulliBeam
 from .chamber_electrics import ChamberElectrics
+from .geometric_beam import GeometricallyExactBeam
 from .hydraulic_coupling import HydraulicCoupling
 from .lumped_sheet import LumpedSheet
 
-__all__ = ["EulerBernoulliBeam", "ChamberElectrics", "HydraulicCoupling", "LumpedSheet"]
+__all__ = ["EulerBernoulliBeam", "GeometricallyExactBeam", "ChamberElectrics", "HydraulicCoupling", "LumpedSheet"]

@@ -13,6 +13,9 @@ and local variables ``w (nb, n_local)`` (row-major):
               double* g, double* dg)
         g (nb, n_ports, n_own), dg (nb, n_ports, n_own, n_local) or NULL; ports in the order of
         the block's ``dynamic_ports``
+    int dissipation(int nb, int n_par, const double* par, int n_acted, int n_local, const double* w,
+                    double* R, double* dR)
+        R (nb, n_acted, n_acted), dR (nb, n_acted, n_acted, n_local) or NULL
 
 Outputs are fully written (zeros included). A non-zero return means the state is outside the
 model's domain (the integrator then rejects the trial state, as for a FloatingPointError).
@@ -147,10 +150,116 @@ cdef int hydraulic_ports(int nb, int n_par, const double* par, int nl, int n_own
     return 0
 
 
+# -- Reissner beam elements: local (u_a, v_a, psi_a, u_b, v_b, psi_b), or (u_b, v_b, psi_b) at the
+# clamp; see geometric_beam.py. Parameters h, EA, GA (energy) and h, EA, GA, a_K (damping).
+cdef struct StrainJet:
+    double eps, gam
+    double g_eps[6]
+    double g_gam[6]
+    double H_eps[36]
+    double H_gam[36]
+
+
+cdef void strain_jet(double h, int nl, const double* w, bint second, StrainJet* out) noexcept nogil:
+    cdef double ua = 0.0, va = 0.0, pa = 0.0, ub, vb, pb
+    cdef int off = 0, i, j
+    if nl == 6:
+        ua, va, pa = w[0], w[1], w[2]
+        off = 3
+    ub, vb, pb = w[off], w[off + 1], w[off + 2]
+    cdef double dx = h + ub - ua, dy = vb - va, pm = 0.5 * (pa + pb)
+    cdef double c = cos(pm), s = sin(pm)
+    out.eps = (c * dx + s * dy) / h - 1.0
+    out.gam = (-s * dx + c * dy) / h
+    # gradients over z = (dx, dy, psi_m), then over the local variables (T: dz/dw)
+    cdef double ge[3]
+    cdef double gg[3]
+    ge[0], ge[1], ge[2] = c / h, s / h, out.gam
+    gg[0], gg[1], gg[2] = -s / h, c / h, -(1.0 + out.eps)
+    cdef double T[3][6]
+    memset(T, 0, sizeof(T))
+    if nl == 6:
+        T[0][0], T[1][1], T[2][2] = -1.0, -1.0, 0.5
+    T[0][off], T[1][off + 1], T[2][off + 2] = 1.0, 1.0, 0.5
+    for j in range(nl):
+        out.g_eps[j] = ge[0] * T[0][j] + ge[1] * T[1][j] + ge[2] * T[2][j]
+        out.g_gam[j] = gg[0] * T[0][j] + gg[1] * T[1][j] + gg[2] * T[2][j]
+    if not second:
+        return
+    cdef double He[3][3]
+    cdef double Hg[3][3]
+    He[0][0], He[0][1], He[0][2] = 0.0, 0.0, -s / h
+    He[1][0], He[1][1], He[1][2] = 0.0, 0.0, c / h
+    He[2][0], He[2][1], He[2][2] = -s / h, c / h, -(1.0 + out.eps)
+    Hg[0][0], Hg[0][1], Hg[0][2] = 0.0, 0.0, -c / h
+    Hg[1][0], Hg[1][1], Hg[1][2] = 0.0, 0.0, -s / h
+    Hg[2][0], Hg[2][1], Hg[2][2] = -c / h, -s / h, -out.gam
+    cdef int a, b
+    cdef double ae, ag
+    for i in range(nl):
+        for j in range(nl):
+            ae = 0.0
+            ag = 0.0
+            for a in range(3):
+                for b in range(3):
+                    ae += T[a][i] * He[a][b] * T[b][j]
+                    ag += T[a][i] * Hg[a][b] * T[b][j]
+            out.H_eps[i * nl + j] = ae
+            out.H_gam[i * nl + j] = ag
+
+
+cdef int reissner_energy(int nb, int n_par, const double* par, int nl, const double* w,
+                         double* h, double* grad, double* hess) noexcept nogil:
+    cdef int k, i, j
+    cdef const double* p
+    cdef StrainJet J
+    cdef double he, EA, GA
+    for k in range(nb):
+        p = par + k * n_par
+        he, EA, GA = p[0], p[1], p[2]
+        strain_jet(he, nl, w + k * nl, hess != NULL, &J)
+        h[k] = 0.5 * he * (EA * J.eps * J.eps + GA * J.gam * J.gam)
+        for i in range(nl):
+            grad[k * nl + i] = he * (EA * J.eps * J.g_eps[i] + GA * J.gam * J.g_gam[i])
+        if hess != NULL:
+            for i in range(nl):
+                for j in range(nl):
+                    hess[(k * nl + i) * nl + j] = he * (
+                        EA * (J.g_eps[i] * J.g_eps[j] + J.eps * J.H_eps[i * nl + j])
+                        + GA * (J.g_gam[i] * J.g_gam[j] + J.gam * J.H_gam[i * nl + j]))
+    return 0
+
+
+cdef int reissner_damping(int nb, int n_par, const double* par, int na, int nl, const double* w,
+                          double* R, double* dR) noexcept nogil:
+    # the acted velocities are the element's (na == nl), R = a_K h (EA b b^T + GA c c^T)
+    cdef int k, i, j, l
+    cdef const double* p
+    cdef StrainJet J
+    cdef double ce, cg
+    for k in range(nb):
+        p = par + k * n_par
+        ce, cg = p[3] * p[0] * p[1], p[3] * p[0] * p[2]
+        strain_jet(p[0], nl, w + k * nl, dR != NULL, &J)
+        for i in range(na):
+            for j in range(na):
+                R[(k * na + i) * na + j] = ce * J.g_eps[i] * J.g_eps[j] + cg * J.g_gam[i] * J.g_gam[j]
+        if dR != NULL:
+            for i in range(na):
+                for j in range(na):
+                    for l in range(nl):
+                        dR[((k * na + i) * na + j) * nl + l] = (
+                            ce * (J.H_eps[i * nl + l] * J.g_eps[j] + J.g_eps[i] * J.H_eps[j * nl + l])
+                            + cg * (J.H_gam[i * nl + l] * J.g_gam[j] + J.g_gam[i] * J.H_gam[j * nl + l]))
+    return 0
+
+
 def capsules() -> dict:
     """``{kernel name: PyCapsule}`` of every kernel in this module."""
     return {
         "chamber_energy": PyCapsule_New(<void*>chamber_energy, "phs_energy_fn", NULL),
         "chamber_ports": PyCapsule_New(<void*>chamber_ports, "phs_ports_fn", NULL),
         "hydraulic_ports": PyCapsule_New(<void*>hydraulic_ports, "phs_ports_fn", NULL),
+        "reissner_energy": PyCapsule_New(<void*>reissner_energy, "phs_energy_fn", NULL),
+        "reissner_damping": PyCapsule_New(<void*>reissner_damping, "phs_dissipation_fn", NULL),
     }

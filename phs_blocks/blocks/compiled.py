@@ -13,11 +13,12 @@ else:
     IMPORT_ERROR = None
 
 
-def kernel(*, energy: str | None = None, ports: str | None = None,
+def kernel(*, energy: str | None = None, ports: str | None = None, dissipation: str | None = None,
            parameters: tuple[str, ...] = ()) -> CompiledKernel | None:
     """The named kernels of ``_kernels.pyx`` with the parameter columns they read, or None."""
     if _kernels is None:
         return None
     capsules = _kernels.capsules()
-    return CompiledKernel(energy=capsules[energy] if energy else None,
-                          ports=capsules[ports] if ports else None, parameters=parameters)
+    pick = lambda name: capsules[name] if name else None  # noqa: E731
+    return CompiledKernel(energy=pick(energy), ports=pick(ports), dissipation=pick(dissipation),
+                          parameters=parameters)

@@ -205,11 +205,37 @@ class Block:
         return {}
 
     @classmethod
+    def dissipation_terms(
+        cls, params: SimpleNamespace, w: np.ndarray, derivatives: bool
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """State-dependent dissipation of a batch of parts (see :meth:`dissipation_parts`):
+        ``R (..., n_acted, n_acted)`` (symmetric, positive semidefinite) and, with ``derivatives``,
+        ``dR/dw (..., n_acted, n_acted, n_local)``."""
+        raise NotImplementedError
+
+    @classmethod
     def compiled_kernel(cls):
-        """The compiled versions of :meth:`energy_terms` / :meth:`port_terms`
-        (a :class:`~phs_blocks.core.plan.CompiledKernel`), or None: a class with nonlinear hooks
-        and no compiled kernel runs on the numpy path. Blocks with constant matrices only need none."""
+        """The compiled versions of :meth:`energy_terms` / :meth:`port_terms` /
+        :meth:`dissipation_terms` (a :class:`~phs_blocks.core.plan.CompiledKernel`), or None: a
+        class with nonlinear hooks and no compiled kernel runs on the numpy path. Blocks with
+        constant matrices only need none."""
         return None
+
+    # -- large blocks: nonlinear parts over subsets of the variables ----------------------------
+    def energy_parts(self) -> Sequence[tuple["Block", Sequence[int]]] | None:
+        """The nonlinear energy as a sum of parts, each over a few of this block's local
+        variables: ``[(part, local indices), ...]``, ``part`` a block-like dataclass whose class
+        implements :meth:`energy_terms` over those variables (in that order). All parts of a
+        class are evaluated in one batched call (a beam's elements). None (the default): the
+        block's own :meth:`energy_terms` over all its local variables, if ``nonlinear_energy``."""
+        return None
+
+    def dissipation_parts(self) -> Sequence[tuple["Block", Sequence[int], Sequence[int]]]:
+        """State-dependent dissipation ``R(w)`` acting on a few of this block's kinetic states:
+        ``[(part, acted own-state indices, local indices), ...]``; the part's class implements
+        :meth:`dissipation_terms`. The power ``v^T R(w) v`` is dissipated (a strain-rate damper
+        of a geometrically exact beam). Default: none."""
+        return ()
 
 
 def entries(matrix: ArrayLike | None, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

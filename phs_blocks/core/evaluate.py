@@ -155,6 +155,7 @@ def evaluate(plan: EvaluationPlan, xt: np.ndarray, u: np.ndarray, jacobian: bool
     f += ops["P0"](source)
     for port, g, _ in dynamic:
         f[:, port.own] += g * source[:, port.column][..., None]
+    damping = _dissipation(plan, X, e, f, Re, jacobian)
     y = y_ports @ ops["B"]
     p_supplied = np.einsum("ij,ij->i", y, U)
     p_dissipated = np.einsum("ij,ij->i", e, Re)
@@ -163,11 +164,41 @@ def evaluate(plan: EvaluationPlan, xt: np.ndarray, u: np.ndarray, jacobian: bool
     ev = Evaluation(e=e[0], f=f[0], H=float(energy[0]), y=y[0], p_supplied=float(p_supplied[0]),
                     p_dissipated=float(p_dissipated[0]))
     if jacobian:
-        ev.df, ev.dp_supplied, ev.dp_dissipated = _jacobian(plan, e[0], hess, dynamic, source[0], Re[0], U[0])
+        ev.df, ev.dp_supplied, ev.dp_dissipated = _jacobian(plan, e[0], hess, dynamic, source[0], Re[0], U[0],
+                                                            damping)
     return ev
 
 
-def _jacobian(plan: EvaluationPlan, e, hess, dynamic, source, Re, u):
+def _dissipation(plan: EvaluationPlan, X, e, f, Re, derivatives: bool) -> list:
+    """State-dependent dissipation: ``f[acted] -= R e[acted]`` and ``Re[acted] += R e[acted]``
+    (in place); returns ``(group, R, dR, e[acted])`` of the first state for the Jacobian."""
+    out = []
+    for group in plan.dissipation_groups:
+        Rm, dR = group.block_class.dissipation_terms(group.params, X[:, group.local_index], derivatives)
+        e_act = e[:, group.acted]
+        r = np.einsum("knij,knj->kni", Rm, e_act)
+        for k in range(X.shape[0]):
+            force = np.bincount(group.acted.ravel(), weights=r[k].ravel(), minlength=plan.n)
+            f[k] -= force
+            Re[k] += force
+        out.append((group, Rm[0], None if dR is None else dR[0], e_act[0]))
+    return out
+
+
+def dissipation_matrix(plan: EvaluationPlan, xt: np.ndarray) -> sp.csr_matrix:
+    """The whole ``R`` at a descriptor state: the constant part plus the state-dependent parts."""
+    R = plan.R
+    X = np.atleast_2d(xt)
+    for group in plan.dissipation_groups:
+        Rm, _ = group.block_class.dissipation_terms(group.params, X[:, group.local_index], False)
+        a = group.acted
+        na = a.shape[1]
+        rows, cols = np.repeat(a, na, axis=1).ravel(), np.tile(a, (1, na)).ravel()
+        R = R + sp.csr_matrix((Rm[0].ravel(), (rows, cols)), shape=R.shape)
+    return sp.csr_matrix(R)
+
+
+def _jacobian(plan: EvaluationPlan, e, hess, dynamic, source, Re, u, damping):
     """Execute the Jacobian program at one state (see :mod:`phs_blocks.core.plan`)."""
     prog = plan.jacobian
     de = prog.de_constant + hess
@@ -190,6 +221,10 @@ def _jacobian(plan: EvaluationPlan, e, hess, dynamic, source, Re, u):
     bu = plan.input_map @ u
     dp_supplied = np.bincount(prog.dy.cols, weights=dy * bu[prog.dy.rows], minlength=plan.n)
     dp_dissipated = 2.0 * np.bincount(prog.de.cols, weights=de * Re[prog.de.rows], minlength=plan.n)
+    for group, Rm, dR, e_act in damping:  # the acted states are velocities: d e[acted] = I
+        np.add.at(df, group.R_at, -Rm)
+        np.add.at(df, group.dR_at, -np.einsum("nijl,nj->nil", dR, e_act))
+        np.add.at(dp_dissipated, group.local_index, np.einsum("ni,nijl,nj->nl", e_act, dR, e_act))
     return prog.df.to_matrix(df, plan.dense), dp_supplied, dp_dissipated
 
 

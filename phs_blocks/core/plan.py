@@ -12,6 +12,9 @@ with, for every product of two state-dependent factors, the list of triplets ``(
 says ``out[c] += left[a] * right[b]``. The Jacobian is written once, here; the numpy evaluator
 (:mod:`phs_blocks.core.evaluate`) and the compiled engine both execute the same program.
 
+State-dependent dissipation (:class:`DissipationGroup`, a beam's strain-rate damping) adds
+``-R(w) e`` on the kinetic rows it damps, ``-R`` and ``-(dR/dw) e`` to ``df``.
+
 ``P`` is the port matrix (states x ports in use): constant columns of linear ports plus the
 state-dependent entries ``g`` of modulated ports (``dP`` their derivatives); ``s = C y_p + B u``
 is what the ports receive.
@@ -126,6 +129,7 @@ class CompiledKernel:
     energy: Any = None
     ports: Any = None
     parameters: tuple[str, ...] = ()
+    dissipation: Any = None
 
 
 @dataclass(frozen=True)
@@ -173,6 +177,23 @@ class PortGroup:
     own_index: np.ndarray
     port_names: tuple[str, ...]
     ports: tuple[DynamicPort, ...]
+
+
+@dataclass(frozen=True)
+class DissipationGroup:
+    """State-dependent dissipation parts of one class: ``f[acted] -= R(w) e[acted]``.
+
+    ``acted`` (n_parts, n_acted): global indices of the kinetic states the parts damp;
+    ``local_index`` (n_parts, n_local): the variables ``w`` that ``R`` depends on;
+    ``R_at`` (n_parts, n_acted, n_acted) and ``dR_at`` (n_parts, n_acted, n_local): positions in ``df``.
+    """
+
+    block_class: type[Block]
+    params: SimpleNamespace
+    acted: np.ndarray
+    local_index: np.ndarray
+    R_at: np.ndarray
+    dR_at: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -226,6 +247,7 @@ class EvaluationPlan:
     port_groups: tuple[PortGroup, ...]
     jacobian: JacobianProgram
     dense: bool
+    dissipation_groups: tuple[DissipationGroup, ...] = ()
     cache: dict = field(default_factory=dict, compare=False, repr=False)
 
     def __getstate__(self) -> dict:
@@ -263,11 +285,13 @@ def build_plan(
     input_map: sp.spmatrix,
     energy_members: list[tuple[type[Block], list[Block], np.ndarray]],
     port_members: list[tuple[type[Block], list[Block], np.ndarray, int, dict[str, np.ndarray]]],
+    dissipation_members: list[tuple[type[Block], list[Block], np.ndarray, np.ndarray]] = (),
 ) -> EvaluationPlan:
     """Compile the assembled matrices and nonlinear blocks into an :class:`EvaluationPlan`.
 
     ``energy_members``: per block class ``(class, blocks, local_index (n_blocks, n_local))``;
-    ``port_members``: per class ``(class, blocks, local_index, n_own, {port: column per block, -1 unused})``.
+    ``port_members``: per class ``(class, blocks, local_index, n_own, {port: column per block, -1 unused})``;
+    ``dissipation_members``: per class ``(class, parts, acted (n_parts, n_acted), local_index)``.
     """
     n = int(np.size(x_rest))
     kinetic = np.asarray(kinetic, np.int64)
@@ -336,6 +360,10 @@ def build_plan(
             used = np.flatnonzero(columns[name] >= 0)
             m = idx.shape[1]
             ds_extra.append((np.repeat(own[used], m, axis=1).ravel(), np.tile(idx[used], (1, own.shape[1])).ravel()))
+    for cls, parts, acted, idx in dissipation_members:
+        na, nl = acted.shape[1], idx.shape[1]
+        ds_extra.append((np.repeat(acted, na, axis=1).ravel(), np.tile(acted, (1, na)).ravel()))
+        ds_extra.append((np.repeat(acted, nl, axis=1).ravel(), np.tile(idx, (1, na)).ravel()))
     DF = Pattern.of((n, n), (JRDE.rows, JRDE.cols), (PCDY.rows, PCDY.cols), *ds_extra)
     df_constant = DF.values_of(JR @ (K + sp.csr_matrix((np.ones(kinetic.size), kin_diag), shape=(n, n))))
     hess_positions = np.unique(np.concatenate([DE.find(r, c) for r, c in hess_coords])) if hess_coords else \
@@ -369,9 +397,16 @@ def build_plan(
             ports.append(DynamicPort(name, slot, used, cu, o, g_at, dy_at, ds_at, used.size == col.size))
         port_groups.append(PortGroup(cls, cls.stack(blocks), idx, own, names, tuple(ports)))
 
+    dissipation_groups = []
+    for cls, parts, acted, idx in dissipation_members:
+        nb, na, nl = acted.shape[0], acted.shape[1], idx.shape[1]
+        R_at = DF.find(np.repeat(acted, na, axis=1).ravel(), np.tile(acted, (1, na)).ravel()).reshape(nb, na, na)
+        dR_at = DF.find(np.repeat(acted, nl, axis=1).ravel(), np.tile(idx, (1, na)).ravel()).reshape(nb, na, nl)
+        dissipation_groups.append(DissipationGroup(cls, cls.stack(parts), acted, idx, R_at, dR_at))
+
     return EvaluationPlan(
         n=n, x_rest=np.asarray(x_rest, float), kinetic=kinetic, mass=mass, E=E, K=K, J=J, R=R, JR=JR,
         ports=P, ports_constant=P_constant, connection=C, input_map=sp.csr_matrix(input_map),
         energy_groups=tuple(energy_groups), port_groups=tuple(port_groups), jacobian=program,
-        dense=n <= DENSE_LIMIT,
+        dense=n <= DENSE_LIMIT, dissipation_groups=tuple(dissipation_groups),
     )

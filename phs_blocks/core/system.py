@@ -150,8 +150,13 @@ class PortHamiltonianSystem:
         return (self.plan.J + ports @ self.plan.connection @ ports.T).tocsr()
 
     def R(self, x: np.ndarray | None = None) -> sp.csr_matrix:
-        """Symmetric positive semidefinite dissipation matrix (constant, sparse)."""
-        return self.plan.R.copy()
+        """Symmetric positive semidefinite dissipation matrix at ``x`` (sparse; constant unless a
+        block has state-dependent dissipation, which then needs ``x``)."""
+        if not self.plan.dissipation_groups:
+            return self.plan.R.copy()
+        if x is None:
+            raise ValueError("this system's R depends on the state: give x")
+        return _ev.dissipation_matrix(self.plan, self.to_descriptor(x))
 
     def G(self, x: np.ndarray) -> np.ndarray:
         """Input matrix ``(n, m)``, columns ordered as :attr:`input_names`."""

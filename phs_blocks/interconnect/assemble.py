@@ -100,7 +100,7 @@ def assemble(model: "Interconnection") -> PortHamiltonianSystem:
     r_rows, r_cols, r_vals = [], [], []
     p_rows, p_cols, p_vals = [], [], []
     constant_port: dict[str, np.ndarray] = {}
-    energy_members, port_members = defaultdict(list), defaultdict(list)
+    energy_members, port_members, dissipation_members = defaultdict(list), defaultdict(list), defaultdict(list)
     scale_sources = []
     block_slices = {}
 
@@ -156,8 +156,18 @@ def assemble(model: "Interconnection") -> PortHamiltonianSystem:
             p_cols.append(np.full(nz.size, columns[node]))
             p_vals.append(g[nz])
         key = (type(block), n_own, n_local)
-        if block.nonlinear_energy:
+        parts = block.energy_parts()
+        if parts is not None:
+            for part, local in parts:
+                local = np.asarray(local, dtype=int)
+                energy_members[(type(part), 0, local.size)].append((name, part, idx[local]))
+        elif block.nonlinear_energy:
             energy_members[key].append((name, block, idx))
+        for part, acted, local in block.dissipation_parts():
+            acted, local = np.asarray(acted, dtype=int), np.asarray(local, dtype=int)
+            if not all(states[a].kinetic for a in acted):
+                raise InterconnectionError("a dissipation part must act on kinetic states", where)
+            dissipation_members[(type(part), acted.size, local.size)].append((part, own[acted], idx[local]))
         if dynamic:
             port_members[key].append((name, block, idx))
         scale_sources.append(ScaleSource(block, block_slices[name], port_inputs))
@@ -223,6 +233,8 @@ def assemble(model: "Interconnection") -> PortHamiltonianSystem:
         input_map=input_map,
         energy_members=energy_list,
         port_members=port_list,
+        dissipation_members=[(cls, [p for p, _, _ in m], np.array([a for _, a, _ in m]), np.array([i for _, _, i in m]))
+                             for (cls, _, _), m in dissipation_members.items()],
     )
     return PortHamiltonianSystem(
         plan=plan,

@@ -24,6 +24,7 @@ from cpython.pycapsule cimport PyCapsule_GetPointer
 
 ctypedef int (*energy_fn)(int, int, const double*, int, const double*, double*, double*, double*) noexcept nogil
 ctypedef int (*ports_fn)(int, int, const double*, int, int, const double*, double*, double*) noexcept nogil
+ctypedef int (*dissipation_fn)(int, int, const double*, int, int, const double*, double*, double*) noexcept nogil
 
 cdef enum:
     OK = 0
@@ -147,6 +148,14 @@ cdef class PortKernel:
     cdef list ports
 
 
+cdef class DissKernel:
+    cdef dissipation_fn fn
+    cdef int nb, na, nl, npar
+    cdef double[:, ::1] par, w
+    cdef double[::1] R, dR
+    cdef Py_ssize_t[:, ::1] acted, idx, R_at, dR_at
+
+
 cdef class CSR:
     cdef Py_ssize_t[::1] indptr, indices
     cdef double[::1] data
@@ -179,7 +188,7 @@ cdef class PlanProblem(Problem):
     cdef double[::1] x_rest, p_const, p_val
     cdef Py_ssize_t[::1] kin, p_rows, p_cols
     cdef CSR K, JR, R, C, B, mass
-    cdef list energy, ports
+    cdef list energy, ports, damping
     # Jacobian program
     cdef double[::1] de_const, df_const, cdy_coef, jrh_coef
     cdef Py_ssize_t[::1] de_rows, de_cols, dy_rows, dy_cols
@@ -237,6 +246,20 @@ cdef class PlanProblem(Problem):
                 dp.ds_at = _intp(np.reshape(q["ds_at"], (dp.nu, -1)))
                 pk.ports.append(dp)
             self.ports.append(pk)
+        cdef DissKernel dk
+        self.damping = []
+        for g in d["dissipation"]:
+            dk = DissKernel()
+            dk.fn = <dissipation_fn>PyCapsule_GetPointer(g["capsule"], "phs_dissipation_fn")
+            dk.par = _f64(g["par"])
+            dk.acted, dk.idx = _intp(g["acted"]), _intp(g["idx"])
+            dk.nb, dk.na, dk.nl, dk.npar = dk.idx.shape[0], dk.acted.shape[1], dk.idx.shape[1], dk.par.shape[1]
+            dk.R_at = _intp(np.reshape(g["R_at"], (dk.nb, -1)))
+            dk.dR_at = _intp(np.reshape(g["dR_at"], (dk.nb, -1)))
+            dk.w = np.zeros((dk.nb, dk.nl))
+            dk.R = np.zeros(dk.nb * dk.na * dk.na)
+            dk.dR = np.zeros(dk.nb * dk.na * dk.na * dk.nl)
+            self.damping.append(dk)
         self.de_rows, self.de_cols, self.de_const = _intp(d["de_rows"]), _intp(d["de_cols"]), _f64(d["de_const"])
         self.dy_rows, self.dy_cols = _intp(d["dy_rows"]), _intp(d["dy_cols"])
         self.pde_a, self.pde_b, self.pde_c = _intp(d["pde_a"]), _intp(d["pde_b"]), _intp(d["pde_c"])
@@ -345,6 +368,24 @@ cdef class PlanProblem(Problem):
         for p in range(self.p_val.shape[0]):
             f[self.p_rows[p]] += self.p_val[p] * self.s[self.p_cols[p]]
         self.R.matvec(&self.e[0], &self.Re[0])
+        cdef DissKernel dk
+        cdef double* Rb
+        damping_list = self.damping
+        for j in range(len(damping_list)):
+            dk = <DissKernel>damping_list[j]
+            for b in range(dk.nb):
+                for l in range(dk.nl):
+                    dk.w[b, l] = x[dk.idx[b, l]]
+            if dk.fn(dk.nb, dk.npar, &dk.par[0, 0], dk.na, dk.nl, &dk.w[0, 0], &dk.R[0], &dk.dR[0] if jac else NULL):
+                return FAILED
+            for b in range(dk.nb):
+                Rb = &dk.R[b * dk.na * dk.na]
+                for i in range(dk.na):
+                    acc = 0.0
+                    for o in range(dk.na):
+                        acc += Rb[i * dk.na + o] * self.e[dk.acted[b, o]]
+                    f[dk.acted[b, i]] -= acc
+                    self.Re[dk.acted[b, i]] += acc
         acc = 0.0
         for i in range(n):
             acc += self.e[i] * self.Re[i]
@@ -391,6 +432,23 @@ cdef class PlanProblem(Problem):
             self.jq[0, self.dy_cols[p]] += self.dyv[p] * self.bu[self.dy_rows[p]]
         for p in range(self.dev.shape[0]):
             self.jq[1, self.de_cols[p]] += 2.0 * self.dev[p] * self.Re[self.de_rows[p]]
+        cdef double* dRb
+        cdef Py_ssize_t m
+        for j in range(len(damping_list)):  # the acted states are velocities: d e[acted] = I
+            dk = <DissKernel>damping_list[j]
+            for b in range(dk.nb):
+                Rb = &dk.R[b * dk.na * dk.na]
+                dRb = &dk.dR[b * dk.na * dk.na * dk.nl]
+                for i in range(dk.na):
+                    for o in range(dk.na):
+                        self.jval[dk.R_at[b, i * dk.na + o]] -= Rb[i * dk.na + o]
+                for i in range(dk.na):
+                    for l in range(dk.nl):
+                        acc = 0.0
+                        for o in range(dk.na):
+                            acc += dRb[(i * dk.na + o) * dk.nl + l] * self.e[dk.acted[b, o]]
+                        self.jval[dk.dR_at[b, i * dk.nl + l]] -= acc
+                        self.jq[1, dk.idx[b, l]] += self.e[dk.acted[b, i]] * acc
         return OK
 
     cdef int fun(self, int k, const double* t, const double* Y, double* F) except -1:

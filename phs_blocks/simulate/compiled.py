@@ -85,6 +85,10 @@ def why_not_compiled(plan: EvaluationPlan, signals: Sequence[Signal] = ()) -> st
         k = group.block_class.compiled_kernel()
         if k is None or k.ports is None:
             return f"block class {group.block_class.__name__} has state-dependent ports without a compiled kernel"
+    for group in plan.dissipation_groups:
+        k = group.block_class.compiled_kernel()
+        if k is None or k.dissipation is None:
+            return f"block class {group.block_class.__name__} has state-dependent dissipation without a compiled kernel"
     for s in signals:
         if signal_piece(s, 0.0, 1.0) is None:
             return f"input signal {type(s).__name__} has no compiled form"
@@ -114,6 +118,11 @@ def plan_arrays(plan: EvaluationPlan) -> dict[str, Any]:
         ports.append(dict(capsule=k.ports, par=_parameters(g.block_class, g.params, k.parameters),
                           idx=g.local_index, n_own=g.own_index.shape[1], n_slots=len(g.port_names),
                           dynamic=dynamic))
+    dissipation = []
+    for g in plan.dissipation_groups:
+        k = g.block_class.compiled_kernel()
+        dissipation.append(dict(capsule=k.dissipation, par=_parameters(g.block_class, g.params, k.parameters),
+                                acted=g.acted, idx=g.local_index, R_at=g.R_at, dR_at=g.dR_at))
     E = sp.coo_matrix(plan.E)
 
     def csr(m):
@@ -125,7 +134,7 @@ def plan_arrays(plan: EvaluationPlan) -> dict[str, Any]:
         n=plan.n, m=plan.n_inputs, n_ports=plan.n_ports, x_rest=plan.x_rest, kinetic=plan.kinetic,
         K=csr(plan.K), JR=csr(plan.JR), R=csr(plan.R), C=csr(plan.connection), B=csr(plan.input_map),
         mass=csr(plan.mass), p_rows=plan.ports.rows, p_cols=plan.ports.cols, p_const=plan.ports_constant,
-        energy=energy, ports=ports,
+        energy=energy, ports=ports, dissipation=dissipation,
         de_rows=prog.de.rows, de_cols=prog.de.cols, de_const=prog.de_constant,
         dy_rows=prog.dy.rows, dy_cols=prog.dy.cols,
         pde_a=prog.p_de.a, pde_b=prog.p_de.b, pde_c=prog.p_de.c,

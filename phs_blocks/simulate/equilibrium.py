@@ -1,0 +1,180 @@
+"""Static equilibria under constant inputs: Newton on the equilibrium equations, with continuation
+in the load, not integration to steady state.
+
+At rest every velocity is zero, so the rows of ``E xt' = f(xt, u)`` split three ways:
+
+* the momentum rows (force balance) and every row that depends on more than the velocities
+  (the drift circuit): their ``f = 0`` are the equilibrium equations;
+* the displacement rows ``q' = v``: satisfied by ``v = 0``, whatever ``q`` is (``q`` is fixed
+  by the force balance);
+* rows driven by the velocities only, ``x_r' = A_r(x) v`` (a chamber's top film,
+  ``l_p' = eta d(theta, l_p) theta'``): ``x_r`` is not fixed by ``f = 0`` at all but by the path
+  the structure took to get there (a Casimir of the interconnection). Along the quasi-static
+  loading path ``dx_r = A_r(x) dq``; each continuation step integrates it by the midpoint rule,
+  with the load steps kept small where such states move.
+
+The loading path starts at rest (``u = 0``) and scales the inputs up to their target, which is
+also the physical quasi-static path.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+from ..core.errors import PhsBlocksError
+from ..core.system import PortHamiltonianSystem
+from .tolerances import state_scales
+
+
+class EquilibriumError(PhsBlocksError):
+    """No equilibrium was found (the load may exceed what the structure can carry statically)."""
+
+
+@dataclass
+class Equilibrium:
+    """A static equilibrium: the descriptor state, its efforts, energy and conjugate outputs."""
+
+    xt: np.ndarray
+    u: np.ndarray
+    e: np.ndarray
+    H: float
+    y: np.ndarray
+    stats: dict = field(default_factory=dict)
+
+
+def _dense(matrix) -> np.ndarray:
+    return matrix.toarray() if sp.issparse(matrix) else np.asarray(matrix)
+
+
+class _Rows:
+    """The classification of the rows and unknowns of a system (see the module docstring)."""
+
+    def __init__(self, system: PortHamiltonianSystem) -> None:
+        plan = system.plan
+        n = plan.n
+        self.kinetic = plan.kinetic
+        self.unknown = np.setdiff1d(np.arange(n), self.kinetic)
+        self.displacement_of = {int(k): int(d) for k, d in system.rate_pairs}
+        displacement_rows = set(self.displacement_of.values())
+        scales = state_scales(system, {name: 1.0 for name in system.input_names})
+        probe = system.to_descriptor(system.x0)
+        rng = np.random.default_rng(0)
+        probe[self.unknown] += 1e-3 * scales[self.unknown] * rng.uniform(-1, 1, self.unknown.size)
+        probe[self.kinetic] = 0.0
+        D = _dense(system.evaluate(probe, np.zeros(len(system.input_names)), jacobian=True).df)
+        others = [r for r in self.unknown if r not in displacement_rows]
+        self.path = np.array([r for r in others if not np.any(D[r, self.unknown])], dtype=int)
+        self.balance = np.concatenate([self.kinetic, np.setdiff1d(others, self.path)]).astype(int)
+        for r in self.path:
+            for j in np.flatnonzero(D[r, self.kinetic]):
+                if int(self.kinetic[j]) not in self.displacement_of:
+                    raise EquilibriumError(
+                        f"state {system.state_names[r]} moves with velocity {system.state_names[self.kinetic[j]]}, "
+                        "which names no displacement (State.rate_of): its equilibrium is undetermined")
+        if self.balance.size + self.path.size != self.unknown.size:
+            raise EquilibriumError(
+                f"{self.balance.size + self.path.size} equilibrium equations for {self.unknown.size} unknowns")
+        where = {int(s): i for i, s in enumerate(self.unknown)}
+        # dq (kinetic order) = S dz: the displacement paired with each velocity
+        self.S = np.zeros((self.kinetic.size, self.unknown.size))
+        for j, k in enumerate(self.kinetic):
+            if int(k) in self.displacement_of:
+                self.S[j, where[self.displacement_of[int(k)]]] = 1.0
+        self.path_in_z = np.array([where[int(r)] for r in self.path], dtype=int)
+        self.scales = scales[self.unknown]
+
+
+def solve_equilibrium(system: PortHamiltonianSystem, u, *, tol: float = 1e-10, max_path_step: float = 5.0,
+                      max_iterations: int = 30) -> Equilibrium:
+    """The equilibrium under constant inputs ``u`` (ordered as ``system.input_names``), reached
+    quasi-statically from rest.
+
+    Parameters
+    ----------
+    tol : float
+        Newton converges when every unknown changes by less than ``tol`` times its natural scale
+        (or its magnitude, if larger).
+    max_path_step : float
+        Largest change of a displacement per load step, in natural scales, where path-driven
+        states (top films) exist.
+
+    Raises
+    ------
+    EquilibriumError
+        When the continuation cannot proceed (no equilibrium on the loading path).
+    """
+    u = np.asarray(u, float).reshape(len(system.input_names))
+    if not np.all(np.isfinite(u)):
+        raise EquilibriumError("the inputs must be finite")
+    rows = _Rows(system)
+    n = system.n_states
+    xt = system.to_descriptor(system.x0)
+    xt[rows.kinetic] = 0.0
+    lam, step = 0.0, (0.1 if rows.path.size else 1.0)
+    stats = dict(load_steps=0, newton_iterations=0, rejected=0)
+    while lam < 1.0:
+        target = min(1.0, lam + step)
+        new, iterations = _newton(system, rows, xt, target * u, tol, max_iterations)
+        stats["newton_iterations"] += iterations
+        moved = np.inf if new is None else np.max(np.abs(rows.S @ (new - xt)[rows.unknown]) /
+                                                   np.maximum(rows.S @ rows.scales, 1e-300), initial=0.0)
+        if new is None or (rows.path.size and moved > max_path_step):
+            stats["rejected"] += 1
+            step /= 2 if new is None else max(2.0, moved / max_path_step)
+            if step < 1e-9:
+                raise EquilibriumError(
+                    f"no equilibrium on the loading path beyond {lam:.6g} of the inputs (Newton does not converge)")
+            continue
+        xt, lam = new, target
+        stats["load_steps"] += 1
+        if rows.path.size and moved < max_path_step / 4:
+            step *= 1.5
+        elif not rows.path.size:
+            step *= 2.0
+    e, H, y = system.observe(xt)
+    return Equilibrium(xt=xt, u=u, e=e, H=H, y=y, stats=stats)
+
+
+def _newton(system, rows: _Rows, xt_old: np.ndarray, u: np.ndarray, tol: float, max_iterations: int):
+    """One load step: Newton from the last equilibrium; (state, iterations) or (None, iterations)."""
+    z_old = xt_old[rows.unknown]
+    z = z_old.copy()
+    xt = xt_old.copy()
+    I_path = np.eye(rows.unknown.size)[rows.path_in_z]
+    for it in range(1, max_iterations + 1):
+        xt[rows.unknown] = z
+        with np.errstate(all="ignore"):
+            try:
+                ev = system.evaluate(xt, u, jacobian=True)
+            except FloatingPointError:
+                return None, it
+            D = _dense(ev.df)
+            residual = [ev.f[rows.balance]]
+            jac = [D[np.ix_(rows.balance, rows.unknown)]]
+            if rows.path.size:
+                mid = 0.5 * (xt + xt_old)
+                try:
+                    A = _dense(system.evaluate(mid, u, jacobian=True).df)[np.ix_(rows.path, rows.kinetic)]
+                except FloatingPointError:
+                    return None, it
+                dq = rows.S @ (z - z_old)
+                residual.append(z[rows.path_in_z] - z_old[rows.path_in_z] - A @ dq)
+                jac.append(I_path - A @ rows.S)  # (the derivative of A along the step is left out)
+            F, Jz = np.concatenate(residual), np.vstack(jac)
+            if not np.all(np.isfinite(F)) or not np.all(np.isfinite(Jz)):
+                return None, it
+            try:
+                dz = sla.solve(Jz, -F, check_finite=False)
+            except (sla.LinAlgError, ValueError):
+                return None, it
+        if not np.all(np.isfinite(dz)):
+            return None, it
+        z = z + dz
+        if np.all(np.abs(dz) <= tol * np.maximum(rows.scales, np.abs(z))):
+            xt[rows.unknown] = z
+            return xt, it
+    return None, max_iterations
