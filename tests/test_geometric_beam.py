@@ -143,11 +143,11 @@ def test_structure_at_deformed_states(fine):
     # a rigid motion of an element (any translation and rotation rate, at any angle) strains
     # nothing, so it dissipates nothing: the damping is objective
     rng = np.random.default_rng(2)
-    from phs_blocks.blocks.geometric_beam import ReissnerElementDamper
+    from phs_blocks.blocks.geometric_beam import CorotationalDamper
 
     h = 0.005
-    part = ReissnerElementDamper(h=h, EA=E * A, GA=0.4 * E * A, a_K=0.02)
-    params = ReissnerElementDamper.stack([part])
+    part = CorotationalDamper(h=h, EA=E * A, EI=E * I, a_K=0.02, c_axial=0.5)
+    params = CorotationalDamper.stack([part])
     for alpha in (0.3, 2.0, -4.0):
         # element rotated rigidly by alpha about node a, which sits at (zeta_a + u_a, v_a)
         ua, va = rng.normal(size=2) * 1e-3
@@ -156,11 +156,14 @@ def test_structure_at_deformed_states(fine):
         chord = np.array([h * np.cos(alpha), h * np.sin(alpha)])
         velocity = np.concatenate([translation, [omega], translation + omega * np.array([-chord[1], chord[0]]),
                                    [omega]])
-        R, _ = ReissnerElementDamper.dissipation_terms(params, w[None, None], False)
+        R, _ = CorotationalDamper.dissipation_terms(params, w[None, None], False)
         assert abs(velocity @ R[0, 0] @ velocity) <= 1e-12 * np.abs(R).max() * velocity @ velocity
-        # stretching along the chord at unit speed: eps' = 1/h, power a_K h EA eps'^2 = a_K EA / h
+        # stretching along the chord at unit speed: l' = 1, power c_axial l'^2
         stretch = np.array([0.0, 0.0, 0.0, np.cos(alpha), np.sin(alpha), 0.0])
-        assert stretch @ R[0, 0] @ stretch == pytest.approx(0.02 * E * A / h, rel=1e-12)
+        assert stretch @ R[0, 0] @ stretch == pytest.approx(0.5, rel=1e-12)
+        # turning node b at unit rate: theta_b' = 1, power a_K (4 EI/h) theta_b'^2
+        turn = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+        assert turn @ R[0, 0] @ turn == pytest.approx(0.02 * 4 * E * I / h, rel=1e-12)
 
 
 def test_energy_balance_of_a_curling_run():
@@ -170,3 +173,22 @@ def test_energy_balance_of_a_curling_run():
                            SolverSettings(rtol=1e-8))
     assert tip(beam, traj.x[-1])[0] < 0.8 * L  # it curled
     assert np.max(np.abs(traj.energy_residual)) <= 1e-6 * np.max(np.abs(traj.E_supplied))
+
+
+def test_small_motion_equals_the_linear_beam():
+    """The paper pulse scaled to 100 V: the geometrically exact strip (on a mesh of 2.5 mm
+    elements: its mass is the chord-interpolated one, second order) gives the linear strip's
+    tip trajectory on the paper mesh within 1e-3 of its peak."""
+    from reference_hasel import PAPER_BEAM, PAPER_ETA, PAPER_NODES, TABLE1
+
+    chambers = [pb.Chamber(**dict(TABLE1, start=0.02 * k, eta=PAPER_ETA[k])) for k in range(6)]
+    signals = [pb.simulate.Pulse(100.0, 0.5, 6.0), Constant(0.0)]
+    tips = []
+    for cls, nodes in ((pb.EulerBernoulliBeam, PAPER_NODES), (pb.GeometricallyExactBeam,
+                                                               pb.mesh_nodes(0.12, chambers, 0.0025))):
+        beam = cls(nodes=tuple(nodes), **PAPER_BEAM)
+        system = pb.curling_actuator(beam, chambers).assemble()
+        traj = simulate_system(system, signals, 10.0, 0.01)
+        tips.append(traj.x[:, system.index(f"beam.v[{len(nodes) - 1}]")])
+    linear, exact = tips
+    assert np.max(np.abs(exact - linear)) <= 1e-3 * np.max(np.abs(linear))

@@ -21,7 +21,7 @@ Outputs are fully written (zeros included). A non-zero return means the state is
 model's domain (the integrator then rejects the trial state, as for a FloatingPointError).
 """
 
-from libc.math cimport cos, sin, sqrt
+from libc.math cimport atan2, cos, sin, sqrt
 from libc.string cimport memset
 from cpython.pycapsule cimport PyCapsule_New
 
@@ -150,107 +150,131 @@ cdef int hydraulic_ports(int nb, int n_par, const double* par, int nl, int n_own
     return 0
 
 
-# -- Reissner beam elements: local (u_a, v_a, psi_a, u_b, v_b, psi_b), or (u_b, v_b, psi_b) at the
-# clamp; see geometric_beam.py. Parameters h, EA, GA (energy) and h, EA, GA, a_K (damping).
-cdef struct StrainJet:
-    double eps, gam
-    double g_eps[6]
-    double g_gam[6]
-    double H_eps[36]
-    double H_gam[36]
+# -- co-rotational beam elements: local (u_a, v_a, psi_a, u_b, v_b, psi_b), or (u_b, v_b, psi_b)
+# at the clamp; see geometric_beam.py. Parameters h, EA, EI (energy) and h, EA, EI, a_K, c_axial
+# (damping).
+cdef struct ChordJet:
+    double d[3]          # l - h, theta_a, theta_b
+    double g[3][6]       # gradients over the local variables
+    double H[3][36]      # Hessians (n_local x n_local, row-major)
 
 
-cdef void strain_jet(double h, int nl, const double* w, bint second, StrainJet* out) noexcept nogil:
+cdef void chord_jet(double h, int nl, const double* w, bint second, ChordJet* out) noexcept nogil:
     cdef double ua = 0.0, va = 0.0, pa = 0.0, ub, vb, pb
-    cdef int off = 0, i, j
+    cdef int off = 0, i, j, k, a, b
     if nl == 6:
         ua, va, pa = w[0], w[1], w[2]
         off = 3
     ub, vb, pb = w[off], w[off + 1], w[off + 2]
-    cdef double dx = h + ub - ua, dy = vb - va, pm = 0.5 * (pa + pb)
-    cdef double c = cos(pm), s = sin(pm)
-    out.eps = (c * dx + s * dy) / h - 1.0
-    out.gam = (-s * dx + c * dy) / h
-    # gradients over z = (dx, dy, psi_m), then over the local variables (T: dz/dw)
-    cdef double ge[3]
-    cdef double gg[3]
-    ge[0], ge[1], ge[2] = c / h, s / h, out.gam
-    gg[0], gg[1], gg[2] = -s / h, c / h, -(1.0 + out.eps)
-    cdef double T[3][6]
+    cdef double dx = h + ub - ua, dy = vb - va
+    cdef double l2 = dx * dx + dy * dy
+    cdef double l = sqrt(l2)
+    out.d[0] = l - h
+    cdef double pm = 0.5 * (pa + pb)
+    cdef double phi = atan2(-sin(pm) * dx + cos(pm) * dy, cos(pm) * dx + sin(pm) * dy)
+    out.d[1] = 0.5 * (pa - pb) - phi
+    out.d[2] = 0.5 * (pb - pa) - phi
+    cdef double bx = -dy / l2, by = dx / l2
+    cdef double gz[3][4]
+    gz[0][0], gz[0][1], gz[0][2], gz[0][3] = dx / l, dy / l, 0.0, 0.0
+    gz[1][0], gz[1][1], gz[1][2], gz[1][3] = -bx, -by, 1.0, 0.0
+    gz[2][0], gz[2][1], gz[2][2], gz[2][3] = -bx, -by, 0.0, 1.0
+    cdef double T[4][6]
     memset(T, 0, sizeof(T))
     if nl == 6:
-        T[0][0], T[1][1], T[2][2] = -1.0, -1.0, 0.5
-    T[0][off], T[1][off + 1], T[2][off + 2] = 1.0, 1.0, 0.5
-    for j in range(nl):
-        out.g_eps[j] = ge[0] * T[0][j] + ge[1] * T[1][j] + ge[2] * T[2][j]
-        out.g_gam[j] = gg[0] * T[0][j] + gg[1] * T[1][j] + gg[2] * T[2][j]
+        T[0][0], T[1][1], T[2][2] = -1.0, -1.0, 1.0
+    T[0][off], T[1][off + 1], T[3][off + 2] = 1.0, 1.0, 1.0
+    for i in range(3):
+        for j in range(nl):
+            out.g[i][j] = gz[i][0] * T[0][j] + gz[i][1] * T[1][j] + gz[i][2] * T[2][j] + gz[i][3] * T[3][j]
     if not second:
         return
-    cdef double He[3][3]
-    cdef double Hg[3][3]
-    He[0][0], He[0][1], He[0][2] = 0.0, 0.0, -s / h
-    He[1][0], He[1][1], He[1][2] = 0.0, 0.0, c / h
-    He[2][0], He[2][1], He[2][2] = -s / h, c / h, -(1.0 + out.eps)
-    Hg[0][0], Hg[0][1], Hg[0][2] = 0.0, 0.0, -c / h
-    Hg[1][0], Hg[1][1], Hg[1][2] = 0.0, 0.0, -s / h
-    Hg[2][0], Hg[2][1], Hg[2][2] = -c / h, -s / h, -out.gam
-    cdef int a, b
-    cdef double ae, ag
-    for i in range(nl):
+    cdef double l3 = l2 * l, l4 = l2 * l2
+    cdef double Hz[3][2][2]
+    Hz[0][0][0], Hz[0][0][1], Hz[0][1][0], Hz[0][1][1] = dy * dy / l3, -dx * dy / l3, -dx * dy / l3, dx * dx / l3
+    Hz[1][0][0], Hz[1][0][1] = -2 * dx * dy / l4, -(dy * dy - dx * dx) / l4
+    Hz[1][1][0], Hz[1][1][1] = -(dy * dy - dx * dx) / l4, 2 * dx * dy / l4
+    Hz[2][0][0], Hz[2][0][1], Hz[2][1][0], Hz[2][1][1] = Hz[1][0][0], Hz[1][0][1], Hz[1][1][0], Hz[1][1][1]
+    cdef double acc
+    for i in range(3):
         for j in range(nl):
-            ae = 0.0
-            ag = 0.0
-            for a in range(3):
-                for b in range(3):
-                    ae += T[a][i] * He[a][b] * T[b][j]
-                    ag += T[a][i] * Hg[a][b] * T[b][j]
-            out.H_eps[i * nl + j] = ae
-            out.H_gam[i * nl + j] = ag
+            for k in range(nl):
+                acc = 0.0
+                for a in range(2):
+                    for b in range(2):
+                        acc += T[a][j] * Hz[i][a][b] * T[b][k]
+                out.H[i][j * nl + k] = acc
 
 
-cdef int reissner_energy(int nb, int n_par, const double* par, int nl, const double* w,
-                         double* h, double* grad, double* hess) noexcept nogil:
-    cdef int k, i, j
+cdef void local_stiffness(double h, double EA, double EI, double K[3][3]) noexcept nogil:
+    cdef double kb = 2.0 * EI / h
+    K[0][0], K[0][1], K[0][2] = EA / h, 0.0, 0.0
+    K[1][0], K[1][1], K[1][2] = 0.0, 2.0 * kb, kb
+    K[2][0], K[2][1], K[2][2] = 0.0, kb, 2.0 * kb
+
+
+cdef int corotational_energy(int nb, int n_par, const double* par, int nl, const double* w,
+                             double* h, double* grad, double* hess) noexcept nogil:
+    cdef int e, i, j, k, l
     cdef const double* p
-    cdef StrainJet J
-    cdef double he, EA, GA
-    for k in range(nb):
-        p = par + k * n_par
-        he, EA, GA = p[0], p[1], p[2]
-        strain_jet(he, nl, w + k * nl, hess != NULL, &J)
-        h[k] = 0.5 * he * (EA * J.eps * J.eps + GA * J.gam * J.gam)
-        for i in range(nl):
-            grad[k * nl + i] = he * (EA * J.eps * J.g_eps[i] + GA * J.gam * J.g_gam[i])
+    cdef ChordJet J
+    cdef double K[3][3]
+    cdef double Kd[3]
+    cdef double acc
+    for e in range(nb):
+        p = par + e * n_par
+        chord_jet(p[0], nl, w + e * nl, hess != NULL, &J)
+        local_stiffness(p[0], p[1], p[2], K)
+        acc = 0.0
+        for i in range(3):
+            Kd[i] = K[i][0] * J.d[0] + K[i][1] * J.d[1] + K[i][2] * J.d[2]
+            acc += J.d[i] * Kd[i]
+        h[e] = 0.5 * acc
+        for l in range(nl):
+            grad[e * nl + l] = Kd[0] * J.g[0][l] + Kd[1] * J.g[1][l] + Kd[2] * J.g[2][l]
         if hess != NULL:
-            for i in range(nl):
-                for j in range(nl):
-                    hess[(k * nl + i) * nl + j] = he * (
-                        EA * (J.g_eps[i] * J.g_eps[j] + J.eps * J.H_eps[i * nl + j])
-                        + GA * (J.g_gam[i] * J.g_gam[j] + J.gam * J.H_gam[i * nl + j]))
+            for k in range(nl):
+                for l in range(nl):
+                    acc = 0.0
+                    for i in range(3):
+                        acc += Kd[i] * J.H[i][k * nl + l]
+                        for j in range(3):
+                            acc += J.g[i][k] * K[i][j] * J.g[j][l]
+                    hess[(e * nl + k) * nl + l] = acc
     return 0
 
 
-cdef int reissner_damping(int nb, int n_par, const double* par, int na, int nl, const double* w,
-                          double* R, double* dR) noexcept nogil:
-    # the acted velocities are the element's (na == nl), R = a_K h (EA b b^T + GA c c^T)
-    cdef int k, i, j, l
+cdef int corotational_damping(int nb, int n_par, const double* par, int na, int nl, const double* w,
+                              double* R, double* dR) noexcept nogil:
+    # the acted velocities are the element's own (na == nl): R = a_K B^T K B
+    cdef int e, i, j, k, l, m
     cdef const double* p
-    cdef StrainJet J
-    cdef double ce, cg
-    for k in range(nb):
-        p = par + k * n_par
-        ce, cg = p[3] * p[0] * p[1], p[3] * p[0] * p[2]
-        strain_jet(p[0], nl, w + k * nl, dR != NULL, &J)
-        for i in range(na):
-            for j in range(na):
-                R[(k * na + i) * na + j] = ce * J.g_eps[i] * J.g_eps[j] + cg * J.g_gam[i] * J.g_gam[j]
+    cdef ChordJet J
+    cdef double K[3][3]
+    cdef double KB[3][6]
+    cdef double acc
+    for e in range(nb):
+        p = par + e * n_par
+        chord_jet(p[0], nl, w + e * nl, dR != NULL, &J)
+        local_stiffness(p[0], p[1], p[2], K)
+        for i in range(3):
+            for j in range(3):
+                K[i][j] *= p[3]
+        K[0][0] = p[4]  # the axial penalty bar: critically damped
+        for i in range(3):
+            for l in range(nl):
+                KB[i][l] = K[i][0] * J.g[0][l] + K[i][1] * J.g[1][l] + K[i][2] * J.g[2][l]
+        for k in range(na):
+            for l in range(na):
+                R[(e * na + k) * na + l] = J.g[0][k] * KB[0][l] + J.g[1][k] * KB[1][l] + J.g[2][k] * KB[2][l]
         if dR != NULL:
-            for i in range(na):
-                for j in range(na):
-                    for l in range(nl):
-                        dR[((k * na + i) * na + j) * nl + l] = (
-                            ce * (J.H_eps[i * nl + l] * J.g_eps[j] + J.g_eps[i] * J.H_eps[j * nl + l])
-                            + cg * (J.H_gam[i * nl + l] * J.g_gam[j] + J.g_gam[i] * J.H_gam[j * nl + l]))
+            for k in range(na):
+                for l in range(na):
+                    for m in range(nl):
+                        acc = 0.0
+                        for i in range(3):
+                            acc += J.H[i][k * nl + m] * KB[i][l] + KB[i][k] * J.H[i][l * nl + m]
+                        dR[((e * na + k) * na + l) * nl + m] = acc
     return 0
 
 
@@ -260,6 +284,6 @@ def capsules() -> dict:
         "chamber_energy": PyCapsule_New(<void*>chamber_energy, "phs_energy_fn", NULL),
         "chamber_ports": PyCapsule_New(<void*>chamber_ports, "phs_ports_fn", NULL),
         "hydraulic_ports": PyCapsule_New(<void*>hydraulic_ports, "phs_ports_fn", NULL),
-        "reissner_energy": PyCapsule_New(<void*>reissner_energy, "phs_energy_fn", NULL),
-        "reissner_damping": PyCapsule_New(<void*>reissner_damping, "phs_dissipation_fn", NULL),
+        "corotational_energy": PyCapsule_New(<void*>corotational_energy, "phs_energy_fn", NULL),
+        "corotational_damping": PyCapsule_New(<void*>corotational_damping, "phs_dissipation_fn", NULL),
     }

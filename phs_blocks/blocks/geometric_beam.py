@@ -1,25 +1,30 @@
-"""A geometrically exact planar beam (Simo-Reissner) as a port-Hamiltonian block.
+"""A geometrically exact planar beam (co-rotational Euler-Bernoulli) as a port-Hamiltonian block.
 
 Clamped at ``zeta = 0``, free at ``zeta = L``; arbitrarily large rotations. Each node carries the
 displacements ``u`` (along the undeformed axis) and ``v`` (vertical) of the centreline and the
 rotation ``psi`` of the cross-section, so the free end sits at ``(L + u_N, v_N)`` with angle
-``psi_N``. On an element of length ``h`` between nodes ``a`` and ``b`` (linear interpolation,
-one-point quadrature, which keeps the element free of shear locking) the strains are
+``psi_N``. Each element of length ``h`` between nodes ``a`` and ``b`` moves as a rigid chord of
+length ``l`` and angle ``beta`` plus a small deformation in the chord's frame:
 
-    kappa = (psi_b - psi_a) / h,         psi_m = (psi_a + psi_b) / 2,
-    [1 + eps; gamma] = R(psi_m)^T [h + u_b - u_a; v_b - v_a] / h,
+    l = |r_b - r_a|,   theta_a = psi_a - beta,   theta_b = psi_b - beta,   (beta the chord's angle)
+    energy = EA/(2h) (l - h)^2 + (2 EI / h) (theta_a^2 + theta_a theta_b + theta_b^2),
 
-exact and invariant under rigid rotations, and the stored energy is
-``h/2 (EI kappa^2 + EA eps^2 + GA gamma^2)``. Bending is quadratic in the rotations (a
-constant stiffness matrix); extension and shear, very stiff for a slender strip, are nonlinear
-energy parts, one per element, evaluated in one batched kernel. The kinetic energy has the
-constant consistent mass ``rho A`` (translations) and ``rho I`` (rotations): so the block fits
-the descriptor form with a constant mass matrix, and rotations do not make it state-dependent.
+the Hermite cubic element in the co-rotated frame (the axial bar is a penalty for the strip's
+inextensibility: see ``axial_penalty``). The energy depends only on the chord's
+length and the rotations relative to it, so it is exact under rigid motions of any size, and for
+small motion it *is* the linear Hermite element (plus a stiff axial bar): the strip reduces to
+:class:`~phs_blocks.blocks.EulerBernoulliBeam` on the same mesh. The elements' energies are
+nonlinear parts, evaluated in one batched kernel. The kinetic energy has a constant mass: the
+chord-interpolated translations (``rho A h/6 [[2, 1], [1, 2]]``) and the rotary inertia
+``rho I`` (the Hermite mass of the linear beam is not invariant under large rotations; the two
+differ at O(h^2)).
 
-Damping is Rayleigh's ``D = a_M M + a_K K`` in the objective form of strain-rate (Kelvin-Voigt)
-damping: the power ``a_K h (EI kappa'^2 + EA eps'^2 + GA gamma'^2)`` per element is dissipated,
-so a rigid rotation is not damped; for small motion it is exactly ``a_K K``. The strain-rate
-parts of extension and shear depend on the rotation (state-dependent ``R``).
+Damping is Rayleigh's ``D = a_M M + a_K K`` with ``a_K`` acting on the rates of the chord-frame
+bending deformations (Kelvin-Voigt): ``R = a_M M + a_K sum_e B_e^T K_e B_e``, ``B_e`` the
+derivative of ``(theta_a, theta_b)``; a rigid rotation is not damped, and for small motion ``R``
+is exactly the linear beam's ``a_M M + a_K K`` (whose ``K`` has no axial part); the axial
+penalty bar is damped critically (see :class:`CorotationalDamper`). That part of ``R`` depends
+on the state.
 
 Ports at every free node ``k``: ``force[k]`` (a dead vertical force, the vertical velocity
 out), ``force_x[k]`` (horizontal) and ``torque[k]`` (angular velocity out); the names of
@@ -36,23 +41,14 @@ from typing import Mapping
 import numpy as np
 import scipy.sparse as sp
 
-from ..core.block import Block, Port, Reference, State
+from ..core.block import Block, Port, State
 from .beam import ANGLE_SCALE
 from .compiled import kernel
 
-#: Local variables of an element: (u_a, v_a, psi_a, u_b, v_b, psi_b); the root element (node a
-#: clamped) has (u_b, v_b, psi_b).
-# d(dx, dy, psi_m)/d(local variables): dx = h + u_b - u_a, dy = v_b - v_a, psi_m = (psi_a + psi_b)/2
-_T6 = np.array([[-1.0, 0, 0, 1, 0, 0], [0, -1, 0, 0, 1, 0], [0, 0, 0.5, 0, 0, 0.5]])
+# Local variables of an element: (u_a, v_a, psi_a, u_b, v_b, psi_b); the root element (node a
+# clamped) has (u_b, v_b, psi_b). z = (dx, dy, psi_a, psi_b), dx = h + u_b - u_a, dy = v_b - v_a.
+_T6 = np.array([[-1.0, 0, 0, 1, 0, 0], [0, -1, 0, 0, 1, 0], [0, 0, 1, 0, 0, 0], [0, 0, 0, 0, 0, 1]])
 _T3 = _T6[:, 3:]
-
-
-def element_strains(h, w):
-    """``(eps, gamma)`` of elements with local variables ``w (..., 6 or 3)``."""
-    ua, va, pa, ub, vb, pb = _unpack(w)
-    dx, dy, pm = h + ub - ua, vb - va, 0.5 * (pa + pb)
-    c, s = np.cos(pm), np.sin(pm)
-    return (c * dx + s * dy) / h - 1.0, (-s * dx + c * dy) / h
 
 
 def _unpack(w):
@@ -62,34 +58,56 @@ def _unpack(w):
     return zero, zero, zero, w[..., 0], w[..., 1], w[..., 2]
 
 
-def _strain_jets(p, w, second: bool):
-    """Strains, their gradients and (with ``second``) Hessians over the local variables."""
+def chord_jets(p, w, second: bool):
+    """``(l, theta_a, theta_b)``, their gradients ``g (..., 3, n_local)`` over the local
+    variables and (with ``second``) Hessians ``H (..., 3, n_local, n_local)``."""
     h = p.h
     ua, va, pa, ub, vb, pb = _unpack(w)
-    dx, dy, pm = h + ub - ua, vb - va, 0.5 * (pa + pb)
-    c, s = np.cos(pm), np.sin(pm)
-    eps = (c * dx + s * dy) / h - 1.0
-    gam = (-s * dx + c * dy) / h
+    dx, dy = h + ub - ua, vb - va
+    l2 = dx * dx + dy * dy
+    l = np.sqrt(l2)
+    # the rotations relative to the chord: only the chord's small angle phi to the mean director
+    # is taken modulo 2 pi, so psi_b - psi_a = theta_b - theta_a counts whole turns
+    pm = 0.5 * (pa + pb)
+    phi = np.arctan2(-np.sin(pm) * dx + np.cos(pm) * dy, np.cos(pm) * dx + np.sin(pm) * dy)
+    ta, tb = 0.5 * (pa - pb) - phi, 0.5 * (pb - pa) - phi
+    bx, by = -dy / l2, dx / l2  # d beta / d(dx, dy)
+    zero, one = np.zeros_like(l), np.ones_like(l)
+    gz = np.stack([np.stack([dx / l, dy / l, zero, zero], -1),
+                   np.stack([-bx, -by, one, zero], -1),
+                   np.stack([-bx, -by, zero, one], -1)], axis=-2)  # (..., 3, 4)
     T = _T6 if w.shape[-1] == 6 else _T3
-    g_eps = np.stack([c / h, s / h, gam], axis=-1) @ T  # (..., n_local)
-    g_gam = np.stack([-s / h, c / h, -(1.0 + eps)], axis=-1) @ T
+    g = gz @ T
     if not second:
-        return eps, gam, g_eps, g_gam, None, None
-    zero = np.zeros_like(c)
-    H_eps = np.stack([np.stack([zero, zero, -s / h], -1), np.stack([zero, zero, c / h], -1),
-                      np.stack([-s / h, c / h, -(1.0 + eps)], -1)], axis=-2)
-    H_gam = np.stack([np.stack([zero, zero, -c / h], -1), np.stack([zero, zero, -s / h], -1),
-                      np.stack([-c / h, -s / h, -gam], -1)], axis=-2)
-    return eps, gam, g_eps, g_gam, T.T @ H_eps @ T, T.T @ H_gam @ T
+        return l, ta, tb, g, None
+    l3, l4 = l2 * l, l2 * l2
+    Hl = np.stack([np.stack([dy * dy / l3, -dx * dy / l3], -1), np.stack([-dx * dy / l3, dx * dx / l3], -1)], -2)
+    Hb = np.stack([np.stack([2 * dx * dy / l4, (dy * dy - dx * dx) / l4], -1),
+                   np.stack([(dy * dy - dx * dx) / l4, -2 * dx * dy / l4], -1)], -2)
+    Hz = np.zeros(l.shape + (3, 4, 4))
+    Hz[..., 0, :2, :2] = Hl
+    Hz[..., 1, :2, :2] = -Hb
+    Hz[..., 2, :2, :2] = -Hb
+    return l, ta, tb, g, T.T @ Hz @ T
+
+
+def _local_stiffness(p):
+    """``diag(EA/h, 2 EI/h [[2, 1], [1, 2]])`` over ``(l, theta_a, theta_b)``, (..., 3, 3)."""
+    ka, kb = p.EA / p.h, 2 * p.EI / p.h
+    K = np.zeros(np.shape(ka) + (3, 3))
+    K[..., 0, 0] = ka
+    K[..., 1, 1] = K[..., 2, 2] = 2 * kb
+    K[..., 1, 2] = K[..., 2, 1] = kb
+    return K
 
 
 @dataclass(frozen=True)
-class ReissnerElementStrain(Block):
-    """Extension and shear energy ``h/2 (EA eps^2 + GA gamma^2)`` of one element (an energy part)."""
+class CorotationalElement(Block):
+    """The strain energy of one element in its chord's frame (an energy part)."""
 
     h: float
     EA: float
-    GA: float
+    EI: float
 
     nonlinear_energy = True
 
@@ -98,58 +116,64 @@ class ReissnerElementStrain(Block):
 
     @classmethod
     def energy_terms(cls, p: SimpleNamespace, w: np.ndarray, hessian: bool):
-        eps, gam, g_eps, g_gam, H_eps, H_gam = _strain_jets(p, w, hessian)
-        EA, GA, h = (p.EA * p.h)[..., None], (p.GA * p.h)[..., None], p.h
-        energy = 0.5 * h * (p.EA * eps ** 2 + p.GA * gam ** 2)
-        grad = EA * eps[..., None] * g_eps + GA * gam[..., None] * g_gam
+        l, ta, tb, g, H = chord_jets(p, w, hessian)
+        K = _local_stiffness(p)
+        d = np.stack([l - p.h, ta, tb], axis=-1)  # the local deformations, zero at rest
+        Kd = np.einsum("...ij,...j->...i", K, d)
+        energy = 0.5 * np.einsum("...i,...i->...", d, Kd)
+        grad = np.einsum("...i,...il->...l", Kd, g)
         hess = None
         if hessian:
-            outer = lambda g: g[..., :, None] * g[..., None, :]  # noqa: E731
-            hess = (EA[..., None] * (outer(g_eps) + eps[..., None, None] * H_eps)
-                    + GA[..., None] * (outer(g_gam) + gam[..., None, None] * H_gam))
+            hess = np.einsum("...ik,...ij,...jl->...kl", g, K, g) + np.einsum("...i,...ikl->...kl", Kd, H)
         return energy, grad, hess
 
     @classmethod
     def compiled_kernel(cls):
-        return kernel(energy="reissner_energy", parameters=("h", "EA", "GA"))
+        return kernel(energy="corotational_energy", parameters=("h", "EA", "EI"))
 
 
 @dataclass(frozen=True)
-class ReissnerElementDamper(Block):
-    """Strain-rate damping ``a_K h (EA eps'^2 + GA gamma'^2)`` of one element (a dissipation part):
-    ``R = a_K h (EA b_eps b_eps^T + GA b_gamma b_gamma^T)`` with ``b`` the strain gradients."""
+class CorotationalDamper(Block):
+    """Kelvin-Voigt damping of one element's chord-frame deformation rates (a dissipation part):
+    ``R = B^T diag(c_axial, a_K K_bending) B``, ``B`` the gradient of ``(l, theta_a, theta_b)``.
+
+    The axial bar is a stiff penalty for the strip's inextensibility (the linear beam has no
+    axial motion at all). It is damped critically, ``c_axial = 2 sqrt(EA rho A)``, which stops
+    its ringing (some 1e5 rad/s, which an error-controlled integrator would otherwise resolve),
+    rather than with ``a_K EA/h``: a damper of about 1e3 N s/m that couples to the transverse
+    motion as soon as a chord turns and makes the Newton iterations of implicit steps contract
+    slowly. The axial rates of a real motion are tiny, so it dissipates next to nothing."""
 
     h: float
     EA: float
-    GA: float
+    EI: float
     a_K: float
+    c_axial: float
 
     def states(self) -> tuple[State, ...]:
         return ()
 
     @classmethod
     def dissipation_terms(cls, p: SimpleNamespace, w: np.ndarray, derivatives: bool):
-        eps, gam, g_eps, g_gam, H_eps, H_gam = _strain_jets(p, w, derivatives)
-        ce, cg = (p.a_K * p.h * p.EA)[..., None, None], (p.a_K * p.h * p.GA)[..., None, None]
-        outer = lambda a, b: a[..., :, None] * b[..., None, :]  # noqa: E731
-        R = ce * outer(g_eps, g_eps) + cg * outer(g_gam, g_gam)
+        l, ta, tb, g, H = chord_jets(p, w, derivatives)
+        K = p.a_K[..., None, None] * _local_stiffness(p)
+        K[..., 0, 0] = p.c_axial  # the axial bar critically damped (see the class docstring)
+        KB = np.einsum("...ij,...jl->...il", K, g)
+        R = np.einsum("...ik,...il->...kl", g, KB)
         if not derivatives:
             return R, None
-        # dR_ij/dw_l = c (H_il g_j + g_i H_jl)
-        dR = (ce[..., None] * (H_eps[..., :, None, :] * g_eps[..., None, :, None]
-                               + g_eps[..., :, None, None] * H_eps[..., None, :, :])
-              + cg[..., None] * (H_gam[..., :, None, :] * g_gam[..., None, :, None]
-                                 + g_gam[..., :, None, None] * H_gam[..., None, :, :]))
+        # dR_kl/dw_m = H_ikm (K B)_il + (K B)_ik H_ilm
+        dR = np.einsum("...ikm,...il->...klm", H, KB) + np.einsum("...ik,...ilm->...klm", KB, H)
         return R, dR
 
     @classmethod
     def compiled_kernel(cls):
-        return kernel(dissipation="reissner_damping", parameters=("h", "EA", "GA", "a_K"))
+        return kernel(dissipation="corotational_damping", parameters=("h", "EA", "EI", "a_K", "c_axial"))
 
 
 @dataclass(frozen=True)
 class GeometricallyExactBeam(Block):
-    """Clamped-free planar Simo-Reissner strip on any sorted node list (SI units).
+    """Clamped-free planar co-rotational strip on any sorted node list (SI units).
 
     Parameters
     ----------
@@ -158,11 +182,12 @@ class GeometricallyExactBeam(Block):
     E, I, rho, A : float
         Young's modulus (Pa), second moment of area (m^4), density (kg/m^3), cross-section (m^2).
     a_M, a_K : float
-        Rayleigh damping (1/s, s), in the strain-rate form (see the module docstring).
-    poisson : float
-        Poisson's ratio for the shear modulus ``G = E / (2 (1 + poisson))``.
-    shear_factor : float
-        Shear correction factor of the section (5/6 for a rectangle): ``GA = shear_factor G A``.
+        Rayleigh damping (1/s, s), in the deformation-rate form (see the module docstring).
+    axial_penalty : float
+        The strip is inextensible; an element's axial bar has the stiffness
+        ``min(EA, axial_penalty EI / h^2)``: the physical ``EA`` of a thin strip (about 4e6
+        ``EI / L^2`` here) would make the Newton iterations of implicit steps contract slowly as
+        chords turn, while this bound keeps the extension at O(h^2), the discretisation's order.
     """
 
     nodes: tuple[float, ...]
@@ -172,8 +197,7 @@ class GeometricallyExactBeam(Block):
     A: float
     a_M: float = 0.0
     a_K: float = 0.0
-    poisson: float = 0.3
-    shear_factor: float = 5.0 / 6.0
+    axial_penalty: float = 100.0
 
     def __post_init__(self) -> None:
         nodes = np.asarray(self.nodes, float)
@@ -183,13 +207,11 @@ class GeometricallyExactBeam(Block):
             raise ValueError("nodes: the first node must be at 0 (the clamped end)")
         if np.any(np.diff(nodes) <= 0):
             raise ValueError("nodes: must be strictly increasing")
-        for name in ("E", "I", "rho", "A", "shear_factor"):
+        for name in ("E", "I", "rho", "A", "axial_penalty"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name}: must be positive")
         if self.a_M < 0 or self.a_K < 0:
             raise ValueError("a_M, a_K: must be non-negative")
-        if not -1.0 < self.poisson < 0.5 + 1e-12:
-            raise ValueError("poisson: must lie in (-1, 0.5]")
         object.__setattr__(self, "nodes", tuple(float(z) for z in nodes))
 
     # -- geometry ---------------------------------------------------------------------------
@@ -205,13 +227,6 @@ class GeometricallyExactBeam(Block):
     def n_dofs(self) -> int:
         return 3 * self.n_free_nodes
 
-    @property
-    def EA(self) -> float:
-        return self.E * self.A
-
-    @property
-    def GA(self) -> float:
-        return self.shear_factor * self.E / (2 * (1 + self.poisson)) * self.A
 
     def node_at(self, zeta: float, tol: float = 1e-9) -> int | None:
         """Index of the node at ``zeta`` (within ``tol`` times the length), or None."""
@@ -228,43 +243,46 @@ class GeometricallyExactBeam(Block):
         return f"torque[{self.n_free_nodes}]"
 
     @cached_property
-    def _matrices(self) -> tuple[sp.csr_matrix, sp.csr_matrix]:
-        """Bending stiffness and the consistent mass over ``[u_1, v_1, psi_1, ..., psi_N]``."""
+    def _mass(self) -> sp.csr_matrix:
+        """The constant mass over ``[u_1, v_1, psi_1, ..., psi_N]``: chord-interpolated
+        translations and the rotary inertia."""
         h = np.diff(np.asarray(self.nodes))
         n = self.n_dofs
-        rows, cols, k_vals, m_vals = [], [], [], []
+        rows, cols, vals = [], [], []
         link = np.array([[2.0, 1.0], [1.0, 2.0]]) / 6
         for e, he in enumerate(h):
-            for dof, (stiff, mass) in enumerate(((0.0, self.rho * self.A), (0.0, self.rho * self.A),
-                                                 (self.E * self.I, self.rho * self.I))):
+            for dof, density in enumerate((self.rho * self.A, self.rho * self.A, self.rho * self.I)):
                 idx = [3 * (e - 1) + dof, 3 * e + dof]
                 for i in range(2):
                     for j in range(2):
-                        if idx[i] < 0 or idx[j] < 0:
-                            continue
-                        rows.append(idx[i])
-                        cols.append(idx[j])
-                        k_vals.append(stiff / he * (1.0 if i == j else -1.0))
-                        m_vals.append(mass * he * link[i, j])
-        K = sp.csr_matrix((k_vals, (rows, cols)), shape=(n, n))
-        M = sp.csr_matrix((m_vals, (rows, cols)), shape=(n, n))
-        return K, M
+                        if idx[i] >= 0 and idx[j] >= 0:
+                            rows.append(idx[i])
+                            cols.append(idx[j])
+                            vals.append(density * he * link[i, j])
+        return sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
+
+    def axial_stiffness(self, he: float) -> float:
+        """``EA`` of an element's axial bar, N (see ``axial_penalty``)."""
+        return float(min(self.E * self.A, self.axial_penalty * self.E * self.I / he ** 2))
+
+    def _element(self, he: float) -> CorotationalElement:
+        return CorotationalElement(h=float(he), EA=self.axial_stiffness(he), EI=self.E * self.I)
 
     def linear_stiffness(self) -> sp.csr_matrix:
-        """The stiffness about the straight state (Timoshenko, one-point quadrature), for scales."""
-        K_bend, _ = self._matrices
+        """The stiffness about the straight state (the linear Hermite beam plus axial bars)."""
         n = self.n_dofs
         rows, cols, vals = [], [], []
         for e, he in enumerate(np.diff(np.asarray(self.nodes))):
             local = self._element_locals(e, 0)
-            p = SimpleNamespace(h=np.array([he]), EA=np.array([self.EA]), GA=np.array([self.GA]))
-            H = ReissnerElementStrain.energy_terms(p, np.zeros((1, len(local))), True)[2][0]
+            part = self._element(he)
+            H = CorotationalElement.energy_terms(CorotationalElement.stack([part]),
+                                                 np.zeros((1, len(local))), True)[2][0]
             for i, gi in enumerate(local):
                 for j, gj in enumerate(local):
                     rows.append(gi)
                     cols.append(gj)
                     vals.append(H[i, j])
-        return K_bend + sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
+        return sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
 
     # -- block interface -------------------------------------------------------------------
     def states(self) -> tuple[State, ...]:
@@ -295,18 +313,13 @@ class GeometricallyExactBeam(Block):
         return tuple(out)
 
     def mass_matrix(self) -> sp.csr_matrix:
-        return self._matrices[1]
-
-    def stiffness(self) -> sp.csr_matrix:
-        n = self.n_dofs
-        return sp.block_diag([sp.csr_matrix((n, n)), self._matrices[0]]).tocsr()
+        return self._mass
 
     def structure(self) -> tuple[sp.csr_matrix, sp.csr_matrix]:
-        K, M = self._matrices
         n = self.n_dofs
         I = sp.identity(n)
         J = sp.bmat([[None, -I], [I, None]]).tocsr()
-        R = sp.block_diag([self.a_M * M + self.a_K * K, sp.csr_matrix((n, n))]).tocsr()
+        R = sp.block_diag([self.a_M * self._mass, sp.csr_matrix((n, n))]).tocsr()
         return J, R
 
     def port_vector(self, port: str) -> np.ndarray:
@@ -322,25 +335,22 @@ class GeometricallyExactBeam(Block):
 
     def energy_parts(self):
         n = self.n_dofs
-        h = np.diff(np.asarray(self.nodes))
-        return [(ReissnerElementStrain(h=float(he), EA=self.EA, GA=self.GA), self._element_locals(e, n))
-                for e, he in enumerate(h)]
+        return [(self._element(he), self._element_locals(e, n)) for e, he in enumerate(np.diff(np.asarray(self.nodes)))]
 
     def dissipation_parts(self):
-        if self.a_K == 0:
-            return []
         n = self.n_dofs
-        h = np.diff(np.asarray(self.nodes))
-        return [(ReissnerElementDamper(h=float(he), EA=self.EA, GA=self.GA, a_K=self.a_K),
-                 self._element_locals(e, 0), self._element_locals(e, n))
-                for e, he in enumerate(h)]
+        parts = []
+        for e, he in enumerate(np.diff(np.asarray(self.nodes))):
+            EA = self.axial_stiffness(he)
+            damper = CorotationalDamper(h=float(he), EA=EA, EI=self.E * self.I, a_K=self.a_K,
+                                        c_axial=float(2 * np.sqrt(EA * self.rho * self.A)))
+            parts.append((damper, self._element_locals(e, 0), self._element_locals(e, n)))
+        return parts
 
     def natural_scales(self, input_magnitudes: Mapping[str, float]) -> np.ndarray:
         """Rotations ``ANGLE_SCALE``, displacements ``ANGLE_SCALE * L``; velocities those times
         each DOF's frequency ``sqrt(K_ii / M_ii)`` of the stiffness about the straight state."""
-        K = self.linear_stiffness()
-        _, M = self._matrices
-        omega = np.sqrt(K.diagonal() / M.diagonal())
+        omega = np.sqrt(self.linear_stiffness().diagonal() / self._mass.diagonal())
         q = np.tile([ANGLE_SCALE * self.length, ANGLE_SCALE * self.length, ANGLE_SCALE], self.n_free_nodes)
         return np.concatenate([q * omega, q])
 

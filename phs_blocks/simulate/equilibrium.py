@@ -22,11 +22,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 from ..core.errors import PhsBlocksError
 from ..core.system import PortHamiltonianSystem
+from . import compiled
 from .tolerances import state_scales
 
 
@@ -46,14 +47,29 @@ class Equilibrium:
     stats: dict = field(default_factory=dict)
 
 
-def _dense(matrix) -> np.ndarray:
-    return matrix.toarray() if sp.issparse(matrix) else np.asarray(matrix)
+class _Jacobian:
+    """``f`` and ``df/dxt`` (sparse) at a state, compiled where the plan allows."""
+
+    def __init__(self, system: PortHamiltonianSystem) -> None:
+        self.system = system
+        plan = system.plan
+        self.problem = compiled.plan_problem(plan) if compiled.why_not_compiled(plan) is None else None
+        self.pattern = plan.jacobian.df
+        self.m = len(system.input_names)
+
+    def __call__(self, xt: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, sp.csr_matrix]:
+        if self.problem is None:
+            ev = self.system.evaluate(xt, u, jacobian=True)
+            return ev.f, sp.csr_matrix(ev.df)
+        self.problem.set_pieces(np.column_stack([u, np.zeros((self.m, 5))]))
+        out = self.problem.evaluate(0.0, xt, jacobian=True)
+        return out[0], self.pattern.to_matrix(out[5], dense=False)
 
 
 class _Rows:
     """The classification of the rows and unknowns of a system (see the module docstring)."""
 
-    def __init__(self, system: PortHamiltonianSystem) -> None:
+    def __init__(self, system: PortHamiltonianSystem, jacobian: _Jacobian) -> None:
         plan = system.plan
         n = plan.n
         self.kinetic = plan.kinetic
@@ -65,31 +81,33 @@ class _Rows:
         rng = np.random.default_rng(0)
         probe[self.unknown] += 1e-3 * scales[self.unknown] * rng.uniform(-1, 1, self.unknown.size)
         probe[self.kinetic] = 0.0
-        D = _dense(system.evaluate(probe, np.zeros(len(system.input_names)), jacobian=True).df)
+        D = jacobian(probe, np.zeros(len(system.input_names)))[1].tocsr()
         others = [r for r in self.unknown if r not in displacement_rows]
-        self.path = np.array([r for r in others if not np.any(D[r, self.unknown])], dtype=int)
+        on_unknowns = np.asarray(abs(D[:, self.unknown]).sum(axis=1)).ravel() != 0
+        self.path = np.array([r for r in others if not on_unknowns[r]], dtype=int)
         self.balance = np.concatenate([self.kinetic, np.setdiff1d(others, self.path)]).astype(int)
-        for r in self.path:
-            for j in np.flatnonzero(D[r, self.kinetic]):
-                if int(self.kinetic[j]) not in self.displacement_of:
-                    raise EquilibriumError(
-                        f"state {system.state_names[r]} moves with velocity {system.state_names[self.kinetic[j]]}, "
-                        "which names no displacement (State.rate_of): its equilibrium is undetermined")
+        A = D[self.path][:, self.kinetic].tocoo()
+        for r, j in zip(self.path[A.row], self.kinetic[A.col]):
+            if int(j) not in self.displacement_of:
+                raise EquilibriumError(
+                    f"state {system.state_names[r]} moves with velocity {system.state_names[j]}, "
+                    "which names no displacement (State.rate_of): its equilibrium is undetermined")
         if self.balance.size + self.path.size != self.unknown.size:
             raise EquilibriumError(
                 f"{self.balance.size + self.path.size} equilibrium equations for {self.unknown.size} unknowns")
         where = {int(s): i for i, s in enumerate(self.unknown)}
         # dq (kinetic order) = S dz: the displacement paired with each velocity
-        self.S = np.zeros((self.kinetic.size, self.unknown.size))
-        for j, k in enumerate(self.kinetic):
-            if int(k) in self.displacement_of:
-                self.S[j, where[self.displacement_of[int(k)]]] = 1.0
+        pairs = [(j, where[self.displacement_of[int(k)]]) for j, k in enumerate(self.kinetic)
+                 if int(k) in self.displacement_of]
+        rows_, cols_ = zip(*pairs) if pairs else ((), ())
+        self.S = sp.csr_matrix((np.ones(len(pairs)), (rows_, cols_)), shape=(self.kinetic.size, self.unknown.size))
         self.path_in_z = np.array([where[int(r)] for r in self.path], dtype=int)
         self.scales = scales[self.unknown]
+        self.paired_scales = np.maximum(self.S @ self.scales, 1e-300)
 
 
 def solve_equilibrium(system: PortHamiltonianSystem, u, *, tol: float = 1e-10, max_path_step: float = 5.0,
-                      max_iterations: int = 30) -> Equilibrium:
+                      max_load_step: float = 50.0, max_iterations: int = 30) -> Equilibrium:
     """The equilibrium under constant inputs ``u`` (ordered as ``system.input_names``), reached
     quasi-statically from rest.
 
@@ -99,8 +117,9 @@ def solve_equilibrium(system: PortHamiltonianSystem, u, *, tol: float = 1e-10, m
         Newton converges when every unknown changes by less than ``tol`` times its natural scale
         (or its magnitude, if larger).
     max_path_step : float
-        Largest change of a displacement per load step, in natural scales, where path-driven
-        states (top films) exist.
+        Largest change of a displacement per load step, in natural scales (0.01 rad for a
+        rotation), where path-driven states (top films) exist; ``max_load_step`` elsewhere (it
+        keeps the continuation on the loading path's branch).
 
     Raises
     ------
@@ -110,66 +129,62 @@ def solve_equilibrium(system: PortHamiltonianSystem, u, *, tol: float = 1e-10, m
     u = np.asarray(u, float).reshape(len(system.input_names))
     if not np.all(np.isfinite(u)):
         raise EquilibriumError("the inputs must be finite")
-    rows = _Rows(system)
-    n = system.n_states
+    jacobian = _Jacobian(system)
+    rows = _Rows(system, jacobian)
     xt = system.to_descriptor(system.x0)
     xt[rows.kinetic] = 0.0
     lam, step = 0.0, (0.1 if rows.path.size else 1.0)
+    limit = max_path_step if rows.path.size else max_load_step
     stats = dict(load_steps=0, newton_iterations=0, rejected=0)
     while lam < 1.0:
         target = min(1.0, lam + step)
-        new, iterations = _newton(system, rows, xt, target * u, tol, max_iterations)
+        new, iterations = _newton(jacobian, rows, xt, target * u, tol, max_iterations)
         stats["newton_iterations"] += iterations
-        moved = np.inf if new is None else np.max(np.abs(rows.S @ (new - xt)[rows.unknown]) /
-                                                   np.maximum(rows.S @ rows.scales, 1e-300), initial=0.0)
-        if new is None or (rows.path.size and moved > max_path_step):
+        moved = np.inf if new is None else np.max(np.abs(rows.S @ (new - xt)[rows.unknown]) / rows.paired_scales,
+                                                   initial=0.0)
+        if new is None or moved > limit:
             stats["rejected"] += 1
-            step /= 2 if new is None else max(2.0, moved / max_path_step)
+            step /= 2 if new is None else max(2.0, moved / limit)
             if step < 1e-9:
                 raise EquilibriumError(
                     f"no equilibrium on the loading path beyond {lam:.6g} of the inputs (Newton does not converge)")
             continue
         xt, lam = new, target
         stats["load_steps"] += 1
-        if rows.path.size and moved < max_path_step / 4:
+        if moved < limit / 4:
             step *= 1.5
-        elif not rows.path.size:
-            step *= 2.0
     e, H, y = system.observe(xt)
     return Equilibrium(xt=xt, u=u, e=e, H=H, y=y, stats=stats)
 
 
-def _newton(system, rows: _Rows, xt_old: np.ndarray, u: np.ndarray, tol: float, max_iterations: int):
+def _newton(jacobian: _Jacobian, rows: _Rows, xt_old: np.ndarray, u: np.ndarray, tol: float, max_iterations: int):
     """One load step: Newton from the last equilibrium; (state, iterations) or (None, iterations)."""
     z_old = xt_old[rows.unknown]
     z = z_old.copy()
     xt = xt_old.copy()
-    I_path = np.eye(rows.unknown.size)[rows.path_in_z]
+    n_z = rows.unknown.size
+    I_path = sp.csr_matrix((np.ones(rows.path.size), (np.arange(rows.path.size), rows.path_in_z)),
+                           shape=(rows.path.size, n_z))
     for it in range(1, max_iterations + 1):
         xt[rows.unknown] = z
         with np.errstate(all="ignore"):
             try:
-                ev = system.evaluate(xt, u, jacobian=True)
+                f, D = jacobian(xt, u)
+                residual = [f[rows.balance]]
+                jac = [D[rows.balance][:, rows.unknown]]
+                if rows.path.size:
+                    A = jacobian(0.5 * (xt + xt_old), u)[1][rows.path][:, rows.kinetic]
+                    residual.append(z[rows.path_in_z] - z_old[rows.path_in_z] - A @ (rows.S @ (z - z_old)))
+                    jac.append(I_path - A @ rows.S)  # (the derivative of A along the step is left out)
             except FloatingPointError:
                 return None, it
-            D = _dense(ev.df)
-            residual = [ev.f[rows.balance]]
-            jac = [D[np.ix_(rows.balance, rows.unknown)]]
-            if rows.path.size:
-                mid = 0.5 * (xt + xt_old)
-                try:
-                    A = _dense(system.evaluate(mid, u, jacobian=True).df)[np.ix_(rows.path, rows.kinetic)]
-                except FloatingPointError:
-                    return None, it
-                dq = rows.S @ (z - z_old)
-                residual.append(z[rows.path_in_z] - z_old[rows.path_in_z] - A @ dq)
-                jac.append(I_path - A @ rows.S)  # (the derivative of A along the step is left out)
-            F, Jz = np.concatenate(residual), np.vstack(jac)
-            if not np.all(np.isfinite(F)) or not np.all(np.isfinite(Jz)):
+            F = np.concatenate(residual)
+            Jz = sp.vstack(jac).tocsc()
+            if not np.all(np.isfinite(F)) or not np.all(np.isfinite(Jz.data)):
                 return None, it
             try:
-                dz = sla.solve(Jz, -F, check_finite=False)
-            except (sla.LinAlgError, ValueError):
+                dz = spla.spsolve(Jz, -F)
+            except (RuntimeError, ValueError):
                 return None, it
         if not np.all(np.isfinite(dz)):
             return None, it
