@@ -1,17 +1,21 @@
 /* A minimal FMI 2.0 co-simulation host in C: no Python in the program itself.
  *
- *   fmu_host BINARY.so RESOURCES_URI GUID VR_INPUT VR_OUTPUT VALUE T_ON T_END STEP
+ *   fmu_host BINARY.so RESOURCES_URI GUID VR_INPUT VR_OUTPUT VALUE T_ON T_END STEP [RUNS]
  *
  * loads the FMU's binary, instantiates it, sets input VR_INPUT to VALUE from T_ON on, steps to
- * T_END and prints "time output" after every step. pythonfmu FMUs need libpython in the process:
- * run it as LD_PRELOAD=/path/to/libpython3.x.so fmu_host ..., with PYTHONPATH naming the
- * site-packages that hold the FMU's requirements (tools/fmu_c_host.py does both).
+ * T_END and prints "time output" after every step; with RUNS > 1 it frees the instance and
+ * does it again (re-instantiation in one process), printing each run. At the end it unloads
+ * the binary and returns from main, as an ordinary host does: a binary that finalises its
+ * Python there (pythonfmu's) may crash the process at this point.
+ *
+ * phs_blocks' FMU binary opens libpython itself (resources/libpython.txt, $PHS_BLOCKS_LIBPYTHON);
+ * pythonfmu's needs it preloaded (LD_PRELOAD=/path/to/libpython3.x.so). Either way PYTHONPATH
+ * must name the site-packages that hold the FMU's requirements.
  */
 #include <dlfcn.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
-#include <unistd.h>
 
 typedef void *fmi2Component;
 typedef void *fmi2ComponentEnvironment;
@@ -55,10 +59,11 @@ typedef void (*FreeInstance)(fmi2Component);
     if (!name) { fprintf(stderr, "missing %s\n", #name); return 2; }
 
 int main(int argc, char **argv) {
-    if (argc != 10) {
-        fprintf(stderr, "usage: fmu_host BINARY RESOURCES_URI GUID VR_INPUT VR_OUTPUT VALUE T_ON T_END STEP\n");
+    if (argc != 10 && argc != 11) {
+        fprintf(stderr, "usage: fmu_host BINARY RESOURCES_URI GUID VR_INPUT VR_OUTPUT VALUE T_ON T_END STEP [RUNS]\n");
         return 2;
     }
+    int runs = argc == 11 ? atoi(argv[10]) : 1;
     setvbuf(stdout, NULL, _IOLBF, 0);
     void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
     if (!lib) { fprintf(stderr, "dlopen: %s\n", dlerror()); return 2; }
@@ -75,24 +80,24 @@ int main(int argc, char **argv) {
     fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
     fmi2ValueReference input = (fmi2ValueReference)atoi(argv[4]), output = (fmi2ValueReference)atoi(argv[5]);
     double value = atof(argv[6]), t_on = atof(argv[7]), t_end = atof(argv[8]), step = atof(argv[9]);
-    fmi2Component c = fmi2Instantiate("c_host", 1 /* fmi2CoSimulation */, argv[3], argv[2], &callbacks, 0, 1);
-    if (!c) { fprintf(stderr, "fmi2Instantiate failed\n"); return 1; }
-    if (fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) || fmi2EnterInitializationMode(c) ||
-        fmi2ExitInitializationMode(c)) { fprintf(stderr, "initialisation failed\n"); return 1; }
     long n = (long)(t_end / step + 0.5);
-    for (long k = 0; k < n; k++) {
-        double t = k * step, u = t >= t_on - 1e-12 ? value : 0.0, y = 0.0;
-        fmi2SetReal(c, &input, 1, &u);
-        fmi2Status status = fmi2DoStep(c, t, step, 1);
-        if (status != 0) { fprintf(stderr, "fmi2DoStep returned %d at t = %g\n", status, t); return 1; }
-        fmi2GetReal(c, &output, 1, &y);
-        printf("%.17g %.17g\n", t + step, y);
+    for (int run = 0; run < runs; run++) {
+        fmi2Component c = fmi2Instantiate("c_host", 1 /* fmi2CoSimulation */, argv[3], argv[2], &callbacks, 0, 0);
+        if (!c) { fprintf(stderr, "fmi2Instantiate failed\n"); return 1; }
+        if (fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) || fmi2EnterInitializationMode(c) ||
+            fmi2ExitInitializationMode(c)) { fprintf(stderr, "initialisation failed\n"); return 1; }
+        for (long k = 0; k < n; k++) {
+            double t = k * step, u = t >= t_on - 1e-12 ? value : 0.0, y = 0.0;
+            if (fmi2SetReal(c, &input, 1, &u)) { fprintf(stderr, "fmi2SetReal failed at t = %g\n", t); return 1; }
+            fmi2Status status = fmi2DoStep(c, t, step, 1);
+            if (status != 0) { fprintf(stderr, "fmi2DoStep returned %d at t = %g\n", status, t); return 1; }
+            fmi2GetReal(c, &output, 1, &y);
+            printf("%d %.17g %.17g\n", run, t + step, y);
+        }
+        fmi2Terminate(c);
+        fmi2FreeInstance(c);
     }
-    fmi2Terminate(c);
-    fmi2FreeInstance(c);
-    /* pythonfmu finalises its embedded interpreter when its library is unloaded, here at process
-     * exit; with scipy imported that finalisation crashes (pythonfmu 0.7.0, scipy 1.17), after
-     * the simulation is complete. Leave without unloading. */
     fflush(stdout);
-    _exit(0);
+    dlclose(lib);
+    return 0;
 }

@@ -24,14 +24,18 @@ from .. import __version__
 from ..core.errors import PhsBlocksError
 from ..scenario import Scenario, dump_yaml
 from .description import finish_model_description
-from .interface import fmu_interface
+from .binary import BINARIES, BRIDGE, FMI2_SOURCE, compile_fmi2, compiler, libpython_hint, platform_folder
+from .interface import fmu_interface, variable_bounds
 
 #: The package's import name (the FMU carries a renamed copy).
 PACKAGE = "phs_blocks"
-#: Folders of the package the FMU does not need.
-SKIPPED = {"__pycache__", "scenarios"}
+#: The module pythonfmu (or phs_blocks' binary) imports; the FMU ships what it needs.
+ENTRY = "fmu.slave"
+#: Compiled extension modules: shipped with every package the FMU uses.
+EXTENSIONS = ("*.so", "*.pyd")
 SCENARIO_FILE = "scenario.yaml"
 REQUIREMENTS_FILE = "requirements.txt"
+INPUTS_FILE = "inputs.csv"
 
 
 @dataclass(frozen=True)
@@ -43,16 +47,91 @@ class FmuNames:
     package: str
 
 
-def package_files(root: Path) -> list[Path]:
-    """The package's source files (relative to ``root``), sorted."""
-    return sorted(p.relative_to(root) for p in root.rglob("*.py")
-                  if not SKIPPED.intersection(p.relative_to(root).parts))
+def package_files(root: Path, entry: str = ENTRY) -> list[Path]:
+    """The package's files an FMU needs (relative to ``root``), sorted.
+
+    The modules ``entry`` imports, transitively (any import statement, also inside functions,
+    except under ``if TYPE_CHECKING``), the ``__init__.py`` of every package on the way, and
+    every compiled extension module (``*.so``, ``*.pyd``) of those packages, so that a compiled
+    part of the package ships without being named here.
+    """
+    wanted, queue, files = set(), [entry], set()
+    while queue:
+        module = queue.pop()
+        if module in wanted:
+            continue
+        wanted.add(module)
+        parts = module.split(".") if module else []
+        for k in range(len(parts)):  # importing a.b.c runs a/__init__ and a/b/__init__
+            queue.append(".".join(parts[:k]))
+        path = _module_file(root, module)
+        if path is None:
+            continue
+        files.add(path)
+        if path.suffix == ".py":
+            is_package = path.name == "__init__.py"
+            queue.extend(m for m in _imports(root / path, module, is_package) if _module_file(root, m))
+    packages = {p.parent for p in files}
+    for folder in packages:
+        for pattern in EXTENSIONS:
+            files.update(p.relative_to(root) for p in (root / folder).glob(pattern))
+    return sorted(files)
+
+
+def _module_file(root: Path, module: str) -> Path | None:
+    """The file of package-relative module ``module`` ('' is the package), or None."""
+    folder = root.joinpath(*module.split(".")) if module else root
+    if (folder / "__init__.py").is_file():
+        return (folder / "__init__.py").relative_to(root)
+    if folder.with_suffix(".py").is_file() and module:
+        return folder.with_suffix(".py").relative_to(root)
+    if module:
+        for pattern in EXTENSIONS:
+            for candidate in folder.parent.glob(folder.name + "." + pattern):
+                return candidate.relative_to(root)
+    return None
+
+
+def _imports(path: Path, module: str, is_package: bool) -> set[str]:
+    """Package-relative names of the modules ``path`` may import (and of names imported
+    ``from`` a package, which may be submodules)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    package = module if is_package else module.rpartition(".")[0]
+    out: set[str] = set()
+
+    def own(name: str) -> str | None:
+        if name == PACKAGE:
+            return ""
+        return name[len(PACKAGE) + 1:] if name.startswith(PACKAGE + ".") else None
+
+    def visit(node: ast.AST) -> None:
+        if isinstance(node, ast.If) and getattr(node.test, "id", getattr(node.test, "attr", None)) == "TYPE_CHECKING":
+            for child in node.orelse:
+                visit(child)
+            return
+        if isinstance(node, ast.Import):
+            out.update(m for m in (own(a.name) for a in node.names) if m is not None)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".") if package else []
+                base = base[: len(base) - (node.level - 1)] if node.level > 1 else base
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = own(node.module or "")
+            if target is not None:
+                out.add(target)
+                out.update(f"{target}.{a.name}".lstrip(".") for a in node.names)
+        for child in ast.iter_child_nodes(node):
+            visit(child)
+
+    visit(tree)
+    return out
 
 
 def code_digest(root: Path, files: list[Path]) -> str:
     """SHA-256 over the package's source files (names and contents)."""
     h = hashlib.sha256()
-    for f in files:
+    for f in files:  # native and bridge sources: they make the FMU's binary
         h.update(f.as_posix().encode() + b"\0" + (root / f).read_bytes() + b"\0")
     return h.hexdigest()
 
@@ -70,7 +149,7 @@ def requirements(root: Path, files: list[Path]) -> list[str]:
     Version ranges come from this package's metadata (or its ``pyproject.toml`` in a checkout).
     """
     modules: set[str] = set()
-    for f in files:
+    for f in (f for f in files if f.suffix == ".py"):
         tree = ast.parse((root / f).read_text(encoding="utf-8"))
         for node in tree.body:  # unconditional, module-level imports only
             if isinstance(node, ast.Import):
@@ -139,7 +218,7 @@ _namespace_references = [globals()]
 '''
 
 
-def build_fmu(scenario: Scenario, output: str | Path | None = None) -> Path:
+def build_fmu(scenario: Scenario, output: str | Path | None = None, *, binary: str = "auto") -> Path:
     """Build the co-simulation FMU of ``scenario``.
 
     Parameters
@@ -148,6 +227,10 @@ def build_fmu(scenario: Scenario, output: str | Path | None = None) -> Path:
     output : path, optional
         The ``.fmu`` file to write (default: ``<scenario name>.fmu`` in the working folder).
         Nothing is written if the build fails.
+    binary : {"auto", "phs_blocks", "pythonfmu"}
+        The FMU's binary for this platform: phs_blocks' own (compiled now; "auto" takes it
+        when a C compiler is found) or pythonfmu's prebuilt one, which crashes some hosts when
+        it is unloaded (see docs/fmu.md). Other platforms' binaries are pythonfmu's.
 
     Returns
     -------
@@ -157,22 +240,21 @@ def build_fmu(scenario: Scenario, output: str | Path | None = None) -> Path:
     Raises
     ------
     PhsBlocksError
-        If pythonfmu is missing or ``output`` cannot be written.
+        If pythonfmu is missing, ``output`` cannot be written, or ``binary="phs_blocks"`` cannot
+        be compiled.
     """
     try:
         from pythonfmu import FmuBuilder
         from pythonfmu import __version__ as pythonfmu_version
     except ImportError:
         raise PhsBlocksError("building FMUs needs pythonfmu: pip install 'phs_blocks[fmu]'") from None
+    if binary not in BINARIES:
+        raise PhsBlocksError(f"binary must be one of {', '.join(BINARIES)}, not {binary!r}")
     root = Path(__file__).resolve().parents[1]
     files = package_files(root)
-    code = code_digest(root, files)
+    code = code_digest(root, files + [FMI2_SOURCE.relative_to(root), BRIDGE.relative_to(root)])
     names = fmu_names(scenario, code)
-    output = Path(output) if output is not None else Path.cwd() / f"{scenario.name}.fmu"
-    if output.suffix != ".fmu":
-        raise PhsBlocksError("the output file must end in .fmu", str(output))
-    if not output.parent.is_dir():
-        raise PhsBlocksError("no such folder", str(output.parent))
+    output = _output_path(scenario, output)
     interface = fmu_interface(scenario, scenario.build())
     with tempfile.TemporaryDirectory(prefix="phs_fmu_") as tmp:
         stage = Path(tmp) / "stage"
@@ -194,20 +276,109 @@ def build_fmu(scenario: Scenario, output: str | Path | None = None) -> Path:
                                  canGetAndSetFMUstate=True, canSerializeFMUstate=True)
         finally:
             _forget(names, stage)
+        native = native_binary(Path(tmp), binary)
         annotations = {
             "scenario": scenario.name,
             "scenario_sha256": scenario.digest(),
             "phs_blocks_version": __version__,
             "code_sha256": code,
             "pythonfmu_version": pythonfmu_version,
+            "binary": native.description if native else f"pythonfmu {pythonfmu_version}",
             "requirements": " ".join(reqs),
         }
-        attributes = {"generationTool": f"phs_blocks {__version__} (PythonFMU {pythonfmu_version})"}
+        attributes = {"generationTool": f"phs_blocks {__version__} (PythonFMU {pythonfmu_version})",
+                      "modelName": scenario.name}  # pythonfmu's is the identifier
         finished = Path(tmp) / "finished.fmu"
-        _rewrite_description(built, finished, {v.name: v.unit for v in interface.variables},
-                             annotations, attributes)
+        extra = {f"documentation/{INPUTS_FILE}": inputs_csv(scenario, interface).encode()}
+        finish_fmu(built, finished, names.identifier, {v.name: v.unit for v in interface.variables},
+                   annotations, attributes, native=native, extra=extra, bounds=variable_bounds(interface))
         shutil.move(finished, output)
     return output
+
+
+def _output_path(scenario: Scenario, output: str | Path | None) -> Path:
+    output = Path(output) if output is not None else Path.cwd() / f"{scenario.name}.fmu"
+    if output.suffix != ".fmu":
+        raise PhsBlocksError("the output file must end in .fmu", str(output))
+    if not output.parent.is_dir():
+        raise PhsBlocksError("no such folder", str(output.parent))
+    return output
+
+
+@dataclass(frozen=True)
+class NativeBinary:
+    """phs_blocks' binary compiled for this platform: the file, its ``binaries/`` folder and
+    what built it."""
+
+    path: Path
+    folder: str
+    description: str
+
+
+def native_binary(folder: Path, binary: str = "auto") -> NativeBinary | None:
+    """Compile phs_blocks' FMI 2.0 binary into ``folder``, or None for pythonfmu's.
+
+    Raises
+    ------
+    PhsBlocksError
+        If ``binary`` is "phs_blocks" and it cannot be built on this machine.
+    """
+    if binary == "pythonfmu":
+        return None
+    platform = platform_folder()
+    if platform is None or compiler() is None:
+        if binary == "phs_blocks":
+            raise PhsBlocksError("phs_blocks' FMU binary needs Linux x86-64 and a C compiler "
+                                 f"(this is {sys.platform}, compiler: {compiler() or 'none'})")
+        print("phs-blocks fmu build: no C compiler found: the FMU gets pythonfmu's binary, which can crash "
+              "some hosts at exit (docs/fmu.md)", file=sys.stderr)
+        return None
+    target = folder / "phs_fmi2.so"
+    name = compile_fmi2(target)
+    return NativeBinary(target, platform, f"phs_blocks fmi2_python.c ({name})")
+
+
+def inputs_csv(scenario: Scenario, interface) -> str:
+    """``documentation/inputs.csv``: the scenario's inputs from 0 to ``t_end`` (each jump as two
+    rows at its time, left and right value; other signals at every output interval), in the
+    format fmpy reads (``fmpy simulate --input-file``)."""
+    from .hosts import fmpy_input
+
+    names = [v.name for v in interface.inputs]
+    sim = scenario.simulation
+    table = fmpy_input(scenario, names, sim.t_end, sim.output_interval)
+    lines = [",".join(["time", *names])]
+    lines += [",".join(repr(float(v)) for v in row) for row in table.tolist()]
+    return "\n".join(lines) + "\n"
+
+
+def finish_fmu(built: Path, target: Path, identifier: str, units: dict[str, str], annotations: dict[str, str],
+               attributes: dict[str, str], *, native: NativeBinary | None = None,
+               extra: dict[str, bytes] | None = None, bounds: dict[str, dict[str, str]] | None = None) -> Path:
+    """Copy pythonfmu's FMU ``built`` to ``target``: the model description completed
+    (:func:`finish_model_description`), this platform's binary replaced by ``native`` (with the
+    bridge and ``resources/libpython.txt`` it needs) and the files ``extra`` (name -> bytes) added."""
+    replaced = f"binaries/{native.folder}/{identifier}.so" if native else None
+    added = dict(extra or {})
+    if native:
+        added[replaced] = native.path.read_bytes()
+        added["resources/phs_fmi2_bridge.py"] = BRIDGE.read_bytes()
+        added["resources/libpython.txt"] = libpython_hint().encode()
+    with zipfile.ZipFile(built) as zin, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            if item.filename in added:
+                continue
+            data = zin.read(item)
+            if item.filename == "modelDescription.xml":
+                data = finish_model_description(data, units, annotations=annotations, attributes=attributes,
+                                                bounds=bounds)
+            zout.writestr(item, data)
+        for name, data in added.items():
+            info = zipfile.ZipInfo(name, date_time=(2020, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = (0o755 if name.endswith(".so") else 0o644) << 16
+            zout.writestr(info, data)
+    return target
 
 
 def _forget(names: FmuNames, stage: Path) -> None:
@@ -218,13 +389,3 @@ def _forget(names: FmuNames, stage: Path) -> None:
         del sys.modules[key]
     while str(stage) in sys.path:
         sys.path.remove(str(stage))
-
-
-def _rewrite_description(source: Path, target: Path, units: dict[str, str], annotations: dict[str, str],
-                         attributes: dict[str, str]) -> None:
-    with zipfile.ZipFile(source) as zin, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as zout:
-        for item in zin.infolist():
-            data = zin.read(item)
-            if item.filename == "modelDescription.xml":
-                data = finish_model_description(data, units, annotations=annotations, attributes=attributes)
-            zout.writestr(item.filename, data)

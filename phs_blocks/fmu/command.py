@@ -12,6 +12,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = sub.add_parser("build", help="build the FMU of a scenario (needs pythonfmu)")
     p.add_argument("scenario", nargs="?", help="scenario YAML (default: the shipped paper scenario)")
     p.add_argument("-o", "--output", help="FMU file to write (default: ./<scenario name>.fmu)")
+    p.add_argument("--binary", choices=("auto", "phs_blocks", "pythonfmu"), default="auto",
+                   help="the FMU's binary: phs_blocks' own, compiled now (auto: when a C compiler is found), "
+                        "or pythonfmu's prebuilt one")
     p.set_defaults(func=cmd_build)
 
 
@@ -23,7 +26,7 @@ def cmd_build(args: argparse.Namespace) -> int:
     from .interface import fmu_interface
 
     scenario = load_scenario(args.scenario if args.scenario else shipped_scenario())
-    path = build_fmu(scenario, args.output)
+    path = build_fmu(scenario, args.output, binary=args.binary)
     interface = fmu_interface(scenario, scenario.build())
     print(f"wrote {path}: scenario {scenario.name} (sha256 {scenario.digest()[:12]}), "
           f"{len(interface.inputs)} inputs ({', '.join(v.name for v in interface.inputs)}), "

@@ -53,6 +53,7 @@ def finish_model_description(
     tool: str = "phs_blocks",
     annotations: Mapping[str, str] | None = None,
     attributes: Mapping[str, str] | None = None,
+    bounds: Mapping[str, Mapping[str, str]] | None = None,
 ) -> bytes:
     """Add units, InitialUnknowns, no-feedthrough output dependencies and provenance.
 
@@ -68,6 +69,8 @@ def finish_model_description(
         Attributes of ``<Tool><Provenance .../></Tool>``.
     attributes : mapping, optional
         Attributes to set on ``fmiModelDescription`` (``description``, ``version``, ...).
+    bounds : mapping, optional
+        Variable name -> attributes of its type element (``min``, ``max``, ``nominal``).
 
     Returns
     -------
@@ -98,6 +101,8 @@ def finish_model_description(
         if fmi_name:
             sv[0].set("unit", fmi_name)
             used[fmi_name] = base
+        for key, value in (bounds or {}).get(name, {}).items():
+            sv[0].set(key, value)
         if sv.get("causality") == "output":
             if sv.get("initial") not in (None, "calculated", "approx"):
                 raise ValueError(f"output {name} must have initial 'calculated' or 'approx'")

@@ -229,3 +229,27 @@ def apply_parameters(scenario: Scenario, interface: Interface, values: Mapping[s
 def input_magnitudes(interface: Interface, values: Mapping[str, float]) -> dict[str, float]:
     """Typical largest magnitude of each voltage input (the ``<input>_nominal`` parameters)."""
     return {p.field: float(values.get(p.name, p.start)) for p in interface.parameters if p.target == "nominal"}
+
+
+#: Outputs bounded by physics: energy dissipated never decreases from 0, a film length is positive.
+_OUTPUT_MIN = {"E_dissipated": 0.0}
+_OUTPUT_MIN_PREFIXES = ("l_p_",)
+
+
+def variable_bounds(interface: Interface) -> dict[str, dict[str, str]]:
+    """``min``/``nominal`` attributes of the model description, where physics gives them.
+
+    Every parameter is non-negative (``min="0"``; those that must be positive are refused at 0
+    when set) with its start magnitude as ``nominal``; ``E_dissipated`` and the film lengths
+    ``l_p_i`` have ``min="0"``.
+    """
+    out: dict[str, dict[str, str]] = {}
+    for p in interface.parameters:
+        attrs = {"min": "0"}
+        if p.start:
+            attrs["nominal"] = repr(abs(float(p.start)))
+        out[p.name] = attrs
+    for o in interface.outputs:
+        if o.name in _OUTPUT_MIN or o.name.startswith(_OUTPUT_MIN_PREFIXES):
+            out[o.name] = {"min": repr(_OUTPUT_MIN.get(o.name, 0.0))}
+    return out

@@ -6,21 +6,30 @@ restarting only when an input changes), reads outputs from the state at each com
 point (outputs that need the efforts, ``V_i``, ``i_L_i``, ``H``, ``y_*``, are evaluated only
 when asked for), and captures its whole state for ``fmi2GetFMUstate`` / serialisation.
 
-pythonfmu turns any Python exception into ``fmi2Fatal`` and then frees the instance's Python
-objects, after which the next call crashes the host. So nothing here raises into pythonfmu:
-every problem is logged with status ``fmi2Error`` and reported through the only other status
-pythonfmu lets Python return, ``fmi2Discard`` from ``fmi2DoStep``:
+The FMU's binary is phs_blocks' own (``native/fmi2_python.c`` and its bridge), or pythonfmu's
+when no C compiler was at hand. pythonfmu's turns any Python exception into ``fmi2Fatal`` and
+frees the instance's Python objects, after which the next call crashes the host, and it ignores
+what a call other than ``do_step`` returns. So nothing here raises into the binary: every
+problem is logged with status ``fmi2Error``; phs_blocks' binary returns that status from the
+call that logged it (``fmi2SetReal`` of a refused value returns ``fmi2Error``), and under both
+binaries the problem also makes ``fmi2DoStep`` return ``fmi2Discard``:
 
 * an invalid parameter value is refused when it is set (the old value stays), logged, and makes
   ``fmi2DoStep`` return ``fmi2Discard`` until a valid value is set (before initialisation) or
   the instance is reset;
 * a scenario the parameters make invalid fails initialisation (logged; steps are discarded);
-* a non-finite input discards that step (nothing is integrated; the step may be retried);
+* a non-finite input is refused when set (``fmi2Error``) and discards the steps while it is
+  held (nothing is integrated; the step may be retried with a finite input);
 * a failing integrator step discards the step and the instance until ``fmi2SetFMUstate`` or
   ``fmi2Reset``, as FMI 2.0 prescribes after ``fmi2Discard``.
 
 An input that moved by less than :data:`INPUT_TOL` (relative) keeps its held value, so that a
 master's rounding noise does not restart the integrator.
+
+With the Boolean parameter ``use_scenario_inputs`` (default true) an input the master never
+sets follows the scenario's own signal (jumps of piecewise-constant signals are applied inside
+a communication step, at their time; other signals are held over each step from its start);
+the first ``fmi2SetReal`` of an input hands it to the master for good (until ``fmi2Reset``).
 """
 
 from __future__ import annotations
@@ -35,7 +44,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
@@ -43,6 +52,7 @@ from .. import __version__
 from ..core.errors import PhsBlocksError
 from ..scenario import Scenario, load_scenario
 from ..simulate import Stepper, StepperState
+from ..simulate.signals import Constant, Pulse, Square, Step
 from .interface import (
     STATE_SOURCES,
     Interface,
@@ -63,6 +73,12 @@ TIME_TOL = 1e-9
 #: 999.9999999999999 for 1000), and each change would restart the integrator.
 INPUT_TOL = 1e-12
 
+#: The Boolean parameter that lets unset inputs follow the scenario's signals.
+USE_SCENARIO_INPUTS = "use_scenario_inputs"
+
+#: Signals that only jump: applied at their jumps, exactly.
+PIECEWISE_CONSTANT = (Constant, Step, Pulse, Square)
+
 def _import_package() -> None:
     """Import every module of this package now.
 
@@ -74,8 +90,8 @@ def _import_package() -> None:
     for info in pkgutil.walk_packages(package.__path__, package.__name__ + "."):
         try:
             importlib.import_module(info.name)
-        except Exception:  # noqa: BLE001  optional parts (plots, identification) may need
-            pass  # packages an FMU host does not have; the slave does not use them
+        except ImportError:  # in a checkout (not an FMU): parts the FMU does not ship may
+            pass  # need packages the FMU's host lacks
 
 
 _import_package()
@@ -95,6 +111,8 @@ class Snapshot:
     scenario: Scenario | None
     settings: tuple
     stepper: StepperState | None
+    set_by_master: tuple = ()
+    use_scenario_inputs: bool = True
 
 
 class ScenarioSlave(Fmi2Slave):
@@ -130,6 +148,15 @@ class ScenarioSlave(Fmi2Slave):
         self._energy_vrs = [(vr, o.source) for vr, o in self._state_out if o.source != "x"]
         for vr, v in enumerate(variables):
             self.register_variable(self._variable(vr, v), nested=False)
+        self._use_vr = len(variables)
+        self._use_scenario_inputs = True
+        self.register_variable(Boolean(
+            USE_SCENARIO_INPUTS, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+            initial=Fmi2Initial.exact, description="inputs the master never sets follow the scenario's signals "
+            "(false: they stay at their start value, 0)", getter=lambda: self._use_scenario_inputs,
+            setter=lambda value: self.set_boolean([self._use_vr], [value])), nested=False)
+        self._signals = [sc.signals.get(v.name, Constant(0.0)) for v in self.interface.inputs]
+        self._set_by_master = [False] * n_in
         self._phase = "instantiated"
         self._issues: dict[str, str] = {}
         self._failure: str | None = None
@@ -176,6 +203,7 @@ class ScenarioSlave(Fmi2Slave):
 
     def _initialize(self) -> None:
         self._phase = "stepping"
+        self._apply_scenario_inputs(self._start_time)
         if self._issues:
             self._fail("cannot initialise: " + "; ".join(self._issues.values()))
             return
@@ -193,6 +221,7 @@ class ScenarioSlave(Fmi2Slave):
         self._stepper = self._new_stepper(scenario, settings)
         self._held = self._stepper.inputs.tolist()
         self._scenario, self._settings = scenario, settings
+        self._apply_scenario_inputs(self._start_time)
         self._outputs_stale = self._efforts_stale = True
 
     def _new_stepper(self, scenario: Scenario, settings: tuple) -> Stepper:
@@ -221,17 +250,48 @@ class ScenarioSlave(Fmi2Slave):
         if not step_size >= 0:
             self._error(f"communication step size {step_size!r} must not be negative")
             return False
+        t_end = stepper.t + step_size
+        self._apply_scenario_inputs(stepper.t)
         u = self._values[: self._n_inputs].tolist()  # plain floats: a few inputs, every step
         if not all(map(math.isfinite, u)):
             bad = ", ".join(f"{v.name} = {x!r}" for v, x in zip(self.interface.inputs, u) if not math.isfinite(x))
             self._error(f"input {bad} is not finite: step from t = {current_time:.9g} s discarded")
             return False
-        if any(abs(a - b) > INPUT_TOL * max(abs(a), abs(b)) for a, b in zip(u, self._held)):
-            stepper.set_inputs(u)
-            self._held = u
-        stepper.advance(stepper.t + step_size)
+        for t_jump in self._jumps(stepper.t, t_end):
+            self._hold(u)
+            stepper.advance(t_jump)
+            self._apply_scenario_inputs(t_jump)
+            u = self._values[: self._n_inputs].tolist()
+        self._hold(u)
+        stepper.advance(t_end)
         self._outputs_stale = self._efforts_stale = True  # computed when read
         return True
+
+    def _hold(self, u: list[float]) -> None:
+        if any(abs(a - b) > INPUT_TOL * max(abs(a), abs(b)) for a, b in zip(u, self._held)):
+            self._stepper.set_inputs(u)
+            self._held = u
+
+    def _following(self) -> list[int]:
+        """Inputs that follow the scenario's signals now."""
+        if not self._use_scenario_inputs:
+            return []
+        return [k for k, taken in enumerate(self._set_by_master) if not taken]
+
+    def _apply_scenario_inputs(self, t: float) -> None:
+        for k in self._following():
+            self._values[k] = self._signals[k].at(t)
+
+    def _jumps(self, t0: float, t1: float) -> list[float]:
+        """Jumps of the followed piecewise-constant signals strictly inside (t0, t1)."""
+        tol = TIME_TOL * max(1.0, abs(t1))
+        return sorted({b for k in self._following() if isinstance(self._signals[k], PIECEWISE_CONSTANT)
+                       for b in self._signals[k].breakpoints(t1) if t0 + tol < b < t1 - tol})
+
+    @property
+    def last_successful_time(self) -> float | None:
+        """Time the FMU has reached (``fmi2GetRealStatus(fmi2LastSuccessfulTime)``)."""
+        return None if self._stepper is None else self._stepper.t
 
     def _not_ready(self) -> str | None:
         if self._issues:
@@ -270,11 +330,34 @@ class ScenarioSlave(Fmi2Slave):
             except Exception as err:  # noqa: BLE001
                 self._error(f"fmi2SetReal of value reference {vr} failed: {type(err).__name__}: {err}")
 
+    def get_boolean(self, vrs: list[int]) -> list[bool]:
+        out = []
+        for vr in vrs:
+            if vr != self._use_vr:
+                self._error(f"value reference {vr} is not a Boolean variable")
+            out.append(self._use_scenario_inputs if vr == self._use_vr else False)
+        return out
+
+    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
+        for vr, value in zip(vrs, values):
+            if vr != self._use_vr:
+                self._error(f"value reference {vr} is not a Boolean variable")
+            elif bool(value) != self._use_scenario_inputs:
+                if self._phase not in ("instantiated", "initialization"):
+                    self._issue(USE_SCENARIO_INPUTS, f"{USE_SCENARIO_INPUTS} is a fixed parameter: set it "
+                                "before fmi2ExitInitializationMode")
+                else:
+                    self._use_scenario_inputs = bool(value)
+
     def _set(self, vr: int, value: float) -> None:
         variable = self._variables[vr]
         kind = self._kind[vr]
         if kind == "input":
+            self._set_by_master[vr] = True  # the master has taken this input over
             self._values[vr] = value
+            if not math.isfinite(value):
+                self._error(f"input {variable.name} = {value!r} is not finite: steps are discarded until "
+                            "it is set to a finite value")
             return
         if kind == "output":
             self._issue(variable.name, f"{variable.name} is an output and cannot be set")
@@ -330,6 +413,8 @@ class ScenarioSlave(Fmi2Slave):
             scenario=self._scenario,
             settings=self._settings,
             stepper=None if self._stepper is None else self._stepper.get_state(),
+            set_by_master=tuple(self._set_by_master),
+            use_scenario_inputs=self._use_scenario_inputs,
         )
 
     def _set_fmu_state(self, state: Any) -> None:
@@ -354,6 +439,8 @@ class ScenarioSlave(Fmi2Slave):
         self._phase, self._issues, self._failure = state.phase, dict(state.issues), state.failure
         self._scenario, self._settings = state.scenario, state.settings
         self._values = state.values.copy()
+        self._set_by_master = list(state.set_by_master) or [False] * self._n_inputs
+        self._use_scenario_inputs = state.use_scenario_inputs
         self._outputs_stale = self._efforts_stale = True
 
     @staticmethod
@@ -366,9 +453,41 @@ class ScenarioSlave(Fmi2Slave):
     @staticmethod
     def _fmu_state_from_bytes(data: bytes) -> Any:
         try:
-            return pickle.loads(data)
+            return ScenarioSlave.fmi_deserialize_any(data)
         except Exception as err:  # noqa: BLE001
             return _Unreadable(f"cannot read a serialised FMU state: {type(err).__name__}: {err}")
+
+    @staticmethod
+    def fmi_deserialize_any(data: bytes) -> Snapshot:
+        """The :class:`Snapshot` serialised in ``data``.
+
+        Raises
+        ------
+        ValueError
+            If ``data`` is not a serialised state of a phs_blocks FMU.
+        """
+        try:
+            state = pickle.loads(data)
+        except Exception as err:  # noqa: BLE001
+            raise ValueError(f"cannot read a serialised FMU state ({len(data)} bytes): "
+                             f"{type(err).__name__}: {err}") from None
+        if not isinstance(state, Snapshot):
+            raise ValueError(f"the {len(data)} bytes hold no FMU state of phs_blocks ({type(state).__name__})")
+        return state
+
+    def fmi_deserialize(self, data: bytes) -> Snapshot:
+        """phs_blocks' binary: ``fmi2DeSerializeFMUstate`` fails (fmi2Error) on bytes that are no
+        state of this FMU, instead of failing at the next ``fmi2SetFMUstate``.
+
+        Raises
+        ------
+        ValueError
+            If ``data`` is not a state of this FMU.
+        """
+        state = self.fmi_deserialize_any(data)
+        if state.identifier != type(self).__name__:
+            raise ValueError(f"the serialised state is of another FMU ({state.identifier})")
+        return state
 
 
 @dataclass(frozen=True)
