@@ -13,18 +13,18 @@ from __future__ import annotations
 import argparse
 import sys
 import tempfile
-import zipfile
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))  # run from a checkout without installing
 
 
-def build_controller(output: Path) -> Path:
-    """Build ``fmus/tip_controller.py`` into the FMU ``output``."""
+def build_controller(output: Path, binary: str = "auto") -> Path:
+    """Build ``fmus/tip_controller.py`` into the FMU ``output`` (with phs_blocks' binary when
+    a C compiler is found, as ``phs-blocks fmu build`` does)."""
     from pythonfmu import FmuBuilder
 
-    from phs_blocks.fmu.description import finish_model_description
+    from phs_blocks.fmu.build import finish_fmu, native_binary
 
     sys.path.insert(0, str(HERE))
     try:
@@ -33,12 +33,9 @@ def build_controller(output: Path) -> Path:
         sys.path.remove(str(HERE))
     with tempfile.TemporaryDirectory() as tmp:
         built = FmuBuilder.build_FMU(HERE / "tip_controller.py", dest=Path(tmp) / "tip_controller.fmu")
-        with zipfile.ZipFile(built) as zin, zipfile.ZipFile(output, "w", zipfile.ZIP_DEFLATED) as zout:
-            for item in zin.infolist():
-                data = zin.read(item)
-                if item.filename == "modelDescription.xml":
-                    data = finish_model_description(data, UNITS, annotations={"source": "fmus/tip_controller.py"})
-                zout.writestr(item.filename, data)
+        native = native_binary(Path(tmp), binary)
+        annotations = {"source": "fmus/tip_controller.py", "binary": native.description if native else "pythonfmu"}
+        finish_fmu(Path(built), output, "TipController", UNITS, annotations, {}, native=native)
     return output
 
 
@@ -47,6 +44,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scenario", help="scenario of the actuator (default: the shipped paper scenario)")
     parser.add_argument("--out", default="build/fmus", help="output folder (default: build/fmus)")
     parser.add_argument("--controller-only", action="store_true", help="build only tip_controller.fmu")
+    parser.add_argument("--binary", choices=("auto", "phs_blocks", "pythonfmu"), default="auto",
+                        help="the FMUs' binary (see phs-blocks fmu build --help)")
     args = parser.parse_args(argv)
     import phs_blocks as pb
     from phs_blocks.cli import shipped_scenario
@@ -54,9 +53,10 @@ def main(argv: list[str] | None = None) -> int:
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    written = [build_controller(out / "tip_controller.fmu")]
+    written = [build_controller(out / "tip_controller.fmu", args.binary)]
     if not args.controller_only:
-        written.insert(0, build_fmu(pb.load_scenario(args.scenario or shipped_scenario()), out / "actuator.fmu"))
+        written.insert(0, build_fmu(pb.load_scenario(args.scenario or shipped_scenario()), out / "actuator.fmu",
+                                    binary=args.binary))
     print("wrote " + " and ".join(str(p) for p in written))
     return 0
 

@@ -29,6 +29,7 @@ pytest.importorskip("pythonfmu")
 pytest.importorskip("fmpy")
 
 TOOLS = ROOT / "tools"
+HARNESS = ROOT / "tests" / "fmu_harness"
 ENV = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
 
 
@@ -139,7 +140,7 @@ def test_cli_reports_bad_input_in_one_line_and_writes_nothing(tmp_path):
 # -- running ---------------------------------------------------------------------------------
 def test_fmpy_matches_the_in_process_simulation(fmus, tmp_path):
     """The paper's 10 s pulse in fmpy's simulate_fmu against Scenario.simulate."""
-    run(TOOLS / "fmu_simulate_fmpy.py", "--fmu", fmus["paper"], "--out", tmp_path, "--no-plot",
+    run(HARNESS / "simulate_fmpy.py", "--fmu", fmus["paper"], "--out", tmp_path, "--no-plot",
         "--json", tmp_path / "r.json")
     r = json.loads((tmp_path / "r.json").read_text())
     d = r["differences"]
@@ -151,7 +152,7 @@ def test_fmpy_matches_the_in_process_simulation(fmus, tmp_path):
 
 
 def test_state_rollback_instances_reset_and_errors(fmus, tmp_path):
-    run(TOOLS / "fmu_state_check.py", fmus["paper"], "--json", tmp_path / "s.json")
+    run(HARNESS / "state_check.py", fmus["paper"], "--json", tmp_path / "s.json")
     r = json.loads((tmp_path / "s.json").read_text())
     assert r["host_alive"]
     rb = r["rollback"]
@@ -164,6 +165,13 @@ def test_state_rollback_instances_reset_and_errors(fmus, tmp_path):
     assert r["reset"]["identical"]
     e = r["errors"]
     assert e["invalid_parameter"]["step_status"] == 2 and e["invalid_parameter"]["kept_value"] == 3.0
+    # phs_blocks' binary answers a refusal from the refused call itself (fmi2Error)
+    assert e["invalid_parameter"]["set_status"] == 3 and e["corrected_parameter"]["set_zero_status"] == 3
+    assert e["nan_input"]["set_status"] == 3 and e["parameter_while_stepping"]["set_status"] == 3
+    refusals = e["refusals"]
+    assert (refusals["nan_parameter_status"], refusals["bad_blob_status"], refusals["step_status"]) == (3, 3, 0)
+    assert any("E = nan is not finite" in m for m in refusals["messages"])
+    assert any("cannot read a serialised FMU state" in m for m in refusals["messages"])
     assert any("K_f = -1 must be positive" in m for m in e["invalid_parameter"]["messages"])
     assert e["corrected_parameter"]["step_status"] == 0
     assert (e["nan_input"]["step_status"], e["nan_input"]["retry_status"]) == (2, 0)
@@ -214,7 +222,7 @@ def test_fmus_of_two_scenarios_run_side_by_side_in_one_process(fmus, tmp_path):
 
 def test_libcosim_matches_the_in_process_simulation(fmus, tmp_path):
     pytest.importorskip("libcosimpy")
-    run(TOOLS / "fmu_libcosim.py", "--fmu", fmus["paper"], "--t-end", "2", "--json", tmp_path / "c.json")
+    run(HARNESS / "libcosim.py", "--fmu", fmus["paper"], "--t-end", "2", "--json", tmp_path / "c.json")
     r = json.loads((tmp_path / "c.json").read_text())
     assert r["samples"] == 200 and abs(r["last_time"] - 2.0) < 1e-9
     d = r["differences"]
@@ -283,15 +291,89 @@ def test_fmu_runs_in_a_python_without_phs_blocks(fmus, tmp_path_factory):
     assert peak > 5e-3 and np.max(np.abs(tip - ref["tip_deflection"])) <= 1e-4 * peak
 
 
-def test_fmu_runs_in_a_c_host_with_libpython_preloaded(fmus, tmp_path):
-    """docs/fmu.md's recipe for hosts that are not Python programs: preload libpython."""
+def test_fmu_runs_in_a_c_host_ten_times_without_crashing(fmus, tmp_path):
+    """A host that is not a Python program: phs_blocks' binary opens libpython itself (no
+    LD_PRELOAD); ten instantiations in one process, then the binary is unloaded and main
+    returns: where pythonfmu's binary finalises Python and aborts the process."""
     import shutil
     import sysconfig
 
     library = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY")
     if shutil.which("cc") is None or library.suffix != ".so" or not library.exists():
         pytest.skip("needs a C compiler and a shared libpython")
-    run(TOOLS / "fmu_c_host.py", fmus["paper"], "--json", tmp_path / "c.json")
+    run(HARNESS / "c_host.py", fmus["paper"], "--runs", "10", "--json", tmp_path / "c.json")
     r = json.loads((tmp_path / "c.json").read_text())
-    assert r["steps"] == 150 and r["peak"] > 5e-3
-    assert r["max_abs_difference"] <= 1e-4 * r["peak"]
+    assert r["returncode"] == 0, r["stderr"]  # no crash at unload or re-instantiation (10 in one process)
+    assert r["steps"] == 150 * 10 and r["peak"] > 5e-3
+    assert all(d is not None and d <= 1e-4 * r["peak"] for d in r["max_abs_differences"])
+
+
+FMPY_AS_IT_COMES = """
+import json, sys
+from fmpy import simulate_fmu
+out = {}
+for case, start in (("scenario", {}), ("zero", {"use_scenario_inputs": False})):
+    r = simulate_fmu(sys.argv[1], start_values=start, output=["tip_deflection", "u_H", "Q_1", "E_supplied", "H"])
+    out[case] = {name: r[name].tolist() for name in r.dtype.names}
+json.dump(out, open(sys.argv[2], "w"))
+"""
+
+
+def test_fmpy_simulate_without_inputs_reproduces_the_scenario(fmus, tmp_path):
+    """No input file, no start values: the FMU runs its scenario's own 1 kV pulse and matches
+    the in-process simulation to 1e-6 of the peak; with use_scenario_inputs off nothing moves."""
+    run("-c", FMPY_AS_IT_COMES, fmus["paper"], tmp_path / "out.json")
+    out = json.loads((tmp_path / "out.json").read_text())
+    sc = pb.load_scenario(PAPER_SCENARIO)
+    reference = sc.simulate()
+    fmu = out["scenario"]
+    assert np.allclose(fmu["time"], reference.time, rtol=0, atol=1e-9)
+    assert np.max(fmu["u_H"]) == 1000.0 and fmu["u_H"][0] == 0.0
+    for name in ("tip_deflection", "Q_1", "E_supplied", "H"):
+        ref = np.asarray(reference[name])
+        peak = np.max(np.abs(ref))
+        assert peak > 0 and np.max(np.abs(np.array(fmu[name]) - ref)) <= 1e-6 * peak, name
+    assert np.max(np.abs(out["zero"]["tip_deflection"])) == 0.0 and np.max(out["zero"]["u_H"]) == 0.0
+
+
+def test_fmu_documents_its_inputs_name_and_bounds(fmus):
+    sc = pb.load_scenario(PAPER_SCENARIO)
+    with zipfile.ZipFile(fmus["paper"]) as z:
+        rows = [line.split(",") for line in z.read("documentation/inputs.csv").decode().splitlines()]
+    assert rows[0] == ["time", "u_H", "tip_force"]
+    u = [(float(t), float(v)) for t, v, _ in rows[1:]]
+    assert u == [(0.0, 0.0), (0.5, 0.0), (0.5, 1000.0), (6.0, 1000.0), (6.0, 0.0), (10.0, 0.0)]  # the pulse
+    root = model_description(fmus["paper"])
+    assert root.get("modelName") == sc.name != root.find("CoSimulation").get("modelIdentifier")
+    variables = {sv.get("name"): sv for sv in root.find("ModelVariables")}
+    assert variables["K_f"][0].get("min") == "0" and float(variables["K_f"][0].get("nominal")) == 3.0
+    assert variables["E_dissipated"][0].get("min") == "0.0"
+    use = variables["use_scenario_inputs"]
+    assert use.get("causality") == "parameter" and use[0].tag == "Boolean" and use[0].get("start") == "true"
+
+
+def test_fmu_ships_only_what_the_slave_imports(fmus):
+    with zipfile.ZipFile(fmus["paper"]) as z:
+        names = [n for n in z.namelist() if n.startswith("resources/phs_blocks_")]
+    modules = {n.split("/", 2)[2] for n in names}
+    assert {"fmu/slave.py", "simulate/stepper.py", "scenario/parse.py", "core/system.py"} <= modules
+    assert not {"cli.py", "plots.py", "fmu/hosts.py", "identify/__init__.py", "fmu/command.py"} & modules
+
+
+def test_a_missing_requirement_is_named_with_logging_off(fmus, tmp_path):
+    """The C host instantiates with loggingOn = false: the FMU still says which package it lacks."""
+    import shutil
+
+    if shutil.which("cc") is None:
+        pytest.skip("needs a C compiler")
+    from fmpy import extract
+
+    from phs_blocks.fmu.hosts import compile_c_host, run_c_host
+
+    unzipdir = Path(extract(str(fmus["paper"]), unzipdir=tmp_path / "fmu"))
+    slave = unzipdir / "resources" / ((unzipdir / "resources" / "slavemodule.txt").read_text().strip() + ".py")
+    slave.write_text("import phs_no_such_package  # a requirement the host lacks\n" + slave.read_text())
+    host = compile_c_host(ROOT / "fmus" / "c_host" / "fmu_host.c", tmp_path / "fmu_host")
+    done = run_c_host(host, unzipdir, t_end=0.1, runs=1, timeout=120)
+    assert done.returncode == 1 and "fmi2Instantiate failed" in done.stderr
+    assert "has no package 'phs_no_such_package'" in done.stderr and "requirements.txt" in done.stderr

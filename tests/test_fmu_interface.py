@@ -216,3 +216,33 @@ def test_fmpy_input_table_is_flat_between_jumps():
     assert table.tolist()[-3:] == [(6.0, 1000.0, 0.0), (6.0, 0.0, 0.0), (10.0, 0.0, 0.0)]
     assert input_events(sc, ["u_H", "tip_force"], 10.0) == [(0.0, [0.0, 0.0]), (0.5, [1000.0, 0.0]),
                                                             (6.0, [0.0, 0.0])]
+
+
+def test_package_files_follow_the_imports_and_take_compiled_modules(tmp_path):
+    """A toy package: the slave imports a compiled module (relative) and a sibling (absolute);
+    an unused module and an unused subpackage stay out, the compiled modules of used packages
+    ship (so a compiled engine needs no entry here)."""
+    root = tmp_path / "phs_blocks"
+    files = {
+        "__init__.py": "from .core import x\n",
+        "core/__init__.py": "x = 1\n",
+        "core/unused.py": "import numpy\n",
+        "fmu/__init__.py": "",
+        "fmu/slave.py": "from ..engine import _fast\nimport phs_blocks.helpers\n"
+                        "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from ..plots import figure\n"
+                        "def later():\n    from ..scenario import load\n",
+        "engine/__init__.py": "",
+        "engine/_fast.cpython-311-x86_64-linux-gnu.so": "",
+        "engine/_other.cpython-311-x86_64-linux-gnu.so": "",
+        "helpers.py": "",
+        "plots.py": "import matplotlib\n",
+        "scenario.py": "",
+        "identify/__init__.py": "import scipy\n",
+    }
+    for name, text in files.items():
+        (root / name).parent.mkdir(parents=True, exist_ok=True)
+        (root / name).write_text(text)
+    shipped = {f.as_posix() for f in package_files(root)}
+    assert shipped == {"__init__.py", "core/__init__.py", "fmu/__init__.py", "fmu/slave.py", "engine/__init__.py",
+                       "engine/_fast.cpython-311-x86_64-linux-gnu.so",
+                       "engine/_other.cpython-311-x86_64-linux-gnu.so", "helpers.py", "scenario.py"}

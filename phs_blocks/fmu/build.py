@@ -25,7 +25,7 @@ from ..core.errors import PhsBlocksError
 from ..scenario import Scenario, dump_yaml
 from .description import finish_model_description
 from .binary import BINARIES, BRIDGE, FMI2_SOURCE, compile_fmi2, compiler, libpython_hint, platform_folder
-from .interface import fmu_interface, variable_bounds
+from .interface import fmu_interface, input_table, variable_bounds
 
 #: The package's import name (the FMU carries a renamed copy).
 PACKAGE = "phs_blocks"
@@ -342,11 +342,9 @@ def inputs_csv(scenario: Scenario, interface) -> str:
     """``documentation/inputs.csv``: the scenario's inputs from 0 to ``t_end`` (each jump as two
     rows at its time, left and right value; other signals at every output interval), in the
     format fmpy reads (``fmpy simulate --input-file``)."""
-    from .hosts import fmpy_input
-
     names = [v.name for v in interface.inputs]
     sim = scenario.simulation
-    table = fmpy_input(scenario, names, sim.t_end, sim.output_interval)
+    table = input_table(scenario, names, sim.t_end, sim.output_interval)
     lines = [",".join(["time", *names])]
     lines += [",".join(repr(float(v)) for v in row) for row in table.tolist()]
     return "\n".join(lines) + "\n"

@@ -23,10 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from ..scenario import Scenario
-from ..simulate.signals import Constant, Pulse, Signal, Square, Step
-
-#: Signals whose value only jumps (a step held over each communication step is exact).
-PIECEWISE_CONSTANT = (Constant, Step, Pulse, Square)
+from ..simulate.signals import Constant, Signal
+from .interface import PIECEWISE_CONSTANT, input_table
 
 OSP_NAMESPACE = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
 
@@ -116,25 +114,9 @@ def _signals(scenario: Scenario, names: Sequence[str]) -> list[Signal]:
 
 
 def fmpy_input(scenario: Scenario, names: Sequence[str], t_end: float, step: float) -> np.ndarray:
-    """fmpy's structured input array for the FMU inputs ``names``.
-
-    Each jump appears twice (left and right value at the same time), which fmpy treats as an
-    event: it ends a communication step there and applies the new value; the last row is the
-    value just before ``t_end`` (a jump at ``t_end`` is not run). Signals that are not piecewise
-    constant are sampled every ``step``.
-    """
-    signals = _signals(scenario, names)
-    jumps = sorted({t for s in signals for t in s.breakpoints(t_end)})
-    grid = set(jumps) | {0.0, t_end}
-    if not all(isinstance(s, PIECEWISE_CONSTANT) for s in signals):
-        grid |= set(np.arange(0.0, t_end, step).tolist())
-    rows = []
-    for t in sorted(grid):
-        if t in jumps or t == t_end:  # the value before a jump ends the flat stretch
-            rows.append((t, *[s.at(t, left=True) for s in signals]))
-        if t != t_end:
-            rows.append((t, *[s.at(t) for s in signals]))
-    return np.array(rows, dtype=[("time", float)] + [(name, float) for name in names])
+    """fmpy's structured input array for the FMU inputs ``names``
+    (:func:`~phs_blocks.fmu.interface.input_table`)."""
+    return input_table(scenario, names, t_end, step)
 
 
 def fmpy_instance(unzipdir: str | Path, model_description, name: str,
@@ -346,3 +328,54 @@ def write_osp_system_structure(
     ET.indent(root)
     ET.ElementTree(root).write(path, encoding="utf-8", xml_declaration=True)
     return path
+
+
+def compile_c_host(source: str | Path, target: str | Path) -> Path:
+    """Compile a C FMI host (``fmus/c_host/fmu_host.c`` in a checkout) with ``cc``.
+
+    Raises
+    ------
+    RuntimeError
+        With the compiler's message.
+    """
+    done = subprocess.run(["cc", "-O2", "-o", str(target), str(source), "-ldl"], capture_output=True, text=True,
+                          check=False)
+    if done.returncode != 0:
+        raise RuntimeError(f"compiling {source} failed: {done.stderr.strip()}")
+    return Path(target)
+
+
+def libpython() -> str:
+    """The shared libpython of this interpreter (what pythonfmu's binary needs preloaded)."""
+    import sysconfig
+
+    return os.path.join(sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("LDLIBRARY"))
+
+
+def run_c_host(host: str | Path, unzipdir: str | Path, *, value: float = 1000.0, t_on: float = 0.5,
+               t_end: float = 1.5, step: float = 0.01, runs: int = 1, input_name: str = "u_H",
+               output_name: str = "tip_deflection", preload: bool = False,
+               timeout: float = 600) -> subprocess.CompletedProcess:
+    """Run the C host ``host`` on the extracted FMU ``unzipdir``: ``runs`` instantiations one
+    after the other in one process, ``input_name`` = ``value`` from ``t_on`` on.
+
+    The host's stdout has ``run time output`` per step; its return code is the process's
+    (negative: killed by that signal, a crash). ``PYTHONPATH`` names this interpreter's
+    site-packages; ``preload`` also preloads libpython (pythonfmu's binary needs it).
+    """
+    import sysconfig
+
+    from fmpy import read_model_description
+
+    unzipdir = Path(unzipdir)
+    md = read_model_description(str(unzipdir / "modelDescription.xml"))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    binary = unzipdir / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
+    paths = sysconfig.get_paths()
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(dict.fromkeys([paths["purelib"], paths["platlib"]])))
+    env.pop("LD_PRELOAD", None)
+    if preload:
+        env["LD_PRELOAD"] = libpython()
+    command = [str(host), str(binary), (unzipdir / "resources").resolve().as_uri(), md.guid, str(vr[input_name]),
+               str(vr[output_name]), repr(value), repr(t_on), repr(t_end), repr(step), str(runs)]
+    return subprocess.run(command, capture_output=True, text=True, env=env, timeout=timeout, check=False)

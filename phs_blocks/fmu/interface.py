@@ -16,9 +16,15 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, fields, replace
 
+import numpy as np
+
 from ..core.system import PortHamiltonianSystem
 from ..scenario.columns import probes
 from ..scenario.spec import BEAM_PARAMETERS, CHAMBER_PARAMETERS, NONNEGATIVE_PARAMETERS, TIP_FORCE, Scenario
+from ..simulate.signals import Constant, Pulse, Square, Step
+
+#: Signals whose value only jumps (a step held over each communication step is exact).
+PIECEWISE_CONSTANT = (Constant, Step, Pulse, Square)
 
 #: Chamber parameters the FMU exposes. ``L_e`` and ``L_v`` are left out: they move the
 #: coupling point ``start + L_e + L_v/2``, which must stay on a mesh node.
@@ -253,3 +259,27 @@ def variable_bounds(interface: Interface) -> dict[str, dict[str, str]]:
         if o.name in _OUTPUT_MIN or o.name.startswith(_OUTPUT_MIN_PREFIXES):
             out[o.name] = {"min": repr(_OUTPUT_MIN.get(o.name, 0.0))}
     return out
+
+
+def input_table(scenario: Scenario, names, t_end: float, step: float) -> np.ndarray:
+    """fmpy's structured input array for the FMU inputs ``names``.
+
+    Each jump appears twice (left and right value at the same time), which fmpy treats as an
+    event: it ends a communication step there and applies the new value; the last row is the
+    value just before ``t_end`` (a jump at ``t_end`` is not run). Signals that are not piecewise
+    constant are sampled every ``step``.
+    """
+    signals = [scenario.signals.get(name, Constant(0.0)) for name in names]
+    jumps = sorted({t for s in signals for t in s.breakpoints(t_end)})
+    grid = set(jumps) | {0.0, t_end}
+    if not all(isinstance(s, PIECEWISE_CONSTANT) for s in signals):
+        grid |= set(np.arange(0.0, t_end, step).tolist())
+    rows = []
+    for t in sorted(grid):
+        if t in jumps or t == t_end:  # the value before a jump ends the flat stretch
+            rows.append((t, *[s.at(t, left=True) for s in signals]))
+        if t != t_end:
+            rows.append((t, *[s.at(t) for s in signals]))
+    return np.array(rows, dtype=[("time", float)] + [(name, float) for name in names])
+
+

@@ -52,8 +52,9 @@ from .. import __version__
 from ..core.errors import PhsBlocksError
 from ..scenario import Scenario, load_scenario
 from ..simulate import Stepper, StepperState
-from ..simulate.signals import Constant, Pulse, Square, Step
+from ..simulate.signals import Constant
 from .interface import (
+    PIECEWISE_CONSTANT,
     STATE_SOURCES,
     Interface,
     apply_parameters,
@@ -75,9 +76,6 @@ INPUT_TOL = 1e-12
 
 #: The Boolean parameter that lets unset inputs follow the scenario's signals.
 USE_SCENARIO_INPUTS = "use_scenario_inputs"
-
-#: Signals that only jump: applied at their jumps, exactly.
-PIECEWISE_CONSTANT = (Constant, Step, Pulse, Square)
 
 def _import_package() -> None:
     """Import every module of this package now.

@@ -1,6 +1,7 @@
-"""Co-simulate a scenario's FMU in OSP libcosim (libcosimpy) and compare it with the in-process run.
+"""Test harness: co-simulate a scenario's FMU in OSP libcosim (libcosimpy) and compare it with the
+in-process run.
 
-    python tools/fmu_libcosim.py [SCENARIO] [--fmu FILE.fmu] [--step 0.01] [--t-end 10]
+    python tests/fmu_harness/libcosim.py [SCENARIO] [--fmu FILE.fmu] [--step 0.01] [--t-end 10]
                                  [--json OUT.json]
 
 Without ``--fmu`` the FMU of SCENARIO (default: the shipped paper scenario, a 1 kV pulse) is

@@ -1,6 +1,6 @@
-"""Exercise an actuator FMU's state handling in fmpy and report what it did.
+"""Test harness: exercise an actuator FMU's state handling in fmpy and report what it did.
 
-    python tools/fmu_state_check.py FILE.fmu [--json OUT.json]
+    python tests/fmu_harness/state_check.py FILE.fmu [--json OUT.json]
 
 Runs, in this one process (load the FMU in a process that did not build it):
 
@@ -203,10 +203,11 @@ def errors(host: Host) -> dict:
     mark = len(host.messages)
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
-    fmu.setReal([vr["K_f_2"]], [0.0])
+    zero_status = status_of(lambda: fmu.setReal([vr["K_f_2"]], [0.0]))
     fmu.setReal([vr["K_f_2"]], [2.0])
     fmu.exitInitializationMode()
-    out["corrected_parameter"] = {"step_status": status_of(lambda: fmu.doStep(0.0, STEP)),
+    out["corrected_parameter"] = {"set_zero_status": zero_status,
+                                  "step_status": status_of(lambda: fmu.doStep(0.0, STEP)),
                                   "messages": logged(mark, "corrected_parameter")}
     fmu.terminate()
     fmu.freeInstance()
@@ -216,11 +217,11 @@ def errors(host: Host) -> dict:
     start(host, fmu)
     run(host, fmu, 0.0, 0.2)
     mark = len(host.messages)
-    fmu.setReal([vr["u_H"]], [math.nan])
+    nan_set_status = status_of(lambda: fmu.setReal([vr["u_H"]], [math.nan]))
     nan_status = status_of(lambda: fmu.doStep(0.2, STEP))
     fmu.setReal([vr["u_H"]], [1000.0])
     retry_status = status_of(lambda: fmu.doStep(0.2, STEP))
-    out["nan_input"] = {"step_status": nan_status, "retry_status": retry_status,
+    out["nan_input"] = {"set_status": nan_set_status, "step_status": nan_status, "retry_status": retry_status,
                         "messages": logged(mark, "nan_input")}
 
     # a fixed parameter set while stepping: refused, steps discarded
@@ -249,6 +250,21 @@ def errors(host: Host) -> dict:
                              "after_set_state_status": restored_status,
                              "messages": logged(mark, "solver_failure")}
     fmu.freeFMUstate(state)
+    fmu.terminate()
+    fmu.freeInstance()
+
+    # refusals answered by the call itself: a NaN parameter, a bad state blob
+    fmu = host.instance("refusals")
+    mark = len(host.messages)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    nan_parameter = status_of(lambda: fmu.setReal([vr["E"]], [math.nan]))
+    fmu.setReal([vr["E"]], [2.66e7])
+    fmu.exitInitializationMode()
+    bad_blob = status_of(lambda: fmu.deSerializeFMUstate(b"not a state"))
+    out["refusals"] = {"nan_parameter_status": nan_parameter, "bad_blob_status": bad_blob,
+                       "step_status": status_of(lambda: fmu.doStep(0.0, STEP)),
+                       "messages": logged(mark, "refusals")}
     fmu.terminate()
     fmu.freeInstance()
     return out

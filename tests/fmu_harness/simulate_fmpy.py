@@ -1,6 +1,7 @@
-"""Co-simulate a scenario's FMU in fmpy (``simulate_fmu``) and compare it with the in-process run.
+"""Test harness: co-simulate a scenario's FMU in fmpy (``simulate_fmu``) and compare it with the
+in-process run.
 
-    python tools/fmu_simulate_fmpy.py [SCENARIO] [--fmu FILE.fmu] [--step 0.01] [--t-end 10]
+    python tests/fmu_harness/simulate_fmpy.py [SCENARIO] [--fmu FILE.fmu] [--step 0.01] [--t-end 10]
                                       [--out DIR] [--json OUT.json] [--no-plot]
 
 Without ``--fmu`` the FMU of SCENARIO (default: the shipped paper scenario, a 1 kV pulse) is
