@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -35,6 +36,13 @@ CONTROLLER_STEP = 0.02
 #: (time s, reference m)
 REFERENCE = ((0.2, 4e-3), (3.0, 7e-3), (5.0, 3e-3))
 GAINS = {"Kp": 1.0e5, "Ki": 6.0e5, "Kt": 6.0, "u_min": 0.0, "u_max": 1000.0}
+
+
+class Parser(argparse.ArgumentParser):
+    """Bad arguments: one line on stderr, exit status 2."""
+
+    def error(self, message: str) -> None:
+        self.exit(2, f"{self.prog}: {message}\n")
 
 
 def build(scenario: str | None, out: Path) -> tuple[Path, Path]:
@@ -110,6 +118,8 @@ def metrics(result: dict[str, np.ndarray]) -> dict:
     bounds = [t_on for t_on, _ in REFERENCE] + [float(t[-1]) + 1e-9]
     for (t_on, r), t_off in zip(REFERENCE, bounds[1:]):
         inside = (t > t_on) & (t <= t_off)
+        if not inside.any():  # the run ends before this reference step
+            continue
         times, off = t[inside], np.abs(y[inside] - r) > 0.02 * r
         if not off.any():
             settling = 0.0
@@ -126,7 +136,7 @@ def metrics(result: dict[str, np.ndarray]) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = Parser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--scenario", help="actuator scenario (default: the shipped paper scenario)")
     parser.add_argument("--out", default="results/fmu_closed_loop", help="output folder")
     parser.add_argument("--fmus", help="folder with actuator.fmu and tip_controller.fmu already built")
@@ -135,15 +145,28 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", help="also write the metrics here")
     parser.add_argument("--no-plot", action="store_true")
     args = parser.parse_args(argv)
+    if not (math.isfinite(args.t_end) and args.t_end >= 2 * CONTROLLER_STEP):
+        parser.error(f"--t-end {args.t_end:g}: give an end time of at least {2 * CONTROLLER_STEP:g} s")
+    if args.fmus:
+        actuator, controller = Path(args.fmus) / "actuator.fmu", Path(args.fmus) / "tip_controller.fmu"
+        missing = [str(p) for p in (actuator, controller) if not p.is_file()]
+        if missing:
+            parser.error(f"--fmus {args.fmus}: no {' and no '.join(missing)}")
+    if args.scenario and not Path(args.scenario).is_file():
+        parser.error(f"--scenario {args.scenario}: no such file")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        parser.error(f"--out {out}: not a folder")
     sys.path.insert(0, str(ROOT))
     from phs_blocks.fmu.hosts import write_osp_system_structure
 
-    out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    if args.fmus:
-        actuator, controller = Path(args.fmus) / "actuator.fmu", Path(args.fmus) / "tip_controller.fmu"
-    else:
-        actuator, controller = build(args.scenario, out)
+    if not args.fmus:
+        try:
+            actuator, controller = build(args.scenario, out)
+        except RuntimeError as err:
+            print(f"{parser.prog}: {str(err).splitlines()[-1]}", file=sys.stderr)
+            return 2
     gains = dict(GAINS, Kt=0.0 if args.no_anti_windup else GAINS["Kt"])
     structure = write_osp_system_structure(
         out / "OspSystemStructure.xml",
