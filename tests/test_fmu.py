@@ -7,6 +7,7 @@ interpreter that built it would run those.
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import subprocess
@@ -65,7 +66,9 @@ def fmus(tmp_path_factory) -> dict[str, Path]:
     irregular = irregular_scenario_yaml(folder)
     run("-m", "phs_blocks.cli", "fmu", "build", irregular, "-o", folder / "irregular.fmu")
     run(ROOT / "fmus" / "build_fmus.py", "--controller-only", "--out", folder)
-    return {"paper": folder / "actuator.fmu", "irregular": folder / "irregular.fmu",
+    if importlib.util.find_spec("pythonfmu3") is not None:
+        run("-m", "phs_blocks.cli", "fmu", "build", "--fmi-version", "3", "-o", folder / "actuator3.fmu")
+    return {"paper": folder / "actuator.fmu", "irregular": folder / "irregular.fmu", "fmi3": folder / "actuator3.fmu",
             "controller": folder / "tip_controller.fmu", "irregular_yaml": irregular, "folder": folder}
 
 
@@ -255,6 +258,20 @@ def test_closed_loop_in_libcosim_follows_the_reference(fmus, tmp_path):
     assert low["relative_error_at_end"] < 0.02 and low["settling_time_2pct"] < 1.5
     windup = results["none"]["plateaus"][2]
     assert windup["relative_error_at_end"] > 0.1 and windup["u_min_on_plateau"] == 1000.0
+    # the same system from the SSP 1.0 package: schema-valid, gains bound, the same run
+    from fmpy.ssp.ssd import read_ssd
+
+    out = tmp_path / "ssp"
+    run(TOOLS / "fmu_closed_loop.py", "--fmus", fmus["folder"], "--out", out, "--t-end", "2", "--system", "ssp",
+        "--no-plot")
+    ssd = read_ssd(str(tmp_path / "anti_windup" / "closed_loop.ssp"), validate=True)
+    controller = next(e for e in ssd.system.elements if e.name == "controller")
+    bound = {p.name: float(p.value) for b in controller.parameterBindings for s in b.parameterValues
+             for p in s.parameters}
+    assert bound == {"Kp": 1.0e5, "Ki": 6.0e5, "Kt": 6.0, "u_min": 0.0, "u_max": 1000.0}
+    osp_rows = (tmp_path / "anti_windup" / "closed_loop.csv").read_text().splitlines()
+    ssp_rows = (out / "closed_loop.csv").read_text().splitlines()
+    assert len(ssp_rows) == 201 and ssp_rows == osp_rows[:201]
 
 
 def test_fmu_runs_in_a_python_without_phs_blocks(fmus, tmp_path_factory):
@@ -377,3 +394,65 @@ def test_a_missing_requirement_is_named_with_logging_off(fmus, tmp_path):
     done = run_c_host(host, unzipdir, t_end=0.1, runs=1, timeout=120)
     assert done.returncode == 1 and "fmi2Instantiate failed" in done.stderr
     assert "has no package 'phs_no_such_package'" in done.stderr and "requirements.txt" in done.stderr
+
+
+FMI3_RUN = """
+import json, sys
+import numpy as np
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.fmi3 import FMU3Slave
+fmi2, fmi3, out = sys.argv[1:4]
+names = ["tip_deflection", "Q_1", "V_6", "H", "E_supplied"]
+a = simulate_fmu(fmi2, output=names)
+b = simulate_fmu(fmi3, output=names)
+result = {"relative": {n: float(np.max(np.abs(a[n] - b[n])) / np.max(np.abs(a[n]))) for n in names},
+          "peak": float(np.max(b["tip_deflection"])), "rows": [len(a), len(b)]}
+md = read_model_description(fmi3)
+vr = {v.name: v.valueReference for v in md.modelVariables}
+fmu = FMU3Slave(guid=md.guid, unzipDirectory=extract(fmi3), modelIdentifier=md.coSimulation.modelIdentifier,
+                instanceName="state")
+fmu.instantiate()
+fmu.enterInitializationMode(startTime=0.0)
+fmu.exitInitializationMode()
+def run(t0, t1):
+    rows = []
+    for k in range(round((t1 - t0) / 0.01)):
+        t = t0 + 0.01 * k
+        fmu.setFloat64([vr["u_H"]], [1000.0 if t >= 0.1 - 1e-12 else 0.0])
+        fmu.doStep(t, 0.01)
+        rows.append(fmu.getFloat64([vr["tip_deflection"], vr["Q_1"]]))
+    return np.array(rows)
+run(0.0, 0.5)
+state = fmu.getFMUState()
+blob = fmu.serializeFMUState(state)
+first = run(0.5, 1.0)
+fmu.setFMUState(state)
+again = run(0.5, 1.0)
+fmu.setFMUState(fmu.deserializeFMUState(blob))
+restored = run(0.5, 1.0)
+result["rollback"] = [float(np.max(np.abs(first - again))), float(np.max(np.abs(first - restored)))]
+result["tip_at_1s"] = float(first[-1, 0])
+fmu.terminate()
+fmu.freeInstance()
+json.dump(result, open(out, "w"))
+"""
+
+
+def test_fmi3_fmu_is_valid_matches_fmi2_and_restores_its_state(fmus, tmp_path):
+    pytest.importorskip("pythonfmu3")
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(fmus["fmi3"])) == []
+    root = model_description(fmus["fmi3"])
+    assert root.get("fmiVersion") == "3.0" and root.get("modelName") == "paper-6-chambers-pulse"
+    variables = {v.get("name"): v for v in root.find("ModelVariables")}
+    assert variables["tip_deflection"].tag == "Float64" and variables["tip_deflection"].get("unit") == "m"
+    assert variables["u_H"].get("unit") == "V" and variables["time"].get("causality") == "independent"
+    assert {u.get("name") for u in root.find("UnitDefinitions")} >= {"m", "V", "N", "J", "Pa"}
+    cs = root.find("CoSimulation").attrib
+    assert cs["canGetAndSetFMUState"] == cs["canSerializeFMUState"] == "true"
+    run("-c", FMI3_RUN, fmus["paper"], fmus["fmi3"], tmp_path / "r.json")
+    r = json.loads((tmp_path / "r.json").read_text())
+    assert r["rows"] == [1001, 1001] and r["peak"] > 9e-3  # as it comes: the scenario's pulse
+    assert all(d <= 1e-9 for d in r["relative"].values()), r["relative"]
+    assert r["rollback"] == [0.0, 0.0] and r["tip_at_1s"] > 1e-3

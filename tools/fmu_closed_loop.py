@@ -1,6 +1,6 @@
 """Closed loop in OSP libcosim: the actuator FMU driven by the tip-position controller FMU.
 
-    python tools/fmu_closed_loop.py [--scenario SCENARIO] [--out DIR] [--t-end 7.5]
+    python tools/fmu_closed_loop.py [--scenario SCENARIO] [--out DIR] [--t-end 7.5] [--system osp|ssp]
                                     [--no-anti-windup] [--json OUT.json] [--no-plot]
 
 Builds ``actuator.fmu`` (the scenario's FMU; default: the shipped paper scenario) and
@@ -10,11 +10,14 @@ the amplifier's 0-1000 V) in a separate process, then writes, in DIR:
 * ``OspSystemStructure.xml``: the two simulators (actuator every 10 ms, controller every 20 ms),
   their connections (``actuator.tip_deflection -> controller.measurement``,
   ``controller.u -> actuator.u_H``) and the controller's gains and limits;
+* ``closed_loop.ssp``: the same system as an SSP 1.0 package (both FMUs inside, the gains and
+  limits as parameter bindings, OSP annotations for the master's and each FMU's step);
 * ``reference.json``: a libcosim scenario stepping the controller's ``reference``: 4 mm at 0.2 s
   (reachable), 7 mm at 3 s (beyond what 1 kV holds: the output saturates), 3 mm at 5 s (where
   anti-windup matters);
 
-runs libcosim from those two files, and writes ``closed_loop.csv`` and ``closed_loop.png``.
+runs libcosim from the system file chosen with ``--system`` (default ``osp``) and the
+reference file, and writes ``closed_loop.csv`` and ``closed_loop.png``.
 Prints the tracking error on each plateau and the voltage range used.
 """
 
@@ -75,7 +78,8 @@ def reference_at(t: np.ndarray) -> np.ndarray:
 
 
 def run(structure: Path, scenario_file: Path, t_end: float) -> dict[str, np.ndarray]:
-    """Run the system of ``structure`` with the reference of ``scenario_file`` in libcosim."""
+    """Run the system of ``structure`` (an ``OspSystemStructure.xml`` or an ``.ssp``) with the
+    reference of ``scenario_file`` in libcosim."""
     from libcosimpy.CosimEnums import CosimVariableType
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
@@ -85,7 +89,10 @@ def run(structure: Path, scenario_file: Path, t_end: float) -> dict[str, np.ndar
     from phs_blocks.fmu.hosts import nanoseconds, slave_references
 
     log_output_level(CosimLogLevel.WARNING)
-    execution = CosimExecution.from_osp_config_file(str(structure))
+    if structure.suffix == ".ssp":
+        execution = CosimExecution.from_ssp_file(str(structure))
+    else:
+        execution = CosimExecution.from_osp_config_file(str(structure))
     actuator = execution.slave_index_from_instance_name("actuator")
     controller = execution.slave_index_from_instance_name("controller")
     refs = {actuator: slave_references(execution, actuator), controller: slave_references(execution, controller)}
@@ -141,6 +148,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default="results/fmu_closed_loop", help="output folder")
     parser.add_argument("--fmus", help="folder with actuator.fmu and tip_controller.fmu already built")
     parser.add_argument("--t-end", type=float, default=7.5, help="end time, s (default 7.5)")
+    parser.add_argument("--system", choices=("osp", "ssp"), default="osp",
+                        help="run the OspSystemStructure.xml (default) or the closed_loop.ssp")
     parser.add_argument("--no-anti-windup", action="store_true", help="run with Kt = 0")
     parser.add_argument("--json", help="also write the metrics here")
     parser.add_argument("--no-plot", action="store_true")
@@ -159,6 +168,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--out {out}: not a folder")
     sys.path.insert(0, str(ROOT))
     from phs_blocks.fmu.hosts import write_osp_system_structure
+    from phs_blocks.fmu.ssp import write_ssp
 
     out.mkdir(parents=True, exist_ok=True)
     if not args.fmus:
@@ -168,20 +178,24 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{parser.prog}: {str(err).splitlines()[-1]}", file=sys.stderr)
             return 2
     gains = dict(GAINS, Kt=0.0 if args.no_anti_windup else GAINS["Kt"])
-    structure = write_osp_system_structure(
-        out / "OspSystemStructure.xml",
-        {"actuator": actuator, "controller": controller},
-        [("actuator", "tip_deflection", "controller", "measurement"), ("controller", "u", "actuator", "u_H")],
-        base_step=ACTUATOR_STEP,
-        step_sizes={"controller": CONTROLLER_STEP},
-        initial_values={"controller": gains, "actuator": {"u_H_nominal": gains["u_max"]}},
-    )
+    simulators = {"actuator": actuator, "controller": controller}
+    connections = [("actuator", "tip_deflection", "controller", "measurement"),
+                   ("controller", "u", "actuator", "u_H")]
+    values = {"controller": gains, "actuator": {"u_H_nominal": gains["u_max"]}}
+    structure = write_osp_system_structure(out / "OspSystemStructure.xml", simulators, connections,
+                                           base_step=ACTUATOR_STEP, step_sizes={"controller": CONTROLLER_STEP},
+                                           initial_values=values)
+    ssp = write_ssp(out / "closed_loop.ssp", simulators, connections, parameters=values, base_step=ACTUATOR_STEP,
+                    step_sizes={"actuator": ACTUATOR_STEP, "controller": CONTROLLER_STEP}, stop_time=args.t_end,
+                    name="tip_control")
+    if args.system == "ssp":
+        structure = ssp
     scenario_file = write_reference_scenario(out / "reference.json", args.t_end)
     start = time.perf_counter()
     result = run(structure, scenario_file, args.t_end)
     wall = time.perf_counter() - start
     m = dict(metrics(result), wall_time=wall, anti_windup=not args.no_anti_windup, gains=gains)
-    print(f"closed loop in libcosim ({'with' if m['anti_windup'] else 'without'} anti-windup): "
+    print(f"closed loop in libcosim from {structure.name} ({'with' if m['anti_windup'] else 'without'} anti-windup): "
           f"{args.t_end:g} s in {wall:.1f} s wall; u_H within [{m['u_min']:.0f}, {m['u_max']:.0f}] V")
     for p in m["plateaus"]:
         settle = "not settled" if p["settling_time_2pct"] is None else f"settled (2 %) after {p['settling_time_2pct']:.2f} s"

@@ -7,7 +7,7 @@ import argparse
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``fmu`` command to the ``phs-blocks`` parser."""
-    fmu = subparsers.add_parser("fmu", help="export scenarios as FMI 2.0 co-simulation FMUs")
+    fmu = subparsers.add_parser("fmu", help="export scenarios as FMI 2.0 or 3.0 co-simulation FMUs")
     sub = fmu.add_subparsers(dest="fmu_command", required=True)
     p = sub.add_parser("build", help="build the FMU of a scenario (needs pythonfmu)")
     p.add_argument("scenario", nargs="?", help="scenario YAML (default: the shipped paper scenario)")
@@ -15,6 +15,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--binary", choices=("auto", "phs_blocks", "pythonfmu"), default="auto",
                    help="the FMU's binary: phs_blocks' own, compiled now (auto: when a C compiler is found), "
                         "or pythonfmu's prebuilt one")
+    p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
+                   help="FMI 2.0 (default; pythonfmu) or 3.0 (pythonfmu3)")
     p.set_defaults(func=cmd_build)
 
 
@@ -26,7 +28,7 @@ def cmd_build(args: argparse.Namespace) -> int:
     from .interface import fmu_interface
 
     scenario = load_scenario(args.scenario if args.scenario else shipped_scenario())
-    path = build_fmu(scenario, args.output, binary=args.binary)
+    path = build_fmu(scenario, args.output, binary=args.binary, fmi_version=args.fmi_version)
     interface = fmu_interface(scenario, scenario.build())
     print(f"wrote {path}: scenario {scenario.name} (sha256 {scenario.digest()[:12]}), "
           f"{len(interface.inputs)} inputs ({', '.join(v.name for v in interface.inputs)}), "

@@ -146,3 +146,48 @@ def _without_guid(root: ET.Element) -> ET.Element:
     for key in ("guid", "generationDateAndTime"):
         copy.attrib.pop(key, None)
     return copy
+
+
+def finish_model_description3(
+    xml: bytes,
+    *,
+    tool: str = "phs_blocks",
+    annotations: Mapping[str, str] | None = None,
+    attributes: Mapping[str, str] | None = None,
+    bounds: Mapping[str, Mapping[str, str]] | None = None,
+) -> bytes:
+    """The FMI 3.0 counterpart of :func:`finish_model_description` for pythonfmu3's
+    description (which declares the units itself): attributes, ``min``/``nominal``, outputs
+    without direct feedthrough (``dependencies=""``) also as ``InitialUnknown``, provenance
+    under ``Annotations/Annotation[@type=tool]`` and an ``instantiationToken`` from the content.
+    """
+    root = ET.fromstring(xml)
+    for element in root.iter():
+        if element.text is not None and not element.text.strip():
+            element.text = None
+        element.tail = None
+    for key, value in (attributes or {}).items():
+        root.set(key, value)
+    variables = root.find("ModelVariables")
+    outputs = []
+    for element in variables:
+        for key, value in (bounds or {}).get(element.get("name"), {}).items():
+            element.set(key, value)
+        if element.get("causality") == "output":
+            outputs.append(element.get("valueReference"))
+    for tag in ("Annotations", "ModelStructure"):
+        old = root.find(tag)
+        if old is not None:
+            root.remove(old)
+    structure = ET.SubElement(root, "ModelStructure")
+    for vr in outputs:
+        ET.SubElement(structure, "Output", valueReference=vr, dependencies="")
+    for vr in outputs:
+        ET.SubElement(structure, "InitialUnknown", valueReference=vr, dependencies="")
+    block = ET.SubElement(root, "Annotations")
+    ET.SubElement(ET.SubElement(block, "Annotation", type=tool), "Provenance", dict(annotations or {}))
+    copy = ET.fromstring(ET.tostring(root))
+    for key in ("instantiationToken", "generationDateAndTime"):
+        copy.attrib.pop(key, None)
+    root.set("instantiationToken", f"{{{uuid.uuid5(uuid.NAMESPACE_URL, ET.tostring(copy).decode())}}}")
+    return minidom.parseString(ET.tostring(root, encoding="UTF-8")).toprettyxml(indent="  ", encoding="UTF-8")

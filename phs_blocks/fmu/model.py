@@ -1,0 +1,501 @@
+"""What an FMU of a scenario does, for FMI 2.0 (:mod:`.slave`, pythonfmu) and FMI 3.0
+(:mod:`.slave3`, pythonfmu3) alike; this module imports neither.
+
+One :class:`ScenarioModel` instance is one FMU instance. It keeps a
+:class:`~phs_blocks.simulate.Stepper` across ``fmi2DoStep`` calls (the integrator runs on,
+restarting only when an input changes), reads outputs from the state at each communication
+point (outputs that need the efforts, ``V_i``, ``i_L_i``, ``H``, ``y_*``, are evaluated only
+when asked for), and captures its whole state for ``fmi2GetFMUstate`` / serialisation.
+
+The FMU's binary is phs_blocks' own (``native/fmi2_python.c`` and its bridge), or pythonfmu's
+when no C compiler was at hand. pythonfmu's turns any Python exception into ``fmi2Fatal`` and
+frees the instance's Python objects, after which the next call crashes the host, and it ignores
+what a call other than ``do_step`` returns. So nothing here raises into the binary: every
+problem is logged with status ``fmi2Error``; phs_blocks' binary returns that status from the
+call that logged it (``fmi2SetReal`` of a refused value returns ``fmi2Error``), and under both
+binaries the problem also makes ``fmi2DoStep`` return ``fmi2Discard``:
+
+* an invalid parameter value is refused when it is set (the old value stays), logged, and makes
+  ``fmi2DoStep`` return ``fmi2Discard`` until a valid value is set (before initialisation) or
+  the instance is reset;
+* a scenario the parameters make invalid fails initialisation (logged; steps are discarded);
+* a non-finite input is refused when set (``fmi2Error``) and discards the steps while it is
+  held (nothing is integrated; the step may be retried with a finite input);
+* a failing integrator step discards the step and the instance until ``fmi2SetFMUstate`` or
+  ``fmi2Reset``, as FMI 2.0 prescribes after ``fmi2Discard``.
+
+An input that moved by less than :data:`INPUT_TOL` (relative) keeps its held value, so that a
+master's rounding noise does not restart the integrator.
+
+With the Boolean parameter ``use_scenario_inputs`` (default true) an input the master never
+sets follows the scenario's own signal (jumps of piecewise-constant signals are applied inside
+a communication step, at their time; other signals are held over each step from its start);
+the first ``fmi2SetReal`` of an input hands it to the master for good (until ``fmi2Reset``).
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import pickle
+import pkgutil
+import traceback
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from .. import __version__
+from ..core.errors import PhsBlocksError
+from ..scenario import Scenario, load_scenario
+from ..simulate import Stepper, StepperState
+from ..simulate.signals import Constant
+from .interface import (
+    PIECEWISE_CONSTANT,
+    STATE_SOURCES,
+    Interface,
+    apply_parameters,
+    check_value,
+    fmu_interface,
+    input_magnitudes,
+)
+
+#: The scenario file inside the FMU's resources folder.
+SCENARIO_FILE = "scenario.yaml"
+
+#: Relative mismatch between the master's time and the FMU's accepted in ``fmi2DoStep``.
+TIME_TOL = 1e-9
+
+#: Input changes smaller than this (relative) keep the held value and the running integrator:
+#: masters that interpolate a constant input table produce such rounding noise (fmpy gives
+#: 999.9999999999999 for 1000), and each change would restart the integrator.
+INPUT_TOL = 1e-12
+
+#: The Boolean parameter that lets unset inputs follow the scenario's signals.
+USE_SCENARIO_INPUTS = "use_scenario_inputs"
+
+def _import_package() -> None:
+    """Import every module of this package now.
+
+    A host may delete the folder an FMU was extracted to while another FMU built from the same
+    code (same package name, so the same modules) still runs; a module first imported after that
+    would not be found.
+    """
+    package = importlib.import_module(__name__.rsplit(".", 2)[0])
+    for info in pkgutil.walk_packages(package.__path__, package.__name__ + "."):
+        try:
+            importlib.import_module(info.name)
+        except ImportError:  # in a checkout (not an FMU): parts the FMU does not ship may
+            pass  # need packages the FMU's host lacks
+
+
+_import_package()
+
+@dataclass(frozen=True)
+class Snapshot:
+    """Everything an instance needs to continue: the FMU state of ``fmi2GetFMUstate``."""
+
+    identifier: str
+    phase: str
+    values: np.ndarray
+    issues: dict
+    failure: str | None
+    scenario: Scenario | None
+    settings: tuple
+    stepper: StepperState | None
+    set_by_master: tuple = ()
+    use_scenario_inputs: bool = True
+
+
+class ScenarioModel:
+    """FMU slave of the scenario in ``resources/scenario.yaml``, mixed with a pythonfmu(3) slave
+    class by :mod:`.slave` / :mod:`.slave3`, which set :attr:`_fmi`; subclassed per FMU by the
+    generated slave module, whose class name is the model identifier."""
+
+    #: The FMI flavour's classes: Causality, Variability, Initial, Status, Real, Boolean,
+    #: DefaultExperiment (pythonfmu's or pythonfmu3's).
+    _fmi: Any = None
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self._base = load_scenario(Path(self.resources) / SCENARIO_FILE)
+        self._base_system = self._base.build()
+        self.interface: Interface = fmu_interface(self._base, self._base_system)
+        sc = self._base
+        self.author = "phs_blocks"
+        self.version = __version__
+        self.description = f"Port-Hamiltonian HASEL actuator, scenario '{sc.name}'" + (
+            f": {sc.description}" if sc.description else "")
+        self.default_experiment = self._fmi.DefaultExperiment(start_time=0.0, stop_time=sc.simulation.t_end,
+                                                    step_size=sc.simulation.output_interval,
+                                                    tolerance=sc.simulation.rtol)
+        variables = self._variables = self.interface.variables
+        self._values = np.array([v.start if v.start is not None else 0.0 for v in variables], float)
+        self._by_name = {v.name: vr for vr, v in enumerate(variables)}
+        self._kind = [v.causality for v in variables]
+        n_in = len(self.interface.inputs)
+        self._n_inputs = n_in
+        outputs = self.interface.outputs
+        self._state_out = [(n_in + k, o) for k, o in enumerate(outputs) if o.source in STATE_SOURCES]
+        self._effort_out = [(n_in + k, o) for k, o in enumerate(outputs) if o.source not in STATE_SOURCES]
+        effort_vrs = {vr for vr, _ in self._effort_out}
+        self._needs_effort = [vr in effort_vrs for vr in range(len(variables))]
+        self._x_vrs = np.array([vr for vr, o in self._state_out if o.source == "x"], int)
+        self._x_idx = np.array([o.index for _, o in self._state_out if o.source == "x"], int)
+        self._energy_vrs = [(vr, o.source) for vr, o in self._state_out if o.source != "x"]
+        for vr, v in enumerate(variables):
+            self.register_variable(self._variable(vr, v), nested=False)
+        self._use_vr = len(variables)
+        self._use_scenario_inputs = True
+        fmi = self._fmi
+        self.register_variable(fmi.Boolean(
+            USE_SCENARIO_INPUTS, causality=fmi.Causality.parameter, variability=fmi.Variability.fixed,
+            initial=fmi.Initial.exact, start=True, description="inputs the master never sets follow the scenario's signals "
+            "(false: they stay at their start value, 0)", getter=lambda: self._use_scenario_inputs,
+            setter=lambda value: self.set_boolean([self._use_vr], [value])), nested=False)
+        self._signals = [sc.signals.get(v.name, Constant(0.0)) for v in self.interface.inputs]
+        self._set_by_master = [False] * n_in
+        self._phase = "instantiated"
+        self._issues: dict[str, str] = {}
+        self._failure: str | None = None
+        self._start_time, self._stop_time, self._tolerance = 0.0, None, None
+        self._scenario: Scenario | None = None
+        self._settings: tuple = ()
+        self._stepper: Stepper | None = None
+        self._held = [0.0] * n_in
+        self._outputs_stale = self._efforts_stale = True
+
+    def _variable(self, vr: int, v) -> Any:
+        fmi = self._fmi
+        kwargs: dict[str, Any] = {"causality": getattr(fmi.Causality, v.causality), "description": v.description,
+                                  **self._real_kwargs(v)}
+        if v.causality == "output":
+            kwargs.update(variability=fmi.Variability.continuous, initial=fmi.Initial.calculated)
+        elif v.causality == "parameter":
+            kwargs.update(variability=fmi.Variability.fixed, initial=fmi.Initial.exact)
+        else:
+            kwargs.update(variability=fmi.Variability.continuous)
+        return fmi.Real(v.name, getter=lambda: self._values[vr], setter=lambda value: self.set_real([vr], [value]),
+                        **kwargs)
+
+    def _real_kwargs(self, v) -> dict[str, Any]:
+        """Extra keywords of a Real variable (FMI 3.0: its unit)."""
+        return {}
+
+    # -- logging ---------------------------------------------------------------------------
+    def _error(self, message: str) -> None:
+        self.log(message, self._fmi.Status.error)
+
+    # -- FMI calls -------------------------------------------------------------------------
+    def setup_experiment(self, start_time: float, stop_time: float | None = None,
+                         tolerance: float | None = None) -> None:
+        self._start_time = float(start_time)
+        self._stop_time = stop_time
+        self._tolerance = tolerance
+
+    def enter_initialization_mode(self) -> None:
+        if self._phase == "instantiated":
+            self._phase = "initialization"
+
+    def exit_initialization_mode(self) -> None:
+        try:
+            self._initialize()
+        except PhsBlocksError as err:
+            self._fail(f"cannot initialise: {err}")
+        except Exception as err:  # noqa: BLE001  (never into pythonfmu: it would be fatal)
+            self._fail(f"cannot initialise: {type(err).__name__}: {err}\n{traceback.format_exc(limit=4)}")
+
+    def _initialize(self) -> None:
+        self._phase = "stepping"
+        self._apply_scenario_inputs(self._start_time)
+        if self._issues:
+            self._fail("cannot initialise: " + "; ".join(self._issues.values()))
+            return
+        values = {v.name: self._values[vr] for vr, v in enumerate(self._variables)
+                  if v.causality == "parameter"}
+        scenario = apply_parameters(self._base, self.interface, values)
+        rtol = self._base.simulation.rtol
+        if self._tolerance is not None:
+            if 1e-13 <= self._tolerance < 1:
+                rtol = float(self._tolerance)
+            else:
+                self.log(f"tolerance {self._tolerance!r} from fmi2SetupExperiment is outside [1e-13, 1): "
+                         f"using the scenario's rtol {rtol:g}", self._fmi.Status.warning)
+        settings = (rtol, tuple(sorted(input_magnitudes(self.interface, values).items())))
+        self._stepper = self._new_stepper(scenario, settings)
+        self._held = self._stepper.inputs.tolist()
+        self._scenario, self._settings = scenario, settings
+        self._apply_scenario_inputs(self._start_time)
+        self._outputs_stale = self._efforts_stale = True
+
+    def _new_stepper(self, scenario: Scenario, settings: tuple) -> Stepper:
+        rtol, magnitudes = settings
+        system = self._base_system if scenario == self._base else scenario.build()
+        solver = replace(scenario.simulation, rtol=rtol).solver()
+        return Stepper(system, solver, dict(magnitudes), t0=self._start_time)
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        try:
+            return self._step(current_time, step_size)
+        except Exception as err:  # noqa: BLE001
+            self._fail(f"step from t = {current_time:.9g} s over {step_size:.9g} s failed: "
+                       f"{type(err).__name__}: {err}; restore a saved FMU state or reset to go on")
+            return False
+
+    def _step(self, current_time: float, step_size: float) -> bool:
+        reason = self._not_ready()
+        if reason:
+            self._error(reason)
+            return False
+        stepper = self._stepper
+        if abs(current_time - stepper.t) > TIME_TOL * max(1.0, abs(stepper.t)):
+            self._error(f"fmi2DoStep at t = {current_time:.12g} s, but the FMU is at t = {stepper.t:.12g} s")
+            return False
+        if not step_size >= 0:
+            self._error(f"communication step size {step_size!r} must not be negative")
+            return False
+        t_end = stepper.t + step_size
+        self._apply_scenario_inputs(stepper.t)
+        u = self._values[: self._n_inputs].tolist()  # plain floats: a few inputs, every step
+        if not all(map(math.isfinite, u)):
+            bad = ", ".join(f"{v.name} = {x!r}" for v, x in zip(self.interface.inputs, u) if not math.isfinite(x))
+            self._error(f"input {bad} is not finite: step from t = {current_time:.9g} s discarded")
+            return False
+        for t_jump in self._jumps(stepper.t, t_end):
+            self._hold(u)
+            stepper.advance(t_jump)
+            self._apply_scenario_inputs(t_jump)
+            u = self._values[: self._n_inputs].tolist()
+        self._hold(u)
+        stepper.advance(t_end)
+        self._outputs_stale = self._efforts_stale = True  # computed when read
+        return True
+
+    def _hold(self, u: list[float]) -> None:
+        if any(abs(a - b) > INPUT_TOL * max(abs(a), abs(b)) for a, b in zip(u, self._held)):
+            self._stepper.set_inputs(u)
+            self._held = u
+
+    def _following(self) -> list[int]:
+        """Inputs that follow the scenario's signals now."""
+        if not self._use_scenario_inputs:
+            return []
+        return [k for k, taken in enumerate(self._set_by_master) if not taken]
+
+    def _apply_scenario_inputs(self, t: float) -> None:
+        for k in self._following():
+            self._values[k] = self._signals[k].at(t)
+
+    def _jumps(self, t0: float, t1: float) -> list[float]:
+        """Jumps of the followed piecewise-constant signals strictly inside (t0, t1)."""
+        tol = TIME_TOL * max(1.0, abs(t1))
+        return sorted({b for k in self._following() if isinstance(self._signals[k], PIECEWISE_CONSTANT)
+                       for b in self._signals[k].breakpoints(t1) if t0 + tol < b < t1 - tol})
+
+    @property
+    def last_successful_time(self) -> float | None:
+        """Time the FMU has reached (``fmi2GetRealStatus(fmi2LastSuccessfulTime)``)."""
+        return None if self._stepper is None else self._stepper.t
+
+    def _not_ready(self) -> str | None:
+        if self._issues:
+            return "; ".join(self._issues.values())
+        if self._failure:
+            return self._failure
+        if self._phase != "stepping":
+            return f"fmi2DoStep called in phase '{self._phase}' (call fmi2ExitInitializationMode first)"
+        return None
+
+    def _fail(self, message: str) -> None:
+        self._failure = message
+        self._error(message)
+
+    def terminate(self) -> None:
+        self._phase = "terminated"
+
+    # -- values ------------------------------------------------------------------------------
+    def get_real(self, vrs: list[int]) -> list[float]:
+        try:
+            if self._outputs_stale:
+                self._refresh_states()
+            if self._efforts_stale:
+                needs = self._needs_effort
+                if any(needs[vr] for vr in vrs):
+                    self._refresh_efforts()
+            return self._values[vrs].tolist()
+        except Exception as err:  # noqa: BLE001
+            self._error(f"fmi2GetReal failed: {type(err).__name__}: {err}")
+            return [float("nan")] * len(vrs)
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        for vr, value in zip(vrs, values):
+            try:
+                self._set(int(vr), float(value))
+            except Exception as err:  # noqa: BLE001
+                self._error(f"fmi2SetReal of value reference {vr} failed: {type(err).__name__}: {err}")
+
+    def get_boolean(self, vrs: list[int]) -> list[bool]:
+        out = []
+        for vr in vrs:
+            if vr != self._use_vr:
+                self._error(f"value reference {vr} is not a Boolean variable")
+            out.append(self._use_scenario_inputs if vr == self._use_vr else False)
+        return out
+
+    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
+        for vr, value in zip(vrs, values):
+            if vr != self._use_vr:
+                self._error(f"value reference {vr} is not a Boolean variable")
+            elif bool(value) != self._use_scenario_inputs:
+                if self._phase not in ("instantiated", "initialization"):
+                    self._issue(USE_SCENARIO_INPUTS, f"{USE_SCENARIO_INPUTS} is a fixed parameter: set it "
+                                "before fmi2ExitInitializationMode")
+                else:
+                    self._use_scenario_inputs = bool(value)
+
+    def _set(self, vr: int, value: float) -> None:
+        variable = self._variables[vr]
+        kind = self._kind[vr]
+        if kind == "input":
+            self._set_by_master[vr] = True  # the master has taken this input over
+            self._values[vr] = value
+            if not math.isfinite(value):
+                self._error(f"input {variable.name} = {value!r} is not finite: steps are discarded until "
+                            "it is set to a finite value")
+            return
+        if kind == "output":
+            self._issue(variable.name, f"{variable.name} is an output and cannot be set")
+            return
+        if value == self._values[vr] and variable.name not in self._issues:
+            return
+        if self._phase not in ("instantiated", "initialization"):
+            self._issue(variable.name, f"{variable.name} is a fixed parameter: set it before "
+                        "fmi2ExitInitializationMode (reset the instance to change it)")
+            return
+        problem = check_value(variable, value)
+        if problem:
+            self._issue(variable.name, f"{problem}; keeping {variable.name} = {self._values[vr]:g}")
+            return
+        self._issues.pop(variable.name, None)
+        self._values[vr] = value
+
+    def _issue(self, name: str, message: str) -> None:
+        self._issues[name] = message
+        self._error(message)
+
+    # -- outputs -----------------------------------------------------------------------------
+    def _refresh_states(self) -> None:
+        """Outputs read from the state (at rest before initialisation)."""
+        stepper = self._stepper
+        if stepper is None:
+            system = self._base_system
+            xt, supplied, dissipated = system.to_descriptor(system.x0), 0.0, 0.0
+        else:
+            xt, supplied, dissipated = stepper.xt, stepper.E_supplied, stepper.E_dissipated
+        self._values[self._x_vrs] = xt[self._x_idx]
+        for vr, source in self._energy_vrs:
+            self._values[vr] = supplied if source == "E_supplied" else dissipated
+        self._xt = xt
+        self._outputs_stale = False
+
+    def _refresh_efforts(self) -> None:
+        """Outputs that need the efforts (one evaluation of the system)."""
+        system = self._base_system if self._stepper is None else self._stepper.system
+        e, H, y = system.observe(self._xt)
+        for vr, o in self._effort_out:
+            self._values[vr] = H if o.source == "H" else (e if o.source == "e" else y)[o.index]
+        self._efforts_stale = False
+
+    # -- FMU state ---------------------------------------------------------------------------
+    def _get_fmu_state(self) -> Snapshot:
+        return Snapshot(
+            identifier=type(self).__name__,
+            phase=self._phase,
+            values=self._values.copy(),
+            issues=dict(self._issues),
+            failure=self._failure,
+            scenario=self._scenario,
+            settings=self._settings,
+            stepper=None if self._stepper is None else self._stepper.get_state(),
+            set_by_master=tuple(self._set_by_master),
+            use_scenario_inputs=self._use_scenario_inputs,
+        )
+
+    def _set_fmu_state(self, state: Any) -> None:
+        try:
+            self._restore(state)
+        except Exception as err:  # noqa: BLE001
+            self._fail(f"fmi2SetFMUstate failed: {type(err).__name__}: {err}")
+
+    def _restore(self, state: Any) -> None:
+        if not isinstance(state, Snapshot) or state.identifier != type(self).__name__:
+            what = getattr(state, "message", None) or f"a state of another FMU ({type(state).__name__})"
+            raise ValueError(f"not a state of this FMU: {what}")
+        if state.stepper is not None:
+            same = (self._stepper is not None and state.scenario == self._scenario
+                    and state.settings == self._settings)
+            if not same:
+                self._stepper = self._new_stepper(state.scenario, state.settings)
+            self._stepper.set_state(state.stepper)
+            self._held = self._stepper.inputs.tolist()
+        else:
+            self._stepper = None
+        self._phase, self._issues, self._failure = state.phase, dict(state.issues), state.failure
+        self._scenario, self._settings = state.scenario, state.settings
+        self._values = state.values.copy()
+        self._set_by_master = list(state.set_by_master) or [False] * self._n_inputs
+        self._use_scenario_inputs = state.use_scenario_inputs
+        self._outputs_stale = self._efforts_stale = True
+
+    @staticmethod
+    def _fmu_state_to_bytes(state: Any) -> bytes:
+        try:
+            return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+        except Exception as err:  # noqa: BLE001
+            return pickle.dumps(_Unreadable(f"cannot serialise the FMU state: {err}"))
+
+    @staticmethod
+    def _fmu_state_from_bytes(data: bytes) -> Any:
+        try:
+            return ScenarioModel.fmi_deserialize_any(data)
+        except Exception as err:  # noqa: BLE001
+            return _Unreadable(f"cannot read a serialised FMU state: {type(err).__name__}: {err}")
+
+    @staticmethod
+    def fmi_deserialize_any(data: bytes) -> Snapshot:
+        """The :class:`Snapshot` serialised in ``data``.
+
+        Raises
+        ------
+        ValueError
+            If ``data`` is not a serialised state of a phs_blocks FMU.
+        """
+        try:
+            state = pickle.loads(data)
+        except Exception as err:  # noqa: BLE001
+            raise ValueError(f"cannot read a serialised FMU state ({len(data)} bytes): "
+                             f"{type(err).__name__}: {err}") from None
+        if not isinstance(state, Snapshot):
+            raise ValueError(f"the {len(data)} bytes hold no FMU state of phs_blocks ({type(state).__name__})")
+        return state
+
+    def fmi_deserialize(self, data: bytes) -> Snapshot:
+        """phs_blocks' binary: ``fmi2DeSerializeFMUstate`` fails (fmi2Error) on bytes that are no
+        state of this FMU, instead of failing at the next ``fmi2SetFMUstate``.
+
+        Raises
+        ------
+        ValueError
+            If ``data`` is not a state of this FMU.
+        """
+        state = self.fmi_deserialize_any(data)
+        if state.identifier != type(self).__name__:
+            raise ValueError(f"the serialised state is of another FMU ({state.identifier})")
+        return state
+
+
+@dataclass(frozen=True)
+class _Unreadable:
+    """Stands for a state that could not be (de)serialised; setting it is logged as an error."""
+
+    message: str
