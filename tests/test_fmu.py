@@ -323,6 +323,11 @@ def test_fmu_runs_in_a_c_host_ten_times_without_crashing(fmus, tmp_path):
     assert r["returncode"] == 0, r["stderr"]  # no crash at unload or re-instantiation (10 in one process)
     assert r["steps"] == 150 * 10 and r["peak"] > 5e-3
     assert all(d is not None and d <= 1e-4 * r["peak"] for d in r["max_abs_differences"])
+    if fmus["fmi3"].exists():  # the FMI 3.0 FMU in the FMI 3.0 C host, as often
+        run(HARNESS / "c_host.py", fmus["fmi3"], "--runs", "10", "--json", tmp_path / "c3.json")
+        r3 = json.loads((tmp_path / "c3.json").read_text())
+        assert r3["returncode"] == 0, r3["stderr"]
+        assert r3["steps"] == 1500 and r3["max_abs_differences"] == r["max_abs_differences"]
 
 
 FMPY_AS_IT_COMES = """

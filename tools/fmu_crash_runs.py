@@ -3,15 +3,16 @@
     python tools/fmu_crash_runs.py [--runs 50] [--fmus DIR] [--binary phs_blocks pythonfmu]
                                    [--fmusim PATH] [--json OUT.json]
 
-For each FMU binary asked for (phs_blocks' own, and pythonfmu's to compare), builds
-``actuator.fmu`` and ``tip_controller.fmu`` (``fmus/build_fmus.py``; or takes them from
-``--fmus DIR/<binary>/``) and runs, ``--runs`` times each, one process per run:
+For each FMU binary asked for (phs_blocks' own, and pythonfmu's / pythonfmu3's to compare),
+builds ``actuator.fmu`` and ``tip_controller.fmu`` (``fmus/build_fmus.py``) and the FMI 3.0
+``actuator3.fmu`` (or takes them from ``--fmus DIR/<binary>/``) and runs, ``--runs`` times
+each, one process per run:
 
-* ``c_host``: ``fmus/c_host/fmu_host.c`` (a C program), two instantiations one after the
-  other, then it unloads the binary and returns from main;
-* ``fmpy``: ``fmpy simulate`` of the FMU as it comes (its scenario's inputs), 1 s;
+* ``c_host`` (``c_host3``): ``fmus/c_host/fmu_host.c`` (``fmu_host3.c``), a C program, two
+  instantiations one after the other, then it unloads the binary and returns from main;
+* ``fmpy`` (``fmpy3``): ``fmpy simulate`` of the FMU as it comes (its scenario's inputs), 1 s;
 * ``closed_loop``: ``tools/fmu_closed_loop.py --t-end 1`` (actuator + controller in libcosim);
-* ``fmusim``: the Reference-FMUs' ``fmusim`` at PATH, when given.
+* ``fmusim``: the Reference-FMUs' ``fmusim`` at PATH, when given (FMI 2.0 and 3.0).
 
 A run counts as a crash when its process ends by a signal or with an abort (status 134), or
 fails in any other way (listed). Prints a table of crashes per host and binary.
@@ -40,10 +41,12 @@ class Parser(argparse.ArgumentParser):
 
 def build(folder: Path, binary: str) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
-    done = subprocess.run([sys.executable, str(ROOT / "fmus" / "build_fmus.py"), "--out", str(folder), "--binary",
-                           binary], capture_output=True, text=True, check=False)
-    if done.returncode != 0:
-        raise RuntimeError(f"building the {binary} FMUs failed: {done.stderr.strip()[-400:]}")
+    for command in ([str(ROOT / "fmus" / "build_fmus.py"), "--out", str(folder), "--binary", binary],
+                    ["-m", "phs_blocks.cli", "fmu", "build", "--fmi-version", "3", "--binary", binary, "-o",
+                     str(folder / "actuator3.fmu")]):
+        done = subprocess.run([sys.executable, *command], capture_output=True, text=True, check=False)
+        if done.returncode != 0:
+            raise RuntimeError(f"building the {binary} FMUs failed: {done.stderr.strip()[-400:]}")
     return folder
 
 
@@ -60,19 +63,25 @@ def hosts(fmus: Path, binary: str, work: Path, fmusim: str | None) -> dict[str, 
 
     from phs_blocks.fmu.hosts import compile_c_host, run_c_host
 
-    actuator = fmus / "actuator.fmu"
-    host = compile_c_host(ROOT / "fmus" / "c_host" / "fmu_host.c", work / "fmu_host")
-    unzipdir = Path(extract(str(actuator), unzipdir=work / f"actuator_{binary}"))
+    runs = {}
+    for version, name in ((2, "actuator.fmu"), (3, "actuator3.fmu")):
+        actuator = fmus / name
+        suffix = "" if version == 2 else "3"
+        host = compile_c_host(ROOT / "fmus" / "c_host" / f"fmu_host{suffix}.c", work / f"fmu_host{suffix}")
+        unzipdir = Path(extract(str(actuator), unzipdir=work / f"actuator{suffix}_{binary}"))
 
-    def c_host():
-        done = run_c_host(host, unzipdir, t_end=0.6, runs=2, preload=binary == "pythonfmu", timeout=300)
-        return done.returncode, done.stderr
+        def c_host(host=host, unzipdir=unzipdir):
+            done = run_c_host(host, unzipdir, t_end=0.6, runs=2, preload=binary == "pythonfmu", timeout=300)
+            return done.returncode, done.stderr
 
-    def fmpy():
-        done = subprocess.run([sys.executable, "-c", "import sys; from fmpy.cli import main; sys.argv[0] = 'fmpy'; main()", "simulate", str(actuator), "--stop-time", "1",
-                               "--output-file", str(work / "fmpy.csv")], capture_output=True, text=True,
-                              timeout=300, check=False)
-        return done.returncode, done.stderr
+        def fmpy(actuator=actuator):
+            script = "import sys; from fmpy.cli import main; sys.argv[0] = 'fmpy'; main()"
+            done = subprocess.run([sys.executable, "-c", script, "simulate", str(actuator), "--stop-time", "1",
+                                   "--output-file", str(work / "fmpy.csv")], capture_output=True, text=True,
+                                  timeout=300, check=False)
+            return done.returncode, done.stderr
+
+        runs[f"c_host{suffix}"], runs[f"fmpy{suffix}"] = c_host, fmpy
 
     def closed_loop():
         done = subprocess.run([sys.executable, str(ROOT / "tools" / "fmu_closed_loop.py"), "--fmus", str(fmus),
@@ -80,15 +89,16 @@ def hosts(fmus: Path, binary: str, work: Path, fmusim: str | None) -> dict[str, 
                               capture_output=True, text=True, timeout=300, check=False)
         return done.returncode, done.stderr
 
-    runs = {"c_host": c_host, "fmpy": fmpy, "closed_loop": closed_loop}
+    runs["closed_loop"] = closed_loop
     if fmusim:
-        def fmusim_run():
-            done = subprocess.run([fmusim, "--interface-type", "cs", "--stop-time", "1", "--output-file",
-                                   str(work / "fmusim.csv"), str(actuator)], capture_output=True, text=True,
-                                  timeout=300, check=False)
-            return done.returncode, done.stderr
+        for name in ("actuator.fmu", "actuator3.fmu"):
+            def fmusim_run(actuator=fmus / name):
+                done = subprocess.run([fmusim, "--interface-type", "cs", "--stop-time", "1", "--output-file",
+                                       str(work / "fmusim.csv"), str(actuator)], capture_output=True, text=True,
+                                      timeout=300, check=False)
+                return done.returncode, done.stderr
 
-        runs["fmusim"] = fmusim_run
+            runs["fmusim" if name == "actuator.fmu" else "fmusim3"] = fmusim_run
     return runs
 
 

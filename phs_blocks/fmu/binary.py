@@ -1,5 +1,6 @@
-"""The FMU's binary: phs_blocks' own FMI 2.0 wrapper (``native/fmi2_python.c``), compiled when
-the FMU is built, or pythonfmu's prebuilt one when no C compiler is at hand.
+"""The FMU's binary: phs_blocks' own FMI 2.0 or 3.0 wrapper (``native/fmi2_python.c``,
+``native/fmi3_python.c``), compiled when the FMU is built, or pythonfmu's (pythonfmu3's)
+prebuilt one when no C compiler is at hand.
 
 phs_blocks' binary never finalises the Python interpreter (pythonfmu's finalises it when its
 library is unloaded, which crashes the host at exit or on re-instantiation once numpy/scipy are
@@ -20,17 +21,21 @@ from pathlib import Path
 from ..core.errors import PhsBlocksError
 
 NATIVE = Path(__file__).resolve().parent / "native"
-#: The C source of the FMI 2.0 binary and the Python bridge it loads from ``resources/``.
+#: The C sources of the FMI 2.0 and 3.0 binaries, what they share, and the Python bridge they
+#: load from ``resources/``.
 FMI2_SOURCE = NATIVE / "fmi2_python.c"
-BRIDGE = NATIVE / "phs_fmi2_bridge.py"
+FMI3_SOURCE = NATIVE / "fmi3_python.c"
+EMBED_HEADER = NATIVE / "python_embed.h"
+BRIDGE = NATIVE / "phs_fmi_bridge.py"
+SOURCES = (FMI2_SOURCE, FMI3_SOURCE, EMBED_HEADER, BRIDGE)
 #: What the FMU's binary may be: phs_blocks' ("auto": when a compiler is found) or pythonfmu's.
 BINARIES = ("auto", "phs_blocks", "pythonfmu")
 
 
-def platform_folder() -> str | None:
-    """The FMI 2.0 ``binaries/`` folder of this machine, if phs_blocks' binary can be built here."""
+def platform_folder(fmi_version: int = 2) -> str | None:
+    """The ``binaries/`` folder of this machine, if phs_blocks' binary can be built here."""
     if sys.platform.startswith("linux") and platform.machine() in ("x86_64", "AMD64"):
-        return "linux64"
+        return "linux64" if fmi_version == 2 else "x86_64-linux"
     return None
 
 
@@ -43,8 +48,8 @@ def compiler() -> str | None:
     return None
 
 
-def compile_fmi2(target: Path) -> str:
-    """Compile the FMI 2.0 binary into ``target`` (a ``.so``); returns the compiler's name.
+def compile_binary(target: Path, fmi_version: int = 2) -> str:
+    """Compile the FMI 2.0 or 3.0 binary into ``target`` (a ``.so``); returns the compiler's name.
 
     Raises
     ------
@@ -54,11 +59,12 @@ def compile_fmi2(target: Path) -> str:
     cc = compiler()
     if cc is None:
         raise PhsBlocksError("no C compiler (cc, gcc, clang or $CC) to build phs_blocks' FMU binary")
-    command = [cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-o", str(target), str(FMI2_SOURCE),
+    source = FMI2_SOURCE if fmi_version == 2 else FMI3_SOURCE
+    command = [cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-o", str(target), str(source),
                "-ldl", "-lpthread"]
     done = subprocess.run(command, capture_output=True, text=True, check=False)
     if done.returncode != 0:
-        raise PhsBlocksError(f"compiling the FMU binary failed: {done.stderr.strip()[-600:]}", str(FMI2_SOURCE))
+        raise PhsBlocksError(f"compiling the FMU binary failed: {done.stderr.strip()[-600:]}", str(source))
     return Path(cc).name
 
 

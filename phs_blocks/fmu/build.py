@@ -24,7 +24,7 @@ from .. import __version__
 from ..core.errors import PhsBlocksError
 from ..scenario import Scenario, dump_yaml
 from .description import finish_model_description, finish_model_description3
-from .binary import BINARIES, BRIDGE, FMI2_SOURCE, compile_fmi2, compiler, libpython_hint, platform_folder
+from .binary import BINARIES, BRIDGE, SOURCES, compile_binary, compiler, libpython_hint, platform_folder
 from .interface import fmu_interface, input_table, variable_bounds
 
 #: The package's import name (the FMU carries a renamed copy).
@@ -236,7 +236,7 @@ def build_fmu(scenario: Scenario, output: str | Path | None = None, *, binary: s
         when a C compiler is found) or pythonfmu's prebuilt one, which crashes some hosts when
         it is unloaded (see docs/fmu.md). Other platforms' binaries are pythonfmu's.
     fmi_version : {2, 3}
-        FMI 2.0 (pythonfmu) or FMI 3.0 (pythonfmu3, whose binary is always its own).
+        FMI 2.0 (pythonfmu) or FMI 3.0 (pythonfmu3).
 
     Returns
     -------
@@ -260,11 +260,9 @@ def build_fmu(scenario: Scenario, output: str | Path | None = None, *, binary: s
     FmuBuilder, pythonfmu_version = builder.FmuBuilder, builder.__version__
     if binary not in BINARIES:
         raise PhsBlocksError(f"binary must be one of {', '.join(BINARIES)}, not {binary!r}")
-    if fmi_version == 3 and binary == "phs_blocks":
-        raise PhsBlocksError("phs_blocks' own binary is for FMI 2.0; FMI 3.0 FMUs get pythonfmu3's")
     root = Path(__file__).resolve().parents[1]
     files = package_files(root, ENTRY if fmi_version == 2 else ENTRY3)
-    code = code_digest(root, files + [FMI2_SOURCE.relative_to(root), BRIDGE.relative_to(root)])
+    code = code_digest(root, files + [p.relative_to(root) for p in SOURCES])
     names = fmu_names(scenario, code)
     output = _output_path(scenario, output)
     interface = fmu_interface(scenario, scenario.build())
@@ -290,7 +288,7 @@ def build_fmu(scenario: Scenario, output: str | Path | None = None, *, binary: s
                 project_files=[package, stage / SCENARIO_FILE, stage / REQUIREMENTS_FILE], **state))
         finally:
             _forget(names, stage)
-        native = native_binary(Path(tmp), binary) if fmi_version == 2 else None
+        native = native_binary(Path(tmp), binary, fmi_version)
         annotations = {
             "scenario": scenario.name,
             "scenario_sha256": scenario.digest(),
@@ -330,8 +328,8 @@ class NativeBinary:
     description: str
 
 
-def native_binary(folder: Path, binary: str = "auto") -> NativeBinary | None:
-    """Compile phs_blocks' FMI 2.0 binary into ``folder``, or None for pythonfmu's.
+def native_binary(folder: Path, binary: str = "auto", fmi_version: int = 2) -> NativeBinary | None:
+    """Compile phs_blocks' FMI 2.0 (3.0) binary into ``folder``, or None for pythonfmu's (pythonfmu3's).
 
     Raises
     ------
@@ -340,7 +338,7 @@ def native_binary(folder: Path, binary: str = "auto") -> NativeBinary | None:
     """
     if binary == "pythonfmu":
         return None
-    platform = platform_folder()
+    platform = platform_folder(fmi_version)
     if platform is None or compiler() is None:
         if binary == "phs_blocks":
             raise PhsBlocksError("phs_blocks' FMU binary needs Linux x86-64 and a C compiler "
@@ -348,9 +346,9 @@ def native_binary(folder: Path, binary: str = "auto") -> NativeBinary | None:
         print("phs-blocks fmu build: no C compiler found: the FMU gets pythonfmu's binary, which can crash "
               "some hosts at exit (docs/fmu.md)", file=sys.stderr)
         return None
-    target = folder / "phs_fmi2.so"
-    name = compile_fmi2(target)
-    return NativeBinary(target, platform, f"phs_blocks fmi2_python.c ({name})")
+    target = folder / f"phs_fmi{fmi_version}.so"
+    name = compile_binary(target, fmi_version)
+    return NativeBinary(target, platform, f"phs_blocks fmi{fmi_version}_python.c ({name})")
 
 
 def inputs_csv(scenario: Scenario, interface) -> str:
@@ -376,12 +374,12 @@ def finish_fmu(built: Path, target: Path, identifier: str, units: dict[str, str]
     added = dict(extra or {})
     if native:
         added[replaced] = native.path.read_bytes()
-        added["resources/phs_fmi2_bridge.py"] = BRIDGE.read_bytes()
+        added["resources/phs_fmi_bridge.py"] = BRIDGE.read_bytes()
         added["resources/libpython.txt"] = libpython_hint().encode()
     with zipfile.ZipFile(built) as zin, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as zout:
         for item in zin.infolist():
-            if item.filename in added:
-                continue
+            if item.filename in added or (native and item.filename.startswith("sources/")):
+                continue  # pythonfmu3's sources are of its binary, not of the one shipped
             data = zin.read(item)
             if item.filename == "modelDescription.xml" and fmi_version == 2:
                 data = finish_model_description(data, units, annotations=annotations, attributes=attributes,

@@ -356,8 +356,9 @@ def run_c_host(host: str | Path, unzipdir: str | Path, *, value: float = 1000.0,
                t_end: float = 1.5, step: float = 0.01, runs: int = 1, input_name: str = "u_H",
                output_name: str = "tip_deflection", preload: bool = False,
                timeout: float = 600) -> subprocess.CompletedProcess:
-    """Run the C host ``host`` on the extracted FMU ``unzipdir``: ``runs`` instantiations one
-    after the other in one process, ``input_name`` = ``value`` from ``t_on`` on.
+    """Run the C host ``host`` (``fmu_host.c`` for FMI 2.0, ``fmu_host3.c`` for FMI 3.0) on the
+    extracted FMU ``unzipdir``: ``runs`` instantiations one after the other in one process,
+    ``input_name`` = ``value`` from ``t_on`` on.
 
     The host's stdout has ``run time output`` per step; its return code is the process's
     (negative: killed by that signal, a crash). ``PYTHONPATH`` names this interpreter's
@@ -370,12 +371,15 @@ def run_c_host(host: str | Path, unzipdir: str | Path, *, value: float = 1000.0,
     unzipdir = Path(unzipdir)
     md = read_model_description(str(unzipdir / "modelDescription.xml"))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    binary = unzipdir / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
+    fmi3 = md.fmiVersion.startswith("3")
+    folder = "x86_64-linux" if fmi3 else "linux64"
+    binary = unzipdir / "binaries" / folder / f"{md.coSimulation.modelIdentifier}.so"
+    resources = str((unzipdir / "resources").resolve()) + "/" if fmi3 else (unzipdir / "resources").resolve().as_uri()
     paths = sysconfig.get_paths()
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(dict.fromkeys([paths["purelib"], paths["platlib"]])))
     env.pop("LD_PRELOAD", None)
     if preload:
         env["LD_PRELOAD"] = libpython()
-    command = [str(host), str(binary), (unzipdir / "resources").resolve().as_uri(), md.guid, str(vr[input_name]),
+    command = [str(host), str(binary), resources, md.guid, str(vr[input_name]),
                str(vr[output_name]), repr(value), repr(t_on), repr(t_end), repr(step), str(runs)]
     return subprocess.run(command, capture_output=True, text=True, env=env, timeout=timeout, check=False)

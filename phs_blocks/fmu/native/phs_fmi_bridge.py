@@ -1,5 +1,6 @@
-"""The Python half of phs_blocks' FMI 2.0 binary (``fmi2_python.c``): one :class:`Bridge` per
-FMU instance, driving a pythonfmu-style slave (a subclass of ``pythonfmu.Fmi2Slave``).
+"""The Python half of phs_blocks' FMI binaries (``fmi2_python.c``, ``fmi3_python.c``): one
+:class:`Bridge` per FMU instance, driving a pythonfmu-style slave (a subclass of
+``pythonfmu.Fmi2Slave`` or ``pythonfmu3.Fmi3Slave``).
 
 The binary loads this file from the FMU's ``resources/`` with ``runpy.run_path`` and calls
 :func:`create` from ``fmi2Instantiate``, then one method per FMI call, passing C arrays as
@@ -7,8 +8,9 @@ addresses. Only the standard library is used here. Every method returns an FMI s
 :data:`PENDING` when messages wait in :meth:`Bridge.drain`) and never raises:
 
 * a call's status is the worst status the slave logged during it (a refused value, logged as
-  an error, makes ``fmi2SetReal`` return ``fmi2Error``), ``fmi2Discard`` for a ``do_step`` that
-  returned False, ``fmi2Error`` for an exception (logged with its traceback);
+  an error, makes ``fmi2SetReal`` return ``fmi2Error``), ``Discard`` for a ``do_step`` that
+  returned False (or an ``Fmi3StepResult`` whose status says so), ``Error`` for an exception
+  (logged with its traceback);
 * a slave may offer ``fmi_deserialize(data)``, which raises on bytes that are no state of it,
   so that ``fmi2DeSerializeFMUstate`` itself fails (pythonfmu's ``_fmu_state_from_bytes`` must
   not raise).
@@ -59,9 +61,9 @@ def _slave_class(resources: str):
         sys.path.insert(0, resources)
     module = importlib.import_module(name)
     classes = [c for c in vars(module).values() if isinstance(c, type)
-               and any(b.__name__ == "Fmi2Slave" for b in c.__mro__[1:])]
+               and any(b.__name__ in ("Fmi2Slave", "Fmi3Slave") for b in c.__mro__[1:])]
     if not classes:
-        raise TypeError(f"module {name} defines no subclass of Fmi2Slave")
+        raise TypeError(f"module {name} defines no subclass of Fmi2Slave or Fmi3Slave")
     return max(classes, key=lambda c: len(c.__mro__))
 
 
@@ -69,9 +71,9 @@ def _check_guid(resources: str, guid: str) -> None:
     description = Path(resources).parent / "modelDescription.xml"
     if not guid or not description.is_file():
         return
-    found = re.search(rb'\sguid="([^"]*)"', description.read_bytes())
+    found = re.search(rb'\s(?:guid|instantiationToken)="([^"]*)"', description.read_bytes())
     if found and found.group(1).decode() != guid:
-        raise ValueError(f"the GUID {guid} given to fmi2Instantiate is not this FMU's ({found.group(1).decode()})")
+        raise ValueError(f"the GUID {guid} given at instantiation is not this FMU's ({found.group(1).decode()})")
 
 
 class Bridge:
@@ -99,7 +101,7 @@ class Bridge:
         """Call ``function(*args)``; the status is the worst the slave logged meanwhile."""
         try:
             result = function(*args)
-            status = DISCARD if result is False else OK
+            status = DISCARD if result is False else min(int(getattr(result, "status", OK)), ERROR)
         except Exception as err:  # noqa: BLE001
             self._log(ERROR, f"{what} failed: {type(err).__name__}: {err}\n{traceback.format_exc(limit=6)}")
             status = ERROR
@@ -284,3 +286,85 @@ class Bridge:
 
     def unsupported(self, name: str) -> int:
         return self._fail(f"{name} is not supported by this FMU")
+
+    # -- FMI 3.0 (fmi3_python.c) -------------------------------------------------------------------
+    def enter_initialization_mode3(self, tol_defined: int, tolerance: float, start: float, stop_defined: int,
+                                   stop: float) -> int:
+        """``fmi3EnterInitializationMode`` carries the experiment: the slave's ``setup_experiment``
+        gets it (all of it when it takes stop time and tolerance, as phs_blocks' slaves do)."""
+        import inspect
+
+        setup = self.slave.setup_experiment
+        takes = len(inspect.signature(setup).parameters)
+        args = (start, stop if stop_defined else None, tolerance if tol_defined else None)[: max(1, takes)]
+        status = self._run("fmi3EnterInitializationMode", setup, *args)
+        if status % PENDING >= ERROR:
+            return status
+        return max(status % PENDING, self._run("fmi3EnterInitializationMode", self.slave.enter_initialization_mode)
+                   % PENDING) + (PENDING if self.messages else 0)
+
+    def do_step3(self, t: float, h: float, event: int, terminate: int, early: int, last: int) -> int:
+        result: list = []
+
+        def step():
+            outcome = self.slave.do_step(t, h)
+            result.append(outcome)
+            return outcome
+
+        status = self._run("fmi3DoStep", step)
+        ok = status % PENDING <= WARNING
+        ctypes.c_bool.from_address(event).value = False
+        ctypes.c_bool.from_address(early).value = False
+        ctypes.c_bool.from_address(terminate).value = bool(result and getattr(result[0], "terminateSimulation", False))
+        ctypes.c_double.from_address(last).value = t + h if ok else t
+        return status
+
+    def _get3(self, what: str, getter, ctype, vr: int, n: int, out: int, n_values: int, convert=None) -> int:
+        def get():
+            refs = (ctypes.c_uint * n).from_address(vr)[:]
+            values = [convert(v) for v in getter(refs)] if convert else list(getter(refs))
+            if len(values) != n_values:
+                raise ValueError(f"{n_values} values asked for, the slave has {len(values)}")
+            (ctype * n_values).from_address(out)[:] = values
+
+        return self._run(what, get) if n else OK
+
+    def _set3(self, what: str, setter, ctype, vr: int, n: int, values: int, n_values: int, convert=None) -> int:
+        def set_():
+            if n_values != n:
+                raise ValueError(f"{n_values} values for {n} variables: this FMU has no arrays")
+            refs = (ctypes.c_uint * n).from_address(vr)[:]
+            raw = (ctype * n_values).from_address(values)[:]
+            setter(refs, [convert(v) for v in raw] if convert else raw)
+
+        return self._run(what, set_) if n else OK
+
+    def get_float64(self, vr: int, n: int, out: int, n_values: int) -> int:
+        return self._get3("fmi3GetFloat64", self.slave.get_float64, ctypes.c_double, vr, n, out, n_values)
+
+    def set_float64(self, vr: int, n: int, values: int, n_values: int) -> int:
+        return self._set3("fmi3SetFloat64", self.slave.set_float64, ctypes.c_double, vr, n, values, n_values)
+
+    def get_int32(self, vr: int, n: int, out: int, n_values: int) -> int:
+        return self._get3("fmi3GetInt32", self.slave.get_int32, ctypes.c_int32, vr, n, out, n_values, int)
+
+    def set_int32(self, vr: int, n: int, values: int, n_values: int) -> int:
+        return self._set3("fmi3SetInt32", self.slave.set_int32, ctypes.c_int32, vr, n, values, n_values)
+
+    def get_int64(self, vr: int, n: int, out: int, n_values: int) -> int:
+        return self._get3("fmi3GetInt64", self.slave.get_int64, ctypes.c_int64, vr, n, out, n_values, int)
+
+    def set_int64(self, vr: int, n: int, values: int, n_values: int) -> int:
+        return self._set3("fmi3SetInt64", self.slave.set_int64, ctypes.c_int64, vr, n, values, n_values)
+
+    def get_boolean3(self, vr: int, n: int, out: int, n_values: int) -> int:
+        return self._get3("fmi3GetBoolean", self.slave.get_boolean, ctypes.c_bool, vr, n, out, n_values, bool)
+
+    def set_boolean3(self, vr: int, n: int, values: int, n_values: int) -> int:
+        return self._set3("fmi3SetBoolean", self.slave.set_boolean, ctypes.c_bool, vr, n, values, n_values, bool)
+
+    def get_string3(self, vr: int, n: int, out: int, n_values: int) -> int:
+        return self.get_string(vr, n, out) if n == n_values else self._fail("fmi3GetString: this FMU has no arrays")
+
+    def set_string3(self, vr: int, n: int, values: int, n_values: int) -> int:
+        return self.set_string(vr, n, values) if n == n_values else self._fail("fmi3SetString: this FMU has no arrays")
