@@ -19,6 +19,13 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))  # run from a checkout without installing
 
 
+class Parser(argparse.ArgumentParser):
+    """Bad arguments: one line on stderr, exit status 2."""
+
+    def error(self, message: str) -> None:
+        self.exit(2, f"{self.prog}: {message}\n")
+
+
 def build_controller(output: Path, binary: str = "auto") -> Path:
     """Build ``fmus/tip_controller.py`` into the FMU ``output`` (with phs_blocks' binary when
     a C compiler is found, as ``phs-blocks fmu build`` does)."""
@@ -40,13 +47,17 @@ def build_controller(output: Path, binary: str = "auto") -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = Parser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--scenario", help="scenario of the actuator (default: the shipped paper scenario)")
     parser.add_argument("--out", default="build/fmus", help="output folder (default: build/fmus)")
     parser.add_argument("--controller-only", action="store_true", help="build only tip_controller.fmu")
     parser.add_argument("--binary", choices=("auto", "phs_blocks", "pythonfmu"), default="auto",
                         help="the FMUs' binary (see phs-blocks fmu build --help)")
     args = parser.parse_args(argv)
+    if args.scenario and not Path(args.scenario).is_file():
+        parser.error(f"--scenario {args.scenario}: no such file")
+    if Path(args.out).exists() and not Path(args.out).is_dir():
+        parser.error(f"--out {args.out}: not a folder")
     import phs_blocks as pb
     from phs_blocks.cli import shipped_scenario
     from phs_blocks.fmu import build_fmu

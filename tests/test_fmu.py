@@ -461,3 +461,18 @@ def test_fmi3_fmu_is_valid_matches_fmi2_and_restores_its_state(fmus, tmp_path):
     assert r["rows"] == [1001, 1001] and r["peak"] > 9e-3  # as it comes: the scenario's pulse
     assert all(d <= 1e-9 for d in r["relative"].values()), r["relative"]
     assert r["rollback"] == [0.0, 0.0] and r["tip_at_1s"] > 1e-3
+
+
+@pytest.mark.parametrize("script, args, expected", [
+    ("tools/fmu_closed_loop.py", ["--t-end", "-1"], "--t-end -1"),
+    ("tools/fmu_closed_loop.py", ["--fmus", "/no/such/folder"], "no /no/such/folder/actuator.fmu"),
+    ("tools/fmu_crash_runs.py", ["--runs", "0"], "--runs 0"),
+    ("tools/benchmark_fmu.py", ["--step", "nan"], "--step nan"),
+    ("fmus/build_fmus.py", ["--bogus"], "unrecognized arguments: --bogus"),
+])
+def test_fmu_scripts_answer_bad_arguments_in_one_line(script, args, expected, tmp_path):
+    done = subprocess.run([sys.executable, str(ROOT / script), *args], capture_output=True, text=True, env=ENV,
+                          cwd=tmp_path, timeout=120)
+    assert done.returncode == 2 and done.stdout == ""
+    assert len(done.stderr.strip().splitlines()) == 1 and expected in done.stderr
+    assert list(tmp_path.iterdir()) == []

@@ -30,12 +30,23 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from timing import best_of  # noqa: E402
 
 
+class Parser(argparse.ArgumentParser):
+    """Bad arguments: one line on stderr, exit status 2."""
+
+    def error(self, message: str) -> None:
+        self.exit(2, f"{self.prog}: {message}\n")
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = Parser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--step", type=float, default=1e-3, help="communication step, s (default 1 ms)")
     parser.add_argument("--repeat", type=int, default=3, help="runs of each case; the best counts")
     parser.add_argument("--json", help="also write the figures here")
     args = parser.parse_args(argv)
+    if not 0 < args.step <= 1:
+        parser.error(f"--step {args.step:g}: give a communication step in (0, 1] s")
+    if args.repeat < 1:
+        parser.error(f"--repeat {args.repeat}: give at least 1")
 
     import phs_blocks as pb
     from phs_blocks.cli import shipped_scenario

@@ -1,4 +1,5 @@
-"""Run an FMU of a scenario in a co-simulation host: fmpy, or OSP libcosim through libcosimpy.
+"""Run an FMU of a scenario in a co-simulation host: fmpy, OSP libcosim through libcosimpy, or
+a small C host (:func:`compile_c_host`, :func:`run_c_host`).
 
 Both drive the FMU's inputs with the scenario's own input signals, so that a run can be
 compared with the scenario's in-process simulation (:meth:`Scenario.simulate`). Piecewise-
@@ -8,7 +9,7 @@ communication steps at their jumps; other signals are held over each communicati
 several FMUs from.
 
 Load an FMU in a fresh process when it was built in this one (pythonfmu runs the module code
-the build imported); the scripts in ``tools/`` do.
+the build imported); the scripts in ``tools/`` and ``tests/fmu_harness/`` do.
 """
 
 from __future__ import annotations
