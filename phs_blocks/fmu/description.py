@@ -82,13 +82,7 @@ def finish_model_description(
     ValueError
         For a unit missing from :data:`UNITS`, or an output whose initial is ``exact``.
     """
-    root = ET.fromstring(xml)
-    for element in root.iter():  # drop pythonfmu's indentation: the result is indented anew
-        if element.text is not None and not element.text.strip():
-            element.text = None
-        element.tail = None
-    for key, value in (attributes or {}).items():
-        root.set(key, value)
+    root = _parse(xml, attributes)
     variables = root.find("ModelVariables")
     used: dict[str, dict[str, int]] = {}
     outputs: list[int] = []
@@ -141,6 +135,19 @@ def finish_model_description(
     return minidom.parseString(ET.tostring(root, encoding="UTF-8")).toprettyxml(indent="  ", encoding="UTF-8")
 
 
+def _parse(xml: bytes, attributes: Mapping[str, str] | None) -> ET.Element:
+    """The description without pythonfmu's indentation (the result is indented anew), with
+    ``attributes`` set on its root."""
+    root = ET.fromstring(xml)
+    for element in root.iter():
+        if element.text is not None and not element.text.strip():
+            element.text = None
+        element.tail = None
+    for key, value in (attributes or {}).items():
+        root.set(key, value)
+    return root
+
+
 def _without_guid(root: ET.Element) -> ET.Element:
     copy = ET.fromstring(ET.tostring(root))
     for key in ("guid", "generationDateAndTime"):
@@ -161,13 +168,7 @@ def finish_model_description3(
     without direct feedthrough (``dependencies=""``) also as ``InitialUnknown``, provenance
     under ``Annotations/Annotation[@type=tool]`` and an ``instantiationToken`` from the content.
     """
-    root = ET.fromstring(xml)
-    for element in root.iter():
-        if element.text is not None and not element.text.strip():
-            element.text = None
-        element.tail = None
-    for key, value in (attributes or {}).items():
-        root.set(key, value)
+    root = _parse(xml, attributes)
     variables = root.find("ModelVariables")
     outputs = []
     for element in variables:
