@@ -59,9 +59,18 @@ def outcome(code: int) -> str:
 
 def hosts(fmus: Path, binary: str, work: Path, fmusim: str | None) -> dict[str, callable]:
     """Host name -> a function running one run and returning (returncode, stderr tail)."""
+    import os
+
     from fmpy import extract
 
-    from phs_blocks.fmu.hosts import compile_c_host, run_c_host
+    from phs_blocks.fmu.hosts import compile_c_host, libpython, run_c_host
+
+    import sysconfig
+
+    paths = sysconfig.get_paths()  # a C host's Python finds the requirements here
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(dict.fromkeys([paths["purelib"], paths["platlib"]])))
+    if binary == "pythonfmu":  # its binary needs libpython preloaded in a C host
+        env["LD_PRELOAD"] = libpython()
 
     runs = {}
     for version, name in ((2, "actuator.fmu"), (3, "actuator3.fmu")):
@@ -95,7 +104,7 @@ def hosts(fmus: Path, binary: str, work: Path, fmusim: str | None) -> dict[str, 
             def fmusim_run(actuator=fmus / name):
                 done = subprocess.run([fmusim, "--interface-type", "cs", "--stop-time", "1", "--output-file",
                                        str(work / "fmusim.csv"), str(actuator)], capture_output=True, text=True,
-                                      timeout=300, check=False)
+                                      env=env, timeout=300, check=False)
                 return done.returncode, done.stderr
 
             runs["fmusim" if name == "actuator.fmu" else "fmusim3"] = fmusim_run
@@ -109,6 +118,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="FMU binaries to try (default: both)")
     parser.add_argument("--fmus", help="folder with <binary>/actuator.fmu and <binary>/tip_controller.fmu")
     parser.add_argument("--fmusim", help="the Reference-FMUs' fmusim program, to run it as a host too")
+    parser.add_argument("--hosts", nargs="+", help="run only these hosts (default: all)")
     parser.add_argument("--json", help="also write the counts here")
     args = parser.parse_args(argv)
     if args.runs < 1:
@@ -125,6 +135,8 @@ def main(argv: list[str] | None = None) -> int:
             work = Path(tmp) / f"work_{binary}"
             work.mkdir()
             for name, run in hosts(fmus, binary, work, args.fmusim).items():
+                if args.hosts and name not in args.hosts:
+                    continue
                 tally = {"ok": 0, "crash": 0, "failed": 0, "seconds": 0.0, "examples": []}
                 start = time.perf_counter()
                 for _ in range(args.runs):
