@@ -380,6 +380,13 @@ def test_fmu_ships_only_what_the_slave_imports(fmus):
     modules = {n.split("/", 2)[2] for n in names}
     assert {"fmu/slave.py", "simulate/stepper.py", "scenario/parse.py", "core/system.py"} <= modules
     assert not {"cli.py", "plots.py", "fmu/hosts.py", "identify/__init__.py", "fmu/command.py"} & modules
+    import shutil
+
+    if shutil.which("cc"):  # built here with phs_blocks' binary, its bridge beside the resources
+        binary = model_description(fmus["paper"]).find("VendorAnnotations/Tool/Provenance").get("binary")
+        assert binary.startswith("phs_blocks fmi2_python.c")
+        with zipfile.ZipFile(fmus["paper"]) as z:
+            assert {"resources/phs_fmi_bridge.py", "resources/libpython.txt"} <= set(z.namelist())
 
 
 def test_a_missing_requirement_is_named_with_logging_off(fmus, tmp_path):
@@ -476,3 +483,22 @@ def test_fmu_scripts_answer_bad_arguments_in_one_line(script, args, expected, tm
     assert done.returncode == 2 and done.stdout == ""
     assert len(done.stderr.strip().splitlines()) == 1 and expected in done.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def test_without_a_compiler_the_fmu_gets_pythonfmus_binary(tmp_path):
+    """No C compiler on PATH: the build still works, says so in one line, and records which
+    binary the FMU has; --binary phs_blocks then fails cleanly."""
+    env = {k: v for k, v in ENV.items() if k != "CC"}
+    env["PATH"] = str(tmp_path / "empty")
+    done = subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", "-o", str(tmp_path / "a.fmu")],
+                          capture_output=True, text=True, env=env, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "no C compiler found" in done.stderr and len(done.stderr.strip().splitlines()) == 1
+    provenance = model_description(tmp_path / "a.fmu").find("VendorAnnotations/Tool/Provenance").attrib
+    assert provenance["binary"].startswith("pythonfmu ")
+    with zipfile.ZipFile(tmp_path / "a.fmu") as z:
+        assert "resources/phs_fmi_bridge.py" not in z.namelist()
+    done = subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", "--binary", "phs_blocks", "-o",
+                           str(tmp_path / "b.fmu")], capture_output=True, text=True, env=env, timeout=300)
+    assert done.returncode == 2 and "needs Linux x86-64 and a C compiler" in done.stderr
+    assert not (tmp_path / "b.fmu").exists()
