@@ -7,6 +7,7 @@ interpreter that built it would run those.
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import subprocess
@@ -29,6 +30,7 @@ pytest.importorskip("pythonfmu")
 pytest.importorskip("fmpy")
 
 TOOLS = ROOT / "tools"
+HARNESS = ROOT / "tests" / "fmu_harness"
 ENV = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
 
 
@@ -64,7 +66,9 @@ def fmus(tmp_path_factory) -> dict[str, Path]:
     irregular = irregular_scenario_yaml(folder)
     run("-m", "phs_blocks.cli", "fmu", "build", irregular, "-o", folder / "irregular.fmu")
     run(ROOT / "fmus" / "build_fmus.py", "--controller-only", "--out", folder)
-    return {"paper": folder / "actuator.fmu", "irregular": folder / "irregular.fmu",
+    if importlib.util.find_spec("pythonfmu3") is not None:
+        run("-m", "phs_blocks.cli", "fmu", "build", "--fmi-version", "3", "-o", folder / "actuator3.fmu")
+    return {"paper": folder / "actuator.fmu", "irregular": folder / "irregular.fmu", "fmi3": folder / "actuator3.fmu",
             "controller": folder / "tip_controller.fmu", "irregular_yaml": irregular, "folder": folder}
 
 
@@ -139,7 +143,7 @@ def test_cli_reports_bad_input_in_one_line_and_writes_nothing(tmp_path):
 # -- running ---------------------------------------------------------------------------------
 def test_fmpy_matches_the_in_process_simulation(fmus, tmp_path):
     """The paper's 10 s pulse in fmpy's simulate_fmu against Scenario.simulate."""
-    run(TOOLS / "fmu_simulate_fmpy.py", "--fmu", fmus["paper"], "--out", tmp_path, "--no-plot",
+    run(HARNESS / "simulate_fmpy.py", "--fmu", fmus["paper"], "--out", tmp_path, "--no-plot",
         "--json", tmp_path / "r.json")
     r = json.loads((tmp_path / "r.json").read_text())
     d = r["differences"]
@@ -151,7 +155,7 @@ def test_fmpy_matches_the_in_process_simulation(fmus, tmp_path):
 
 
 def test_state_rollback_instances_reset_and_errors(fmus, tmp_path):
-    run(TOOLS / "fmu_state_check.py", fmus["paper"], "--json", tmp_path / "s.json")
+    run(HARNESS / "state_check.py", fmus["paper"], "--json", tmp_path / "s.json")
     r = json.loads((tmp_path / "s.json").read_text())
     assert r["host_alive"]
     rb = r["rollback"]
@@ -164,6 +168,13 @@ def test_state_rollback_instances_reset_and_errors(fmus, tmp_path):
     assert r["reset"]["identical"]
     e = r["errors"]
     assert e["invalid_parameter"]["step_status"] == 2 and e["invalid_parameter"]["kept_value"] == 3.0
+    # phs_blocks' binary answers a refusal from the refused call itself (fmi2Error)
+    assert e["invalid_parameter"]["set_status"] == 3 and e["corrected_parameter"]["set_zero_status"] == 3
+    assert e["nan_input"]["set_status"] == 3 and e["parameter_while_stepping"]["set_status"] == 3
+    refusals = e["refusals"]
+    assert (refusals["nan_parameter_status"], refusals["bad_blob_status"], refusals["step_status"]) == (3, 3, 0)
+    assert any("E = nan is not finite" in m for m in refusals["messages"])
+    assert any("cannot read a serialised FMU state" in m for m in refusals["messages"])
     assert any("K_f = -1 must be positive" in m for m in e["invalid_parameter"]["messages"])
     assert e["corrected_parameter"]["step_status"] == 0
     assert (e["nan_input"]["step_status"], e["nan_input"]["retry_status"]) == (2, 0)
@@ -214,7 +225,7 @@ def test_fmus_of_two_scenarios_run_side_by_side_in_one_process(fmus, tmp_path):
 
 def test_libcosim_matches_the_in_process_simulation(fmus, tmp_path):
     pytest.importorskip("libcosimpy")
-    run(TOOLS / "fmu_libcosim.py", "--fmu", fmus["paper"], "--t-end", "2", "--json", tmp_path / "c.json")
+    run(HARNESS / "libcosim.py", "--fmu", fmus["paper"], "--t-end", "2", "--json", tmp_path / "c.json")
     r = json.loads((tmp_path / "c.json").read_text())
     assert r["samples"] == 200 and abs(r["last_time"] - 2.0) < 1e-9
     d = r["differences"]
@@ -247,6 +258,20 @@ def test_closed_loop_in_libcosim_follows_the_reference(fmus, tmp_path):
     assert low["relative_error_at_end"] < 0.02 and low["settling_time_2pct"] < 1.5
     windup = results["none"]["plateaus"][2]
     assert windup["relative_error_at_end"] > 0.1 and windup["u_min_on_plateau"] == 1000.0
+    # the same system from the SSP 1.0 package: schema-valid, gains bound, the same run
+    from fmpy.ssp.ssd import read_ssd
+
+    out = tmp_path / "ssp"
+    run(TOOLS / "fmu_closed_loop.py", "--fmus", fmus["folder"], "--out", out, "--t-end", "2", "--system", "ssp",
+        "--no-plot")
+    ssd = read_ssd(str(tmp_path / "anti_windup" / "closed_loop.ssp"), validate=True)
+    controller = next(e for e in ssd.system.elements if e.name == "controller")
+    bound = {p.name: float(p.value) for b in controller.parameterBindings for s in b.parameterValues
+             for p in s.parameters}
+    assert bound == {"Kp": 1.0e5, "Ki": 6.0e5, "Kt": 6.0, "u_min": 0.0, "u_max": 1000.0}
+    osp_rows = (tmp_path / "anti_windup" / "closed_loop.csv").read_text().splitlines()
+    ssp_rows = (out / "closed_loop.csv").read_text().splitlines()
+    assert len(ssp_rows) == 201 and ssp_rows == osp_rows[:201]
 
 
 def test_fmu_runs_in_a_python_without_phs_blocks(fmus, tmp_path_factory):
@@ -283,15 +308,197 @@ def test_fmu_runs_in_a_python_without_phs_blocks(fmus, tmp_path_factory):
     assert peak > 5e-3 and np.max(np.abs(tip - ref["tip_deflection"])) <= 1e-4 * peak
 
 
-def test_fmu_runs_in_a_c_host_with_libpython_preloaded(fmus, tmp_path):
-    """docs/fmu.md's recipe for hosts that are not Python programs: preload libpython."""
+def test_fmu_runs_in_a_c_host_ten_times_without_crashing(fmus, tmp_path):
+    """A host that is not a Python program: phs_blocks' binary opens libpython itself (no
+    LD_PRELOAD); ten instantiations in one process, then the binary is unloaded and main
+    returns: where pythonfmu's binary finalises Python and aborts the process."""
     import shutil
     import sysconfig
 
     library = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY")
     if shutil.which("cc") is None or library.suffix != ".so" or not library.exists():
         pytest.skip("needs a C compiler and a shared libpython")
-    run(TOOLS / "fmu_c_host.py", fmus["paper"], "--json", tmp_path / "c.json")
+    run(HARNESS / "c_host.py", fmus["paper"], "--runs", "10", "--json", tmp_path / "c.json")
     r = json.loads((tmp_path / "c.json").read_text())
-    assert r["steps"] == 150 and r["peak"] > 5e-3
-    assert r["max_abs_difference"] <= 1e-4 * r["peak"]
+    assert r["returncode"] == 0, r["stderr"]  # no crash at unload or re-instantiation (10 in one process)
+    assert r["steps"] == 150 * 10 and r["peak"] > 5e-3
+    assert all(d is not None and d <= 1e-4 * r["peak"] for d in r["max_abs_differences"])
+    if fmus["fmi3"].exists():  # the FMI 3.0 FMU in the FMI 3.0 C host, as often
+        run(HARNESS / "c_host.py", fmus["fmi3"], "--runs", "10", "--json", tmp_path / "c3.json")
+        r3 = json.loads((tmp_path / "c3.json").read_text())
+        assert r3["returncode"] == 0, r3["stderr"]
+        assert r3["steps"] == 1500 and r3["max_abs_differences"] == r["max_abs_differences"]
+
+
+FMPY_AS_IT_COMES = """
+import json, sys
+from fmpy import simulate_fmu
+out = {}
+for case, start in (("scenario", {}), ("zero", {"use_scenario_inputs": False})):
+    r = simulate_fmu(sys.argv[1], start_values=start, output=["tip_deflection", "u_H", "Q_1", "E_supplied", "H"])
+    out[case] = {name: r[name].tolist() for name in r.dtype.names}
+json.dump(out, open(sys.argv[2], "w"))
+"""
+
+
+def test_fmpy_simulate_without_inputs_reproduces_the_scenario(fmus, tmp_path):
+    """No input file, no start values: the FMU runs its scenario's own 1 kV pulse and matches
+    the in-process simulation to 1e-6 of the peak; with use_scenario_inputs off nothing moves."""
+    run("-c", FMPY_AS_IT_COMES, fmus["paper"], tmp_path / "out.json")
+    out = json.loads((tmp_path / "out.json").read_text())
+    sc = pb.load_scenario(PAPER_SCENARIO)
+    reference = sc.simulate()
+    fmu = out["scenario"]
+    assert np.allclose(fmu["time"], reference.time, rtol=0, atol=1e-9)
+    assert np.max(fmu["u_H"]) == 1000.0 and fmu["u_H"][0] == 0.0
+    for name in ("tip_deflection", "Q_1", "E_supplied", "H"):
+        ref = np.asarray(reference[name])
+        peak = np.max(np.abs(ref))
+        assert peak > 0 and np.max(np.abs(np.array(fmu[name]) - ref)) <= 1e-6 * peak, name
+    assert np.max(np.abs(out["zero"]["tip_deflection"])) == 0.0 and np.max(out["zero"]["u_H"]) == 0.0
+
+
+def test_fmu_documents_its_inputs_name_and_bounds(fmus):
+    sc = pb.load_scenario(PAPER_SCENARIO)
+    with zipfile.ZipFile(fmus["paper"]) as z:
+        rows = [line.split(",") for line in z.read("documentation/inputs.csv").decode().splitlines()]
+    assert rows[0] == ["time", "u_H", "tip_force"]
+    u = [(float(t), float(v)) for t, v, _ in rows[1:]]
+    assert u == [(0.0, 0.0), (0.5, 0.0), (0.5, 1000.0), (6.0, 1000.0), (6.0, 0.0), (10.0, 0.0)]  # the pulse
+    root = model_description(fmus["paper"])
+    assert root.get("modelName") == sc.name != root.find("CoSimulation").get("modelIdentifier")
+    variables = {sv.get("name"): sv for sv in root.find("ModelVariables")}
+    assert variables["K_f"][0].get("min") == "0" and float(variables["K_f"][0].get("nominal")) == 3.0
+    assert variables["E_dissipated"][0].get("min") == "0.0"
+    use = variables["use_scenario_inputs"]
+    assert use.get("causality") == "parameter" and use[0].tag == "Boolean" and use[0].get("start") == "true"
+
+
+def test_fmu_ships_only_what_the_slave_imports(fmus):
+    with zipfile.ZipFile(fmus["paper"]) as z:
+        names = [n for n in z.namelist() if n.startswith("resources/phs_blocks_")]
+    modules = {n.split("/", 2)[2] for n in names}
+    assert {"fmu/slave.py", "simulate/stepper.py", "scenario/parse.py", "core/system.py"} <= modules
+    assert not {"cli.py", "plots.py", "fmu/hosts.py", "identify/__init__.py", "fmu/command.py"} & modules
+    import shutil
+
+    if shutil.which("cc"):  # built here with phs_blocks' binary, its bridge beside the resources
+        binary = model_description(fmus["paper"]).find("VendorAnnotations/Tool/Provenance").get("binary")
+        assert binary.startswith("phs_blocks fmi2_python.c")
+        with zipfile.ZipFile(fmus["paper"]) as z:
+            assert {"resources/phs_fmi_bridge.py", "resources/libpython.txt"} <= set(z.namelist())
+
+
+def test_a_missing_requirement_is_named_with_logging_off(fmus, tmp_path):
+    """The C host instantiates with loggingOn = false: the FMU still says which package it lacks."""
+    import shutil
+
+    if shutil.which("cc") is None:
+        pytest.skip("needs a C compiler")
+    from fmpy import extract
+
+    from phs_blocks.fmu.hosts import compile_c_host, run_c_host
+
+    unzipdir = Path(extract(str(fmus["paper"]), unzipdir=tmp_path / "fmu"))
+    slave = unzipdir / "resources" / ((unzipdir / "resources" / "slavemodule.txt").read_text().strip() + ".py")
+    slave.write_text("import phs_no_such_package  # a requirement the host lacks\n" + slave.read_text())
+    host = compile_c_host(ROOT / "fmus" / "c_host" / "fmu_host.c", tmp_path / "fmu_host")
+    done = run_c_host(host, unzipdir, t_end=0.1, runs=1, timeout=120)
+    assert done.returncode == 1 and "fmi2Instantiate failed" in done.stderr
+    assert "has no package 'phs_no_such_package'" in done.stderr and "requirements.txt" in done.stderr
+
+
+FMI3_RUN = """
+import json, sys
+import numpy as np
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.fmi3 import FMU3Slave
+fmi2, fmi3, out = sys.argv[1:4]
+names = ["tip_deflection", "Q_1", "V_6", "H", "E_supplied"]
+a = simulate_fmu(fmi2, output=names)
+b = simulate_fmu(fmi3, output=names)
+result = {"relative": {n: float(np.max(np.abs(a[n] - b[n])) / np.max(np.abs(a[n]))) for n in names},
+          "peak": float(np.max(b["tip_deflection"])), "rows": [len(a), len(b)]}
+md = read_model_description(fmi3)
+vr = {v.name: v.valueReference for v in md.modelVariables}
+fmu = FMU3Slave(guid=md.guid, unzipDirectory=extract(fmi3), modelIdentifier=md.coSimulation.modelIdentifier,
+                instanceName="state")
+fmu.instantiate()
+fmu.enterInitializationMode(startTime=0.0)
+fmu.exitInitializationMode()
+def run(t0, t1):
+    rows = []
+    for k in range(round((t1 - t0) / 0.01)):
+        t = t0 + 0.01 * k
+        fmu.setFloat64([vr["u_H"]], [1000.0 if t >= 0.1 - 1e-12 else 0.0])
+        fmu.doStep(t, 0.01)
+        rows.append(fmu.getFloat64([vr["tip_deflection"], vr["Q_1"]]))
+    return np.array(rows)
+run(0.0, 0.5)
+state = fmu.getFMUState()
+blob = fmu.serializeFMUState(state)
+first = run(0.5, 1.0)
+fmu.setFMUState(state)
+again = run(0.5, 1.0)
+fmu.setFMUState(fmu.deserializeFMUState(blob))
+restored = run(0.5, 1.0)
+result["rollback"] = [float(np.max(np.abs(first - again))), float(np.max(np.abs(first - restored)))]
+result["tip_at_1s"] = float(first[-1, 0])
+fmu.terminate()
+fmu.freeInstance()
+json.dump(result, open(out, "w"))
+"""
+
+
+def test_fmi3_fmu_is_valid_matches_fmi2_and_restores_its_state(fmus, tmp_path):
+    pytest.importorskip("pythonfmu3")
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(fmus["fmi3"])) == []
+    root = model_description(fmus["fmi3"])
+    assert root.get("fmiVersion") == "3.0" and root.get("modelName") == "paper-6-chambers-pulse"
+    variables = {v.get("name"): v for v in root.find("ModelVariables")}
+    assert variables["tip_deflection"].tag == "Float64" and variables["tip_deflection"].get("unit") == "m"
+    assert variables["u_H"].get("unit") == "V" and variables["time"].get("causality") == "independent"
+    assert {u.get("name") for u in root.find("UnitDefinitions")} >= {"m", "V", "N", "J", "Pa"}
+    cs = root.find("CoSimulation").attrib
+    assert cs["canGetAndSetFMUState"] == cs["canSerializeFMUState"] == "true"
+    run("-c", FMI3_RUN, fmus["paper"], fmus["fmi3"], tmp_path / "r.json")
+    r = json.loads((tmp_path / "r.json").read_text())
+    assert r["rows"] == [1001, 1001] and r["peak"] > 9e-3  # as it comes: the scenario's pulse
+    assert all(d <= 1e-9 for d in r["relative"].values()), r["relative"]
+    assert r["rollback"] == [0.0, 0.0] and r["tip_at_1s"] > 1e-3
+
+
+@pytest.mark.parametrize("script, args, expected", [
+    ("tools/fmu_closed_loop.py", ["--t-end", "-1"], "--t-end -1"),
+    ("tools/fmu_closed_loop.py", ["--fmus", "/no/such/folder"], "no /no/such/folder/actuator.fmu"),
+    ("tools/fmu_crash_runs.py", ["--runs", "0"], "--runs 0"),
+    ("tools/benchmark_fmu.py", ["--step", "nan"], "--step nan"),
+    ("fmus/build_fmus.py", ["--bogus"], "unrecognized arguments: --bogus"),
+])
+def test_fmu_scripts_answer_bad_arguments_in_one_line(script, args, expected, tmp_path):
+    done = subprocess.run([sys.executable, str(ROOT / script), *args], capture_output=True, text=True, env=ENV,
+                          cwd=tmp_path, timeout=120)
+    assert done.returncode == 2 and done.stdout == ""
+    assert len(done.stderr.strip().splitlines()) == 1 and expected in done.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_without_a_compiler_the_fmu_gets_pythonfmus_binary(tmp_path):
+    """No C compiler on PATH: the build still works, says so in one line, and records which
+    binary the FMU has; --binary phs_blocks then fails cleanly."""
+    env = {k: v for k, v in ENV.items() if k != "CC"}
+    env["PATH"] = str(tmp_path / "empty")
+    done = subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", "-o", str(tmp_path / "a.fmu")],
+                          capture_output=True, text=True, env=env, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "no C compiler found" in done.stderr and len(done.stderr.strip().splitlines()) == 1
+    provenance = model_description(tmp_path / "a.fmu").find("VendorAnnotations/Tool/Provenance").attrib
+    assert provenance["binary"].startswith("pythonfmu ")
+    with zipfile.ZipFile(tmp_path / "a.fmu") as z:
+        assert "resources/phs_fmi_bridge.py" not in z.namelist()
+    done = subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", "--binary", "phs_blocks", "-o",
+                           str(tmp_path / "b.fmu")], capture_output=True, text=True, env=env, timeout=300)
+    assert done.returncode == 2 and "needs Linux x86-64 and a C compiler" in done.stderr
+    assert not (tmp_path / "b.fmu").exists()

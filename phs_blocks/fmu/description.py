@@ -53,6 +53,7 @@ def finish_model_description(
     tool: str = "phs_blocks",
     annotations: Mapping[str, str] | None = None,
     attributes: Mapping[str, str] | None = None,
+    bounds: Mapping[str, Mapping[str, str]] | None = None,
 ) -> bytes:
     """Add units, InitialUnknowns, no-feedthrough output dependencies and provenance.
 
@@ -68,6 +69,8 @@ def finish_model_description(
         Attributes of ``<Tool><Provenance .../></Tool>``.
     attributes : mapping, optional
         Attributes to set on ``fmiModelDescription`` (``description``, ``version``, ...).
+    bounds : mapping, optional
+        Variable name -> attributes of its type element (``min``, ``max``, ``nominal``).
 
     Returns
     -------
@@ -79,13 +82,7 @@ def finish_model_description(
     ValueError
         For a unit missing from :data:`UNITS`, or an output whose initial is ``exact``.
     """
-    root = ET.fromstring(xml)
-    for element in root.iter():  # drop pythonfmu's indentation: the result is indented anew
-        if element.text is not None and not element.text.strip():
-            element.text = None
-        element.tail = None
-    for key, value in (attributes or {}).items():
-        root.set(key, value)
+    root = _parse(xml, attributes)
     variables = root.find("ModelVariables")
     used: dict[str, dict[str, int]] = {}
     outputs: list[int] = []
@@ -98,6 +95,8 @@ def finish_model_description(
         if fmi_name:
             sv[0].set("unit", fmi_name)
             used[fmi_name] = base
+        for key, value in (bounds or {}).get(name, {}).items():
+            sv[0].set(key, value)
         if sv.get("causality") == "output":
             if sv.get("initial") not in (None, "calculated", "approx"):
                 raise ValueError(f"output {name} must have initial 'calculated' or 'approx'")
@@ -136,8 +135,60 @@ def finish_model_description(
     return minidom.parseString(ET.tostring(root, encoding="UTF-8")).toprettyxml(indent="  ", encoding="UTF-8")
 
 
+def _parse(xml: bytes, attributes: Mapping[str, str] | None) -> ET.Element:
+    """The description without pythonfmu's indentation (the result is indented anew), with
+    ``attributes`` set on its root."""
+    root = ET.fromstring(xml)
+    for element in root.iter():
+        if element.text is not None and not element.text.strip():
+            element.text = None
+        element.tail = None
+    for key, value in (attributes or {}).items():
+        root.set(key, value)
+    return root
+
+
 def _without_guid(root: ET.Element) -> ET.Element:
     copy = ET.fromstring(ET.tostring(root))
     for key in ("guid", "generationDateAndTime"):
         copy.attrib.pop(key, None)
     return copy
+
+
+def finish_model_description3(
+    xml: bytes,
+    *,
+    tool: str = "phs_blocks",
+    annotations: Mapping[str, str] | None = None,
+    attributes: Mapping[str, str] | None = None,
+    bounds: Mapping[str, Mapping[str, str]] | None = None,
+) -> bytes:
+    """The FMI 3.0 counterpart of :func:`finish_model_description` for pythonfmu3's
+    description (which declares the units itself): attributes, ``min``/``nominal``, outputs
+    without direct feedthrough (``dependencies=""``) also as ``InitialUnknown``, provenance
+    under ``Annotations/Annotation[@type=tool]`` and an ``instantiationToken`` from the content.
+    """
+    root = _parse(xml, attributes)
+    variables = root.find("ModelVariables")
+    outputs = []
+    for element in variables:
+        for key, value in (bounds or {}).get(element.get("name"), {}).items():
+            element.set(key, value)
+        if element.get("causality") == "output":
+            outputs.append(element.get("valueReference"))
+    for tag in ("Annotations", "ModelStructure"):
+        old = root.find(tag)
+        if old is not None:
+            root.remove(old)
+    structure = ET.SubElement(root, "ModelStructure")
+    for vr in outputs:
+        ET.SubElement(structure, "Output", valueReference=vr, dependencies="")
+    for vr in outputs:
+        ET.SubElement(structure, "InitialUnknown", valueReference=vr, dependencies="")
+    block = ET.SubElement(root, "Annotations")
+    ET.SubElement(ET.SubElement(block, "Annotation", type=tool), "Provenance", dict(annotations or {}))
+    copy = ET.fromstring(ET.tostring(root))
+    for key in ("instantiationToken", "generationDateAndTime"):
+        copy.attrib.pop(key, None)
+    root.set("instantiationToken", f"{{{uuid.uuid5(uuid.NAMESPACE_URL, ET.tostring(copy).decode())}}}")
+    return minidom.parseString(ET.tostring(root, encoding="UTF-8")).toprettyxml(indent="  ", encoding="UTF-8")
