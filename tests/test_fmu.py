@@ -502,3 +502,26 @@ def test_without_a_compiler_the_fmu_gets_pythonfmus_binary(tmp_path):
                            str(tmp_path / "b.fmu")], capture_output=True, text=True, env=env, timeout=300)
     assert done.returncode == 2 and "needs Linux x86-64 and a C compiler" in done.stderr
     assert not (tmp_path / "b.fmu").exists()
+
+
+def test_the_fmu_carries_the_compiled_engine_and_falls_back_without_it(fmus, tmp_path):
+    """The FMU ships the compiled extensions of this platform and declares them; where they do
+    not load (here: removed from the FMU) it logs one warning and runs on the numpy path, with
+    the same trajectory to the tolerance."""
+    with zipfile.ZipFile(fmus["paper"]) as z:
+        extensions = [n for n in z.namelist() if n.startswith("resources/phs_blocks_") and n.endswith(".so")]
+    assert {n.split("/", 2)[2].split(".")[0] for n in extensions} == {"simulate/_radau", "blocks/_kernels"}
+    declared = model_description(fmus["paper"]).find("VendorAnnotations/Tool/Provenance").get("compiled_engine")
+    assert "simulate/_radau" in declared and "blocks/_kernels" in declared
+    stripped = tmp_path / "no_engine.fmu"
+    with zipfile.ZipFile(fmus["paper"]) as zin, zipfile.ZipFile(stripped, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            if item.filename not in extensions:
+                zout.writestr(item, zin.read(item))
+    run(HARNESS / "simulate_fmpy.py", "--fmu", stripped, "--out", tmp_path, "--no-plot", "--t-end", "2",
+        "--json", tmp_path / "r.json")
+    r = json.loads((tmp_path / "r.json").read_text())
+    warnings = [m for m in r["messages"] if "numpy path" in m]
+    assert len(warnings) == 1 and "not built" in warnings[0]
+    d = r["differences"]["tip_deflection"]
+    assert d["max_abs"] <= 1e-4 * d["peak"]

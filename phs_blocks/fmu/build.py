@@ -12,9 +12,11 @@ from __future__ import annotations
 import ast
 import hashlib
 import importlib.metadata
+import platform
 import re
 import shutil
 import sys
+import sysconfig
 import tempfile
 import zipfile
 from dataclasses import dataclass
@@ -46,6 +48,18 @@ class FmuNames:
 
     identifier: str
     package: str
+
+
+def compiled_engine(files: list[Path]) -> str:
+    """What the model description declares of the compiled engine the FMU carries: its
+    extension modules and the platform and Python they were built for (elsewhere the FMU runs
+    on the numpy path and logs a warning)."""
+    extensions = sorted(f.as_posix() for f in files if f.suffix in (".so", ".pyd"))
+    if not extensions:
+        return "none (the FMU runs on the numpy path)"
+    tag = sysconfig.get_config_var("EXT_SUFFIX") or ""
+    return f"{', '.join(extensions)} for {sys.platform} {platform.machine()}, CPython {sys.version_info.major}." \
+           f"{sys.version_info.minor} ({tag.strip('.')})"
 
 
 def package_files(root: Path, entry: str = ENTRY) -> list[Path]:
@@ -297,6 +311,7 @@ def build_fmu(scenario: Scenario, output: str | Path | None = None, *, binary: s
             "pythonfmu_version": pythonfmu_version,
             "binary": native.description if native else f"{tool} {pythonfmu_version}",
             "requirements": " ".join(reqs),
+            "compiled_engine": compiled_engine(files),
         }
         attributes = {"generationTool": f"phs_blocks {__version__} ({tool} {pythonfmu_version})",
                       "modelName": scenario.name}  # pythonfmu's is the identifier

@@ -48,7 +48,7 @@ import numpy as np
 from .. import __version__
 from ..core.errors import PhsBlocksError
 from ..scenario import Scenario, load_scenario
-from ..simulate import Stepper, StepperState
+from ..simulate import Stepper, StepperState, compiled
 from ..simulate.signals import Constant
 from .interface import (
     PIECEWISE_CONSTANT,
@@ -158,6 +158,7 @@ class ScenarioModel:
         self._phase = "instantiated"
         self._issues: dict[str, str] = {}
         self._failure: str | None = None
+        self._engine_said = False
         self._start_time, self._stop_time, self._tolerance = 0.0, None, None
         self._scenario: Scenario | None = None
         self._settings: tuple = ()
@@ -232,6 +233,10 @@ class ScenarioModel:
         rtol, magnitudes = settings
         system = self._base_system if scenario == self._base else scenario.build()
         solver = replace(scenario.simulation, rtol=rtol).solver()
+        reason = compiled.why_not_compiled(system.plan)
+        if reason and not self._engine_said:  # once per instance
+            self._engine_said = True
+            self.log(f"running on the numpy path (slower): {reason}", self._fmi.Status.warning)
         return Stepper(system, solver, dict(magnitudes), t0=self._start_time)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
