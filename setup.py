@@ -4,15 +4,21 @@ Everything else is in pyproject.toml. The extensions are optional: where they ca
 phs_blocks runs on its numpy path (and says so once).
 """
 
+import sys
+
 from Cython.Build import cythonize
 from setuptools import Extension, setup
 
-# C99 complex arithmetic without the NaN-recovery calls of Annex G: the integrator checks for
+# No debug information (it made the integrator's module 4 MB, and every FMU carries it); C99
+# complex arithmetic without the NaN-recovery calls of Annex G: the integrator checks for
 # non-finite values itself, and the products here stay far from overflow.
-COMPLEX = dict(define_macros=[("CYTHON_CCOMPLEX", "1")], extra_compile_args=["-fcx-limited-range"])
+FLAGS = ["-g0"] if sys.platform != "win32" else []
+COMPLEX = dict(define_macros=[("CYTHON_CCOMPLEX", "1")],
+               extra_compile_args=FLAGS + (["-fcx-limited-range"] if sys.platform != "win32" else []))
 
 EXTENSIONS = [
-    Extension("phs_blocks.blocks._kernels", ["phs_blocks/blocks/_kernels.pyx"], optional=True),
+    Extension("phs_blocks.blocks._kernels", ["phs_blocks/blocks/_kernels.pyx"], optional=True,
+              extra_compile_args=FLAGS),
     Extension("phs_blocks.simulate._radau", ["phs_blocks/simulate/_radau.pyx"], optional=True, **COMPLEX),
 ]
 

@@ -35,6 +35,7 @@ the first ``fmi2SetReal`` of an input hands it to the master for good (until ``f
 
 from __future__ import annotations
 
+import bisect
 import importlib
 import math
 import pickle
@@ -159,6 +160,7 @@ class ScenarioModel:
         self._issues: dict[str, str] = {}
         self._failure: str | None = None
         self._engine_said = False
+        self._jump_cache: tuple | None = None
         self._start_time, self._stop_time, self._tolerance = 0.0, None, None
         self._scenario: Scenario | None = None
         self._settings: tuple = ()
@@ -260,16 +262,18 @@ class ScenarioModel:
             self._error(f"communication step size {step_size!r} must not be negative")
             return False
         t_end = stepper.t + step_size
-        self._apply_scenario_inputs(stepper.t)
+        following = self._following()
+        if following:
+            self._apply_scenario_inputs(stepper.t, following)
         u = self._values[: self._n_inputs].tolist()  # plain floats: a few inputs, every step
         if not all(map(math.isfinite, u)):
             bad = ", ".join(f"{v.name} = {x!r}" for v, x in zip(self.interface.inputs, u) if not math.isfinite(x))
             self._error(f"input {bad} is not finite: step from t = {current_time:.9g} s discarded")
             return False
-        for t_jump in self._jumps(stepper.t, t_end):
+        for t_jump in (self._jumps(stepper.t, t_end, following) if following else ()):
             self._hold(u)
             stepper.advance(t_jump)
-            self._apply_scenario_inputs(t_jump)
+            self._apply_scenario_inputs(t_jump, following)
             u = self._values[: self._n_inputs].tolist()
         self._hold(u)
         stepper.advance(t_end)
@@ -277,25 +281,37 @@ class ScenarioModel:
         return True
 
     def _hold(self, u: list[float]) -> None:
+        if u == self._held:
+            return
         if any(abs(a - b) > INPUT_TOL * max(abs(a), abs(b)) for a, b in zip(u, self._held)):
             self._stepper.set_inputs(u)
             self._held = u
 
     def _following(self) -> list[int]:
         """Inputs that follow the scenario's signals now."""
-        if not self._use_scenario_inputs:
+        if not self._use_scenario_inputs or all(self._set_by_master):
             return []
         return [k for k, taken in enumerate(self._set_by_master) if not taken]
 
-    def _apply_scenario_inputs(self, t: float) -> None:
-        for k in self._following():
+    def _apply_scenario_inputs(self, t: float, following: list[int] | None = None) -> None:
+        for k in self._following() if following is None else following:
             self._values[k] = self._signals[k].at(t)
 
-    def _jumps(self, t0: float, t1: float) -> list[float]:
+    def _jumps(self, t0: float, t1: float, following: list[int]) -> list[float]:
         """Jumps of the followed piecewise-constant signals strictly inside (t0, t1)."""
+        followed = tuple(k for k in following if isinstance(self._signals[k], PIECEWISE_CONSTANT))
+        if not followed:
+            return []
+        cached = self._jump_cache
+        if cached is None or cached[0] != followed or t1 > cached[1]:
+            # every jump up to a horizon, sorted once (communication steps ask every millisecond)
+            horizon = max(2.0 * t1, float(self._stop_time or 0.0), 1.0)
+            times = sorted({b for k in followed for b in self._signals[k].breakpoints(horizon)})
+            cached = self._jump_cache = (followed, horizon, times)
+        times = cached[2]
         tol = TIME_TOL * max(1.0, abs(t1))
-        return sorted({b for k in self._following() if isinstance(self._signals[k], PIECEWISE_CONSTANT)
-                       for b in self._signals[k].breakpoints(t1) if t0 + tol < b < t1 - tol})
+        lo, hi = bisect.bisect_right(times, t0 + tol), bisect.bisect_left(times, t1 - tol)
+        return times[lo:hi]
 
     @property
     def last_successful_time(self) -> float | None:
@@ -396,17 +412,16 @@ class ScenarioModel:
             system = self._base_system
             xt, supplied, dissipated = system.to_descriptor(system.x0), 0.0, 0.0
         else:
-            xt, supplied, dissipated = stepper.xt, stepper.E_supplied, stepper.E_dissipated
+            xt, supplied, dissipated = stepper.state, stepper.E_supplied, stepper.E_dissipated
         self._values[self._x_vrs] = xt[self._x_idx]
         for vr, source in self._energy_vrs:
             self._values[vr] = supplied if source == "E_supplied" else dissipated
-        self._xt = xt
+        self._xt = xt[: self._base_system.n_states]
         self._outputs_stale = False
 
     def _refresh_efforts(self) -> None:
         """Outputs that need the efforts (one evaluation of the system)."""
-        system = self._base_system if self._stepper is None else self._stepper.system
-        e, H, y = system.observe(self._xt)
+        e, H, y = self._base_system.observe(self._xt) if self._stepper is None else self._stepper.observe()
         for vr, o in self._effort_out:
             self._values[vr] = H if o.source == "H" else (e if o.source == "e" else y)[o.index]
         self._efforts_stale = False

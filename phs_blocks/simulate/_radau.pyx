@@ -1087,6 +1087,16 @@ cdef class RadauCore:
     def y_now(self):
         return np.array(self.y)
 
+    def dense_at(self, double t):
+        """The state at one time inside the last step, ``(N,)``."""
+        out = np.empty(self.N)
+        cdef double[::1] o = out
+        if not self.have_Q:
+            o[:] = self.y
+        else:
+            self._dense_at(t, &o[0])
+        return out
+
     def restart_at(self, double t, y):
         """Continue from ``(t, y)`` inside the last step after the right-hand side changed (an
         input jump): the Jacobian (marked stale) and the last polynomial (the Newton predictor)

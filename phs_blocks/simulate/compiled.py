@@ -239,6 +239,10 @@ class CompiledRadau:
         """States at times ``t`` inside the last step, ``(N, len(t))``."""
         return self.core.dense(t)
 
+    def state_at(self, t: float) -> np.ndarray:
+        """The state at one time inside the last step, ``(N,)``."""
+        return self.core.dense_at(float(t))
+
     def restart_at(self, t: float, y: np.ndarray) -> None:
         self.core.restart_at(float(t), np.asarray(y, float))
 

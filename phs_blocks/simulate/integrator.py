@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any, Callable, Protocol, Sequence
 import numpy as np
 import scipy.sparse as sp
 
+from ..core.evaluate import Evaluation
 from ..core.system import PortHamiltonianSystem
 from . import compiled
 from .radau import Radau
@@ -189,11 +190,25 @@ class CompiledRadauIntegrator(compiled.CompiledRadau):
     def __init__(self, system, signals, t0, segment_end, y0, settings, atol, first_step=None) -> None:
         problem = compiled.plan_problem(system.plan)
         problem.set_pieces(compiled.pieces(signals, t0, segment_end))
+        self.input_map = system.plan.input_map.toarray()
         super().__init__(problem, t0, y0, settings.rtol, atol, stages=settings.stages, first_step=first_step,
                          max_step=settings.max_step, order=compiled.plan_arrays(system.plan)["order"])
 
     def set_inputs(self, signals, segment_end) -> None:
         self.problem.set_pieces(compiled.pieces(signals, self.t, segment_end))
+
+    def observe(self, xt: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
+        """Efforts, energy and conjugate outputs at a descriptor state (compiled)."""
+        e, H, y_ports = self.problem.observe(xt)
+        return e, H, y_ports @ self.input_map
+
+    def evaluation(self, xt: np.ndarray, u: np.ndarray) -> Evaluation:
+        """:meth:`PortHamiltonianSystem.evaluate` at a state with inputs ``u``, compiled (the
+        same numbers as :meth:`observe`)."""
+        self.problem.set_pieces(np.column_stack([u, np.zeros((len(u), 5))]))
+        f, H, p_supplied, p_dissipated, e = self.problem.evaluate(self.t, xt)
+        y = self.observe(xt)[2]
+        return Evaluation(e=e, f=f, H=H, y=y, p_supplied=p_supplied, p_dissipated=p_dissipated)
 
 
 class RadauMethod:

@@ -81,10 +81,10 @@ class Stepper:
 
     def set_inputs(self, u: np.ndarray) -> None:
         """Inputs (ordered as ``system.input_names``) held from now until changed."""
-        u = np.asarray(u, float).reshape(len(self.system.input_names))
+        u = np.array(u, float).reshape(len(self.system.input_names))  # a copy
         if not np.all(np.isfinite(u)):
             raise ValueError("inputs must be finite")
-        self._u = u.copy()
+        self._u = u
 
     def advance(self, t_new: float) -> None:
         """Integrate from :attr:`t` to ``t_new`` with the inputs held."""
@@ -93,13 +93,15 @@ class Stepper:
         if t_new == self._t:
             return
         solver = self._solver
-        if solver is None or not np.array_equal(self._solver_u, self._u):
+        if solver is None or self._solver_u.tolist() != self._u.tolist():  # (cheaper than array_equal)
             solver = self._restart()
         if solver.t < t_new:  # the integrator writes the state at t_new as it passes it
             self._out[0] = t_new
             solver.run(t_new, np.inf, self._out, self._y_out, 0)
             self._y = self._y_out[0].copy() if solver.t > t_new else solver.y
-        else:  # it ran ahead in an earlier step
+        elif hasattr(solver, "state_at"):  # it ran ahead in an earlier step
+            self._y = solver.state_at(t_new)
+        else:
             self._y = solver.dense(np.array([t_new]))[:, 0]
         self._t = float(t_new)
 
@@ -124,6 +126,14 @@ class Stepper:
         return self._y[: self.system.n_states].copy()
 
     @property
+    def state(self) -> np.ndarray:
+        """The integrated state at :attr:`t` (descriptor state, then ``E_supplied``,
+        ``E_dissipated``); a read-only view, for observers that only read it."""
+        view = self._y.view()
+        view.flags.writeable = False
+        return view
+
+    @property
     def E_supplied(self) -> float:
         return float(self._y[-2])
 
@@ -131,8 +141,17 @@ class Stepper:
     def E_dissipated(self) -> float:
         return float(self._y[-1])
 
+    def observe(self) -> tuple[np.ndarray, float, np.ndarray]:
+        """Efforts, energy and conjugate outputs at :attr:`t` (compiled when the integrator is)."""
+        xt = self._y[: self.system.n_states]
+        observe = getattr(self._solver, "observe", None)
+        return observe(xt) if observe is not None else self.system.observe(xt)
+
     def evaluation(self) -> Evaluation:
         """Efforts, rates, energy and conjugate outputs at :attr:`t` with the held inputs."""
+        evaluation = getattr(self._solver, "evaluation", None)
+        if evaluation is not None:
+            return evaluation(self.xt, self._u)
         return self.system.evaluate(self.xt, self._u)
 
     # -- state -----------------------------------------------------------------------------
