@@ -1,13 +1,18 @@
 #!/usr/bin/env python3
-"""Simulation benchmark: this engine against a dense baseline, and the growth with chambers.
+"""Simulation benchmark: the engine against a dense scipy baseline, its two paths, the growth with
+chambers, the geometrically exact beam, and a cold start.
 
-1. The paper scenario (10 s, 1 kV pulse, rtol 1e-6) with phs_blocks and with a straightforward
-   dense baseline of the same equations: Definition 1 written out with dense matrices
-   (tests/reference_hasel.py, independent of the package) integrated by scipy's solve_ivp BDF
-   with its finite-difference Jacobian, piecewise across the pulse edges, with the same
-   per-state absolute tolerances.
-2. 6, 12, 24 and 60 chambers at the paper's pitch and mesh rule (a node at every coupling point
-   and 1 mm past every chamber interface), same pulse: wall time and growth factor.
+1. The paper scenario (10 s, 1 kV pulse, rtol 1e-6): phs_blocks (compiled and numpy paths)
+   against a straightforward dense baseline of the same equations: Definition 1 written out with
+   dense matrices (the test suite's independent reference model, tests/reference_hasel.py) and
+   integrated by scipy's solve_ivp BDF with its finite-difference Jacobian, piecewise across the
+   pulse edges, with the same per-state absolute tolerances. Each side is timed integrating an
+   already built model; phs_blocks' model building (graph and assembly) is timed on its own.
+2. 6, 12, 24 and 60 chambers at the paper's pitch and mesh rule: wall time and growth factor.
+3. The same pulse with the geometrically exact beam, against the linear beam on the same mesh,
+   and 6 against 60 chambers.
+4. Cold start: a fresh Python process (empty bytecode and matplotlib caches) that imports
+   phs_blocks, loads the shipped paper scenario and runs it.
 
 Machines are noisy: every figure is the minimum over --repeat runs, and the script prints
 ratios measured in this one run. Usage: python tools/benchmark_simulate.py [--repeat 3]
@@ -16,22 +21,37 @@ ratios measured in this one run. Usage: python tools/benchmark_simulate.py [--re
 from __future__ import annotations
 
 import argparse
+import importlib.util
+import os
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
+import phs_blocks as pb
+from phs_blocks.simulate import Constant, Pulse, SolverSettings, output_times, segments, simulate_system
+from phs_blocks.simulate.run import tolerances
 
-import phs_blocks as pb  # noqa: E402
-from phs_blocks.simulate import Pulse, SolverSettings, output_times, segments, simulate_system  # noqa: E402
-from phs_blocks.simulate.run import tolerances  # noqa: E402
-from reference_hasel import PAPER_BEAM, TABLE1, MonolithicDefinition1  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _reference_model():
+    """The test suite's independent dense model, loaded by path (it is not part of the package)."""
+    spec = importlib.util.spec_from_file_location("reference_hasel", ROOT / "tests" / "reference_hasel.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+reference = _reference_model()
+PAPER_BEAM, TABLE1 = reference.PAPER_BEAM, reference.TABLE1
 
 PULSE = Pulse(1000.0, 0.5, 6.0)
+SIGNALS = [PULSE, Constant(0.0)]
 T_END, INTERVAL, RTOL = 10.0, 0.01, 1e-6
 STAGES = pb.scenario.SimulationSpec(T_END, INTERVAL, RTOL).solver().stages  # what scenarios use
 
@@ -48,24 +68,21 @@ def layout(n: int) -> tuple[list[float], list[dict]]:
     return nodes, chambers
 
 
-def engine(nodes, chambers) -> tuple[float, np.ndarray, dict]:
-    start = time.perf_counter()
-    beam = pb.EulerBernoulliBeam(nodes=tuple(nodes), **PAPER_BEAM)
-    system = pb.curling_actuator(beam, [pb.Chamber(**c) for c in chambers]).assemble()
-    traj = simulate_system(system, [PULSE, pb.simulate.Constant(0.0)], T_END, INTERVAL,
-                           SolverSettings(rtol=RTOL, stages=STAGES))
-    wall = time.perf_counter() - start
-    tip = traj.x[:, system.index(f"beam.v[{len(nodes) - 1}]")]
-    return wall, tip, dict(traj.stats, states=system.n_states)
+def build(nodes, chambers, beam_class=pb.EulerBernoulliBeam) -> pb.PortHamiltonianSystem:
+    beam = beam_class(nodes=tuple(nodes), **PAPER_BEAM)
+    return pb.curling_actuator(beam, [pb.Chamber(**c) for c in chambers]).assemble()
 
 
-def baseline(nodes, chambers) -> tuple[float, np.ndarray, dict]:
+def engine(system, engine_name="compiled"):
+    traj = simulate_system(system, SIGNALS, T_END, INTERVAL, SolverSettings(rtol=RTOL, stages=STAGES,
+                                                                            engine=engine_name))
+    return traj
+
+
+def baseline(nodes, chambers, system) -> tuple[float, np.ndarray, dict]:
     """solve_ivp BDF (finite-difference Jacobian) on the dense Definition 1, piecewise."""
-    beam = pb.EulerBernoulliBeam(nodes=tuple(nodes), **PAPER_BEAM)
-    system = pb.curling_actuator(beam, [pb.Chamber(**c) for c in chambers]).assemble()
-    signals = [PULSE, pb.simulate.Constant(0.0)]
-    atol_descriptor = tolerances(system, signals, T_END, SolverSettings(rtol=RTOL))[:-2]
-    ref = MonolithicDefinition1(nodes, PAPER_BEAM, chambers)
+    atol_descriptor = tolerances(system, SIGNALS, T_END, SolverSettings(rtol=RTOL))[:-2]
+    ref = reference.MonolithicDefinition1(nodes, PAPER_BEAM, chambers)
     perm = [system.index(name) for name in ref.names()]
     atol = atol_descriptor[perm]
     nb = ref.nb
@@ -74,8 +91,8 @@ def baseline(nodes, chambers) -> tuple[float, np.ndarray, dict]:
     start = time.perf_counter()
     x = np.zeros(ref.n)
     x[2 * nb:2 * nb + ref.l] = [c["L_p"] for c in chambers]
-    tip, nfev, njev, steps = [], 0, 0, 0
-    for a, b in segments(signals, T_END):
+    tip, nfev, steps = [], 0, 0
+    for a, b in segments(SIGNALS, T_END):
         u = np.array([PULSE.at(0.5 * (a + b)), 0.0])
         sol = solve_ivp(lambda t, y, u=u: ref.rhs(t, y, u), (a, b), x, method="BDF", rtol=RTOL, atol=atol,
                         dense_output=True)
@@ -84,41 +101,110 @@ def baseline(nodes, chambers) -> tuple[float, np.ndarray, dict]:
         inside = times[(times >= a) & (times <= b) if a == 0 else (times > a) & (times <= b)]
         tip.append(sol.sol(inside)[2 * nb - 2] if inside.size else np.empty(0))
         x = sol.y[:, -1]
-        nfev, njev, steps = nfev + sol.nfev, njev + sol.njev, steps + sol.t.size - 1
-    wall = time.perf_counter() - start
-    return wall, np.concatenate(tip), dict(steps=steps, f_evals=nfev, jacobians=njev, states=ref.n)
+        nfev, steps = nfev + sol.nfev, steps + sol.t.size - 1
+    return time.perf_counter() - start, np.concatenate(tip), dict(steps=steps, f_evals=nfev)
 
 
-def best(run, repeat: int, *args):
-    results = [run(*args) for _ in range(repeat)]
-    return min(results, key=lambda r: r[0])
+def timed(repeat: int, run):
+    """(best wall time, last result) of ``repeat`` calls."""
+    best, result = np.inf, None
+    for _ in range(repeat):
+        start = time.perf_counter()
+        result = run()
+        best = min(best, time.perf_counter() - start)
+    return best, result
+
+
+COLD = """
+import time
+start = time.perf_counter()
+import phs_blocks as pb
+from phs_blocks.cli import shipped_scenario
+result = pb.load_scenario(shipped_scenario()).simulate()
+print(time.perf_counter() - start, result.info["engine"], result["tip_deflection"].max())
+"""
+
+
+def cold_start(strict: bool) -> tuple[float, float, str]:
+    """Wall time of a fresh process (the whole process from outside, and its own clock from before
+    the first import) that runs the shipped paper scenario, with an empty matplotlib cache and a
+    copy of phs_blocks without bytecode; ``strict``: no bytecode of any package either (numpy,
+    scipy and networkx are compiled from source too, which pip otherwise does at install)."""
+    import shutil
+
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        shutil.copytree(ROOT / "phs_blocks", tmp / "phs_blocks", ignore=shutil.ignore_patterns("__pycache__", "*.c"))
+        env = dict(os.environ, MPLCONFIGDIR=str(tmp / "mpl"), XDG_CACHE_HOME=str(tmp / "cache"),
+                   PYTHONPATH=str(tmp), PYTHONDONTWRITEBYTECODE="1")
+        if strict:
+            env["PYTHONPYCACHEPREFIX"] = str(tmp / "pycache")
+        start = time.perf_counter()
+        out = subprocess.run([sys.executable, "-c", COLD], capture_output=True, text=True, env=env, check=True,
+                             cwd=tmp)
+        whole = time.perf_counter() - start
+    inside, path, _ = out.stdout.split()
+    return whole, float(inside), path
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--chambers", default="6,12,24,60")
+    parser.add_argument("--skip", default="", help="comma list of sections to skip: growth,exact,cold")
     args = parser.parse_args()
+    skip = set(filter(None, args.skip.split(",")))
 
     nodes, chambers = layout(6)
-    t_engine, tip_engine, s_engine = best(engine, args.repeat, nodes, chambers)
-    t_base, tip_base, s_base = best(baseline, args.repeat, nodes, chambers)
-    peak = np.max(np.abs(tip_engine))
-    print("paper scenario, 10 s, rtol 1e-6 (minimum of %d runs)" % args.repeat)
-    print(f"  phs_blocks (Radau IIA, {STAGES} stages):            {t_engine:7.3f} s  "
-          f"{s_engine['steps']} steps, {s_engine['f_evals']} f, {s_engine['jacobians']} J")
-    print(f"  dense baseline (solve_ivp BDF, FD Jacobian):      {t_base:7.3f} s  "
-          f"{s_base['steps']} steps, {s_base['f_evals']} f, {s_base['jacobians']} J")
-    print(f"  speed-up: {t_base / t_engine:.1f}x   (tip difference {np.max(np.abs(tip_engine - tip_base)) / peak:.1e}"
-          " of the peak)")
-    print()
-    print("growth with the number of chambers (same pitch and mesh rule)")
-    base_time = None
-    for n in [int(k) for k in args.chambers.split(",")]:
-        wall, _, stats = best(engine, args.repeat, *layout(n))
-        base_time = base_time or wall
-        print(f"  {n:3d} chambers {stats['states']:5d} states  {wall:7.3f} s  {stats['steps']:5d} steps  "
-              f"x{wall / base_time:5.1f} of 6 chambers")
+    t_build, system = timed(args.repeat, lambda: build(nodes, chambers))
+    t_compiled, traj = timed(args.repeat, lambda: engine(system))
+    t_numpy, traj_numpy = timed(args.repeat, lambda: engine(system, "numpy"))
+    base = [baseline(nodes, chambers, system) for _ in range(args.repeat)]
+    t_base, tip_base, s_base = min(base, key=lambda r: r[0])
+    tip = traj.x[:, system.index(f"beam.v[{len(nodes) - 1}]")]
+    peak = np.max(np.abs(tip))
+    s = traj.stats
+    print(f"paper scenario, 10 s, rtol {RTOL:g} (minimum of {args.repeat} runs)")
+    print(f"  phs_blocks, compiled (Radau IIA, {STAGES} stages):   {t_compiled:7.3f} s  {s['steps']} steps, "
+          f"{s['f_evals']} f, {s['jacobians']} J")
+    print(f"  phs_blocks, numpy path:                          {t_numpy:7.3f} s  {traj_numpy.stats['steps']} steps")
+    print(f"  dense baseline (solve_ivp BDF, FD Jacobian):     {t_base:7.3f} s  {s_base['steps']} steps, "
+          f"{s_base['f_evals']} f")
+    print(f"  building the model (graph + assembly):           {t_build:7.3f} s")
+    print(f"  speed-up over the baseline: {t_base / t_compiled:.1f}x (run), {t_base / (t_build + t_compiled):.1f}x "
+          f"(building + run); compiled over numpy {t_numpy / t_compiled:.1f}x")
+    print(f"  tip difference to the baseline {np.max(np.abs(tip - tip_base)) / peak:.1e} of the peak")
+
+    if "growth" not in skip:
+        print()
+        print("growth with the number of chambers (compiled; same pitch and mesh rule)")
+        base_time = None
+        for n in [int(k) for k in args.chambers.split(",")]:
+            system_n = build(*layout(n))
+            wall, traj_n = timed(args.repeat, lambda: engine(system_n))
+            base_time = base_time or wall
+            print(f"  {n:3d} chambers {system_n.n_states:5d} states  {wall:7.3f} s  {traj_n.stats['steps']:5d} steps  "
+                  f"x{wall / base_time:5.1f} of 6 chambers")
+
+    if "exact" not in skip:
+        print()
+        print("geometrically exact beam, the same pulse (compiled)")
+        system_ge = build(nodes, chambers, pb.GeometricallyExactBeam)
+        t_ge, traj_ge = timed(args.repeat, lambda: engine(system_ge))
+        print(f"  paper mesh: linear {t_compiled:.3f} s, geometrically exact {t_ge:.3f} s "
+              f"({traj_ge.stats['steps']} steps): x{t_ge / t_compiled:.1f} of the linear run")
+        system_ge60 = build(*layout(60), pb.GeometricallyExactBeam)
+        t_ge60, traj_ge60 = timed(max(1, args.repeat - 1), lambda: engine(system_ge60))
+        print(f"  60 chambers ({system_ge60.n_states} states): {t_ge60:.3f} s ({traj_ge60.stats['steps']} steps): "
+              f"x{t_ge60 / t_ge:.1f} of 6 chambers")
+
+    if "cold" not in skip:
+        print()
+        print("cold start: a fresh process runs the shipped paper scenario (phs_blocks without bytecode, "
+              "empty matplotlib cache)")
+        for strict, label in ((False, "packages as pip installs them"), (True, "no bytecode of any package")):
+            whole, inside, path = min((cold_start(strict) for _ in range(args.repeat)), key=lambda r: r[0])
+            print(f"  {label:<32} {whole:5.2f} s whole process, {inside:5.2f} s from the first import ({path})")
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any, Callable, Sequence
 
 import numpy as np
@@ -149,12 +150,40 @@ def plan_arrays(plan: EvaluationPlan) -> dict[str, Any]:
     return arrays
 
 
+#: Relabellings tried by :func:`band_order` (reverse Cuthill-McKee depends on where it starts).
+ORDER_TRIALS = 16
+
+
 def band_order(n: int, *coordinates: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-    """A bandwidth-reducing ordering (reverse Cuthill-McKee of the symmetrised pattern)."""
-    rows = np.concatenate([np.asarray(r) for r, _ in coordinates])
-    cols = np.concatenate([np.asarray(c) for _, c in coordinates])
+    """A bandwidth-reducing ordering: reverse Cuthill-McKee of the symmetrised pattern, the best
+    (least band-LU work ``n kl (kl + ku)``) of several deterministic relabellings, since its
+    result depends on ties and on where it starts (the geometrically exact paper actuator: 22
+    sub- and superdiagonals from the first labelling, 14 from the best). The search costs a few
+    milliseconds; it is remembered per pattern, so re-assembling a model with new parameter
+    values (identification, sweeps) does not repeat it."""
+    rows = np.concatenate([np.asarray(r, dtype=np.intp) for r, _ in coordinates])
+    cols = np.concatenate([np.asarray(c, dtype=np.intp) for _, c in coordinates])
+    return np.array(_band_order(n, rows.tobytes(), cols.tobytes()))
+
+
+@lru_cache(maxsize=64)
+def _band_order(n: int, rows_bytes: bytes, cols_bytes: bytes) -> tuple[int, ...]:
+    rows, cols = np.frombuffer(rows_bytes, dtype=np.intp), np.frombuffer(cols_bytes, dtype=np.intp)
     graph = sp.csr_matrix((np.ones(2 * rows.size), (np.r_[rows, cols], np.r_[cols, rows])), shape=(n, n))
-    return np.asarray(reverse_cuthill_mckee(graph, symmetric_mode=True), dtype=np.intp)
+    rng = np.random.default_rng(0)
+    best, best_cost = None, np.inf
+    for trial in range(ORDER_TRIALS):
+        label = np.arange(n) if trial == 0 else rng.permutation(n)
+        relabelled = graph[label][:, label].tocsr()
+        order = label[np.asarray(reverse_cuthill_mckee(relabelled, symmetric_mode=True), dtype=np.intp)]
+        position = np.empty(n, dtype=np.intp)
+        position[order] = np.arange(n)
+        d = position[rows] - position[cols]
+        kl, ku = max(int(d.max(initial=0)), 0), max(int(-d.min(initial=0)), 0)
+        cost = kl * (kl + ku + 1)
+        if cost < best_cost:
+            best, best_cost = order, cost
+    return tuple(int(i) for i in best)
 
 
 def plan_problem(plan: EvaluationPlan):
