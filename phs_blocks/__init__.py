@@ -3,6 +3,7 @@
 from .blocks import (
     ChamberElectrics,
     EulerBernoulliBeam,
+    GeometricallyExactBeam,
     HydraulicCoupling,
     LumpedSheet,
     PointMass,
@@ -56,6 +57,7 @@ __all__ = [
     "ShapeError",
     "LayoutError",
     "EulerBernoulliBeam",
+    "GeometricallyExactBeam",
     "ChamberElectrics",
     "HydraulicCoupling",
     "LumpedSheet",

@@ -4,11 +4,13 @@ and attachments to a node (point mass, rotary inertia, spring-dampers to the fra
 from .attachments import PointMass, RotaryInertia, SpringDamper, TorsionalSpringDamper
 from .beam import EulerBernoulliBeam
 from .chamber_electrics import ChamberElectrics
+from .geometric_beam import GeometricallyExactBeam
 from .hydraulic_coupling import HydraulicCoupling
 from .lumped_sheet import LumpedSheet
 
 __all__ = [
     "EulerBernoulliBeam",
+    "GeometricallyExactBeam",
     "ChamberElectrics",
     "HydraulicCoupling",
     "LumpedSheet",

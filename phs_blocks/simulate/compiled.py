@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any, Callable, Sequence
 
 import numpy as np
@@ -85,6 +86,10 @@ def why_not_compiled(plan: EvaluationPlan, signals: Sequence[Signal] = ()) -> st
         k = group.block_class.compiled_kernel()
         if k is None or k.ports is None:
             return f"block class {group.block_class.__name__} has state-dependent ports without a compiled kernel"
+    for group in plan.dissipation_groups:
+        k = group.block_class.compiled_kernel()
+        if k is None or k.dissipation is None:
+            return f"block class {group.block_class.__name__} has state-dependent dissipation without a compiled kernel"
     for s in signals:
         if signal_piece(s, 0.0, 1.0) is None:
             return f"input signal {type(s).__name__} has no compiled form"
@@ -114,6 +119,11 @@ def plan_arrays(plan: EvaluationPlan) -> dict[str, Any]:
         ports.append(dict(capsule=k.ports, par=_parameters(g.block_class, g.params, k.parameters),
                           idx=g.local_index, n_own=g.own_index.shape[1], n_slots=len(g.port_names),
                           dynamic=dynamic))
+    dissipation = []
+    for g in plan.dissipation_groups:
+        k = g.block_class.compiled_kernel()
+        dissipation.append(dict(capsule=k.dissipation, par=_parameters(g.block_class, g.params, k.parameters),
+                                acted=g.acted, idx=g.local_index, R_at=g.R_at, dR_at=g.dR_at))
     E = sp.coo_matrix(plan.E)
 
     def csr(m):
@@ -125,7 +135,7 @@ def plan_arrays(plan: EvaluationPlan) -> dict[str, Any]:
         n=plan.n, m=plan.n_inputs, n_ports=plan.n_ports, x_rest=plan.x_rest, kinetic=plan.kinetic,
         K=csr(plan.K), JR=csr(plan.JR), R=csr(plan.R), C=csr(plan.connection), B=csr(plan.input_map),
         mass=csr(plan.mass), p_rows=plan.ports.rows, p_cols=plan.ports.cols, p_const=plan.ports_constant,
-        energy=energy, ports=ports,
+        energy=energy, ports=ports, dissipation=dissipation,
         de_rows=prog.de.rows, de_cols=prog.de.cols, de_const=prog.de_constant,
         dy_rows=prog.dy.rows, dy_cols=prog.dy.cols,
         pde_a=prog.p_de.a, pde_b=prog.p_de.b, pde_c=prog.p_de.c,
@@ -140,12 +150,40 @@ def plan_arrays(plan: EvaluationPlan) -> dict[str, Any]:
     return arrays
 
 
+#: Relabellings tried by :func:`band_order` (reverse Cuthill-McKee depends on where it starts).
+ORDER_TRIALS = 16
+
+
 def band_order(n: int, *coordinates: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-    """A bandwidth-reducing ordering (reverse Cuthill-McKee of the symmetrised pattern)."""
-    rows = np.concatenate([np.asarray(r) for r, _ in coordinates])
-    cols = np.concatenate([np.asarray(c) for _, c in coordinates])
+    """A bandwidth-reducing ordering: reverse Cuthill-McKee of the symmetrised pattern, the best
+    (least band-LU work ``n kl (kl + ku)``) of several deterministic relabellings, since its
+    result depends on ties and on where it starts (the geometrically exact paper actuator: 22
+    sub- and superdiagonals from the first labelling, 14 from the best). The search costs a few
+    milliseconds; it is remembered per pattern, so re-assembling a model with new parameter
+    values (identification, sweeps) does not repeat it."""
+    rows = np.concatenate([np.asarray(r, dtype=np.intp) for r, _ in coordinates])
+    cols = np.concatenate([np.asarray(c, dtype=np.intp) for _, c in coordinates])
+    return np.array(_band_order(n, rows.tobytes(), cols.tobytes()))
+
+
+@lru_cache(maxsize=64)
+def _band_order(n: int, rows_bytes: bytes, cols_bytes: bytes) -> tuple[int, ...]:
+    rows, cols = np.frombuffer(rows_bytes, dtype=np.intp), np.frombuffer(cols_bytes, dtype=np.intp)
     graph = sp.csr_matrix((np.ones(2 * rows.size), (np.r_[rows, cols], np.r_[cols, rows])), shape=(n, n))
-    return np.asarray(reverse_cuthill_mckee(graph, symmetric_mode=True), dtype=np.intp)
+    rng = np.random.default_rng(0)
+    best, best_cost = None, np.inf
+    for trial in range(ORDER_TRIALS):
+        label = np.arange(n) if trial == 0 else rng.permutation(n)
+        relabelled = graph[label][:, label].tocsr()
+        order = label[np.asarray(reverse_cuthill_mckee(relabelled, symmetric_mode=True), dtype=np.intp)]
+        position = np.empty(n, dtype=np.intp)
+        position[order] = np.arange(n)
+        d = position[rows] - position[cols]
+        kl, ku = max(int(d.max(initial=0)), 0), max(int(-d.min(initial=0)), 0)
+        cost = kl * (kl + ku + 1)
+        if cost < best_cost:
+            best, best_cost = order, cost
+    return tuple(int(i) for i in best)
 
 
 def plan_problem(plan: EvaluationPlan):
@@ -229,6 +267,10 @@ class CompiledRadau:
     def dense(self, t) -> np.ndarray:
         """States at times ``t`` inside the last step, ``(N, len(t))``."""
         return self.core.dense(t)
+
+    def state_at(self, t: float) -> np.ndarray:
+        """The state at one time inside the last step, ``(N,)``."""
+        return self.core.dense_at(float(t))
 
     def restart_at(self, t: float, y: np.ndarray) -> None:
         self.core.restart_at(float(t), np.asarray(y, float))
