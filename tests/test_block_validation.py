@@ -201,6 +201,9 @@ def test_chamber_parameters_are_checked_at_construction_and_replace(change, mess
     (lambda: pb.EulerBernoulliBeam(nodes=tuple(PAPER_NODES), **{**PAPER_BEAM, "a_K": -1.0}), "EulerBernoulliBeam.a_K"),
     (lambda: pb.EulerBernoulliBeam(nodes=(0.0, float("nan")), **PAPER_BEAM), "EulerBernoulliBeam.nodes"),
     (lambda: pb.EulerBernoulliBeam(nodes=(0.0, 0.1, 0.05), **PAPER_BEAM), "EulerBernoulliBeam.nodes"),
+    (lambda: pb.GeometricallyExactBeam(nodes=(0.0, 0.06, 0.12), **{**PAPER_BEAM, "rho": float("nan")}),
+     "GeometricallyExactBeam.rho"),
+    (lambda: pb.GeometricallyExactBeam(nodes=(0.0, 0.12, 0.06), **PAPER_BEAM), "GeometricallyExactBeam.nodes"),
     (lambda: pb.mesh_nodes(0.12, [pb.Chamber()], 0.0), "mesh_nodes.max_element_length"),
     (lambda: pb.mesh_nodes(float("nan"), [pb.Chamber()], 0.01), "mesh_nodes.length"),
 ])

@@ -83,6 +83,32 @@ def hermite_deflection(nodes: np.ndarray, q: np.ndarray, zeta: np.ndarray) -> np
     return N1 * v[..., el] + N2 * psi[..., el] + N3 * v[..., el + 1] + N4 * psi[..., el + 1]
 
 
+def check_nodes(beam: Block) -> tuple[float, ...]:
+    """A clamped-free beam's ``nodes`` as floats: finite, from 0, strictly increasing.
+
+    Raises
+    ------
+    ParameterError
+        At ``<Class>.nodes``.
+    """
+    where = f"{type(beam).__name__}.nodes"
+    try:
+        nodes = np.asarray(beam.nodes, float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"expected a sequence of positions in m, got {beam.nodes!r}", where) from None
+    if nodes.ndim != 1 or nodes.size < 2:
+        raise ParameterError("need at least two nodes", where)
+    if not np.all(np.isfinite(nodes)):
+        raise ParameterError("node positions must be finite", where)
+    if nodes[0] != 0.0:
+        raise ParameterError(f"the first node must be at 0 (the clamped end), got {nodes[0]:g} m", where)
+    if np.any(np.diff(nodes) <= 0):
+        k = int(np.flatnonzero(np.diff(nodes) <= 0)[0])
+        raise ParameterError(f"nodes must be strictly increasing (node {k} at {nodes[k]:g} m, node {k + 1} at "
+                             f"{nodes[k + 1]:g} m)", where)
+    return tuple(float(z) for z in nodes)
+
+
 @dataclass(frozen=True)
 class EulerBernoulliBeam(Block):
     """Clamped-free Euler-Bernoulli strip discretised on any sorted node list.
@@ -112,22 +138,7 @@ class EulerBernoulliBeam(Block):
     a_K: float = 0.0
 
     def __post_init__(self) -> None:
-        where = f"{type(self).__name__}.nodes"
-        try:
-            nodes = np.asarray(self.nodes, float)
-        except (TypeError, ValueError):
-            raise ParameterError(f"expected a sequence of positions in m, got {self.nodes!r}", where) from None
-        if nodes.ndim != 1 or nodes.size < 2:
-            raise ParameterError("need at least two nodes", where)
-        if not np.all(np.isfinite(nodes)):
-            raise ParameterError("node positions must be finite", where)
-        if nodes[0] != 0.0:
-            raise ParameterError(f"the first node must be at 0 (the clamped end), got {nodes[0]:g} m", where)
-        if np.any(np.diff(nodes) <= 0):
-            k = int(np.flatnonzero(np.diff(nodes) <= 0)[0])
-            raise ParameterError(f"nodes must be strictly increasing (node {k} at {nodes[k]:g} m, node {k + 1} at "
-                                 f"{nodes[k + 1]:g} m)", where)
-        object.__setattr__(self, "nodes", tuple(float(z) for z in nodes))
+        object.__setattr__(self, "nodes", check_nodes(self))
         check_parameters(self, positive=("E", "I", "rho", "A"), nonnegative=("a_M", "a_K"))
 
     # -- geometry ---------------------------------------------------------------------------

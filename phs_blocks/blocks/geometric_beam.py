@@ -41,8 +41,8 @@ from typing import Mapping
 import numpy as np
 import scipy.sparse as sp
 
-from ..core.block import Block, Port, State
-from .beam import ANGLE_SCALE
+from ..core.block import Block, Port, State, check_parameters
+from .beam import ANGLE_SCALE, check_nodes
 from .compiled import kernel
 
 # Local variables of an element: (u_a, v_a, psi_a, u_b, v_b, psi_b); the root element (node a
@@ -200,19 +200,8 @@ class GeometricallyExactBeam(Block):
     axial_penalty: float = 100.0
 
     def __post_init__(self) -> None:
-        nodes = np.asarray(self.nodes, float)
-        if nodes.ndim != 1 or nodes.size < 2:
-            raise ValueError("nodes: need at least two nodes")
-        if nodes[0] != 0.0:
-            raise ValueError("nodes: the first node must be at 0 (the clamped end)")
-        if np.any(np.diff(nodes) <= 0):
-            raise ValueError("nodes: must be strictly increasing")
-        for name in ("E", "I", "rho", "A", "axial_penalty"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name}: must be positive")
-        if self.a_M < 0 or self.a_K < 0:
-            raise ValueError("a_M, a_K: must be non-negative")
-        object.__setattr__(self, "nodes", tuple(float(z) for z in nodes))
+        object.__setattr__(self, "nodes", check_nodes(self))
+        check_parameters(self, positive=("E", "I", "rho", "A", "axial_penalty"), nonnegative=("a_M", "a_K"))
 
     # -- geometry ---------------------------------------------------------------------------
     @property
