@@ -19,7 +19,8 @@ from typing import Mapping
 import numpy as np
 import scipy.sparse as sp
 
-from ..core.block import Block, Port, State
+from ..core.block import Block, Port, State, check_parameters
+from ..core.errors import ParameterError
 
 #: Beam rotations of a typical run (rad), the base of all mechanical tolerances.
 ANGLE_SCALE = 1e-2
@@ -82,6 +83,32 @@ def hermite_deflection(nodes: np.ndarray, q: np.ndarray, zeta: np.ndarray) -> np
     return N1 * v[..., el] + N2 * psi[..., el] + N3 * v[..., el + 1] + N4 * psi[..., el + 1]
 
 
+def check_nodes(beam: Block) -> tuple[float, ...]:
+    """A clamped-free beam's ``nodes`` as floats: finite, from 0, strictly increasing.
+
+    Raises
+    ------
+    ParameterError
+        At ``<Class>.nodes``.
+    """
+    where = f"{type(beam).__name__}.nodes"
+    try:
+        nodes = np.asarray(beam.nodes, float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"expected a sequence of positions in m, got {beam.nodes!r}", where) from None
+    if nodes.ndim != 1 or nodes.size < 2:
+        raise ParameterError("need at least two nodes", where)
+    if not np.all(np.isfinite(nodes)):
+        raise ParameterError("node positions must be finite", where)
+    if nodes[0] != 0.0:
+        raise ParameterError(f"the first node must be at 0 (the clamped end), got {nodes[0]:g} m", where)
+    if np.any(np.diff(nodes) <= 0):
+        k = int(np.flatnonzero(np.diff(nodes) <= 0)[0])
+        raise ParameterError(f"nodes must be strictly increasing (node {k} at {nodes[k]:g} m, node {k + 1} at "
+                             f"{nodes[k + 1]:g} m)", where)
+    return tuple(float(z) for z in nodes)
+
+
 @dataclass(frozen=True)
 class EulerBernoulliBeam(Block):
     """Clamped-free Euler-Bernoulli strip discretised on any sorted node list.
@@ -111,19 +138,8 @@ class EulerBernoulliBeam(Block):
     a_K: float = 0.0
 
     def __post_init__(self) -> None:
-        nodes = np.asarray(self.nodes, float)
-        if nodes.ndim != 1 or nodes.size < 2:
-            raise ValueError("nodes: need at least two nodes")
-        if nodes[0] != 0.0:
-            raise ValueError("nodes: the first node must be at 0 (the clamped end)")
-        if np.any(np.diff(nodes) <= 0):
-            raise ValueError("nodes: must be strictly increasing")
-        for name in ("E", "I", "rho", "A"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name}: must be positive")
-        if self.a_M < 0 or self.a_K < 0:
-            raise ValueError("a_M, a_K: must be non-negative")
-        object.__setattr__(self, "nodes", tuple(float(z) for z in nodes))
+        object.__setattr__(self, "nodes", check_nodes(self))
+        check_parameters(self, positive=("E", "I", "rho", "A"), nonnegative=("a_M", "a_K"))
 
     # -- geometry ---------------------------------------------------------------------------
     @property
@@ -183,11 +199,20 @@ class EulerBernoulliBeam(Block):
         return self.matrices()[1]
 
     def stiffness(self) -> sp.csr_matrix:
+        return self._stiffness
+
+    def structure(self) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+        return self._structure
+
+    # built once per beam (a frozen block): the checks at add and the assembly both read them
+    @cached_property
+    def _stiffness(self) -> sp.csr_matrix:
         K, _ = self.matrices()
         n = self.n_dofs
         return sp.block_diag([sp.csr_matrix((n, n)), K]).tocsr()
 
-    def structure(self) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+    @cached_property
+    def _structure(self) -> tuple[sp.csr_matrix, sp.csr_matrix]:
         K, M = self.matrices()
         n = self.n_dofs
         I = sp.identity(n)

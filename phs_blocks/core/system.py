@@ -26,6 +26,7 @@ import scipy.sparse.linalg as spla
 
 from . import evaluate as _ev
 from .block import Block
+from .errors import ShapeError
 from .evaluate import Evaluation
 from .plan import EvaluationPlan
 
@@ -53,6 +54,8 @@ class PortHamiltonianSystem:
         Global names ``"block.state"``.
     input_names, input_units : list of str
         Inputs ``u`` in the column order of ``G``.
+    output_units : list of str
+        Units of the conjugate outputs ``y`` (``input unit * output unit = W``).
     plan : EvaluationPlan
         The system as data (matrices, kernel groups, Jacobian program).
     scale_sources, rate_pairs :
@@ -71,6 +74,7 @@ class PortHamiltonianSystem:
         scale_sources: Sequence[ScaleSource],
         rate_pairs: np.ndarray,
         blocks: Mapping[str, slice],
+        output_units: Sequence[str] | None = None,
     ) -> None:
         self.plan = plan
         self.state_names = list(state_names)
@@ -79,6 +83,7 @@ class PortHamiltonianSystem:
         self.n_states = len(self.state_names)
         self.input_names = list(input_names)
         self.input_units = list(input_units)
+        self.output_units = list(output_units) if output_units is not None else [""] * len(self.input_names)
         self.blocks = dict(blocks)
         self.scale_sources = list(scale_sources)
         self.rate_pairs = np.asarray(rate_pairs, int).reshape(-1, 2)
@@ -114,6 +119,14 @@ class PortHamiltonianSystem:
         except KeyError:
             raise KeyError(f"no state named {name!r}") from None
 
+    def state_vector(self, x: np.ndarray, what: str = "x") -> np.ndarray:
+        """``x`` as floats, refused (:class:`ShapeError` naming ``what``) unless its last axis
+        has one entry per state."""
+        return _checked(x, self.n_states, what, "states", self.state_names)
+
+    def _inputs(self, u: np.ndarray) -> np.ndarray:
+        return _checked(u, len(self.input_names), "u", "inputs", self.input_names)
+
     def _solve_mass(self, p: np.ndarray) -> np.ndarray:
         if self._mass_lu is None:
             self._mass_lu = spla.splu(sp.csc_matrix(self.plan.mass))
@@ -121,7 +134,7 @@ class PortHamiltonianSystem:
 
     def to_descriptor(self, x: np.ndarray) -> np.ndarray:
         """Momentum-form state -> descriptor state (momenta replaced by velocities)."""
-        xt = np.array(x, dtype=float)
+        xt = np.array(self.state_vector(x), dtype=float)
         k = self.plan.kinetic
         if k.size:
             xt[k] = self._solve_mass(xt[k])
@@ -129,7 +142,7 @@ class PortHamiltonianSystem:
 
     def from_descriptor(self, xt: np.ndarray) -> np.ndarray:
         """Descriptor state -> momentum-form state."""
-        x = np.array(xt, dtype=float)
+        x = np.array(self.state_vector(xt, "xt"), dtype=float)
         k = self.plan.kinetic
         if k.size:
             x[..., k] = xt[..., k] @ self.plan.mass.T
@@ -168,11 +181,11 @@ class PortHamiltonianSystem:
 
     def rhs(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """``(J - R) grad_H + G u`` in the momentum form."""
-        return self.evaluate(self.to_descriptor(x), np.asarray(u, float)).f
+        return self.evaluate(self.to_descriptor(x), self._inputs(u)).f
 
     def jacobian(self, x: np.ndarray, u: np.ndarray) -> sp.csr_matrix:
         """Analytic ``d rhs / d x`` in the momentum form (sparse; dense in the momentum columns)."""
-        df = sp.csc_matrix(self.evaluate(self.to_descriptor(x), np.asarray(u, float), jacobian=True).df)
+        df = sp.csc_matrix(self.evaluate(self.to_descriptor(x), self._inputs(u), jacobian=True).df)
         k = self.plan.kinetic
         if not k.size:
             return df.tocsr()
@@ -188,7 +201,7 @@ class PortHamiltonianSystem:
 
     def effort_and_energy(self, xt: np.ndarray) -> tuple[np.ndarray, float]:
         """Efforts and the Hamiltonian (J) at a descriptor state."""
-        e, energy, _ = _ev.efforts(self.plan, np.asarray(xt, float)[None])
+        e, energy, _ = _ev.efforts(self.plan, self.state_vector(xt, "xt")[None])
         return e[0], float(energy[0])
 
     def observe(self, xt: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
@@ -197,7 +210,7 @@ class PortHamiltonianSystem:
         What an observer (an FMU's outputs) needs, without the rates: cheaper than
         :meth:`evaluate`. ``y = G(x)^T e`` does not depend on the inputs.
         """
-        return _ev.observe(self.plan, xt)
+        return _ev.observe(self.plan, self.state_vector(xt, "xt"))
 
     def evaluate(self, xt: np.ndarray, u: np.ndarray, jacobian: bool = False) -> Evaluation:
         """Evaluate the descriptor form ``E xt' = f(xt, u)``.
@@ -213,13 +226,26 @@ class PortHamiltonianSystem:
             Also return ``d f / d xt`` (dense for small systems, else sparse) and the gradients
             of the two powers. Only for a single state.
         """
-        return _ev.evaluate(self.plan, xt, u, jacobian)
+        return _ev.evaluate(self.plan, self.state_vector(xt, "xt"), self._inputs(u), jacobian)
 
     def __repr__(self) -> str:
         return (
             f"<PortHamiltonianSystem: {self.n_states} states, {len(self.blocks)} blocks, "
             f"inputs {self.input_names}>"
         )
+
+
+def _checked(value, n: int, what: str, kind: str, names: Sequence[str]) -> np.ndarray:
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ShapeError(f"expected an array of {n} numbers (one per {kind[:-1]}), got {type(value).__name__}",
+                         what) from None
+    if a.ndim == 0 or a.shape[-1] != n:
+        got = "a scalar" if a.ndim == 0 else f"{a.shape[-1]} entries" + (f" (shape {a.shape})" if a.ndim > 1 else "")
+        shown = ", ".join(names[:4]) + (", ..." if len(names) > 4 else "")
+        raise ShapeError(f"got {got}; the system has {n} {kind} ({shown or 'none'})", what)
+    return a
 
 
 def describe_layout(system: PortHamiltonianSystem) -> str:

@@ -263,6 +263,9 @@ def build_fmu(scenario: Scenario, output: str | Path | None = None, *, binary: s
         If pythonfmu is missing, ``output`` cannot be written, or ``binary="phs_blocks"`` cannot
         be compiled.
     """
+    if scenario.user_modules():  # issue 12, item 4: the FMU does not carry them yet
+        raise PhsBlocksError(f"FMUs of scenarios with blocks from your own modules "
+                             f"({', '.join(scenario.user_modules())}) are not supported yet", "blocks")
     if fmi_version not in (2, 3):
         raise PhsBlocksError(f"fmi_version must be 2 or 3, not {fmi_version!r}")
     tool = "pythonfmu" if fmi_version == 2 else "pythonfmu3"

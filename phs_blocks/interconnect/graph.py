@@ -19,6 +19,7 @@ import networkx as nx
 from ..core.block import Block, Port, Reference, State
 from ..core.errors import InterconnectionError
 from ..core.system import PortHamiltonianSystem
+from ..core.validation import check_block
 
 
 class Interconnection:
@@ -29,9 +30,9 @@ class Interconnection:
     >>> model = Interconnection()
     >>> model.add("beam", beam)
     >>> model.add("spring", TorsionalSpringDamper(k=0.5, c=1e-4))
-    >>> model.connect("spring.node", "beam.torque[3]")
-    >>> model.connect("spring.psi", "beam.psi[3]")
-    >>> model.expose("beam.force[12]", "tip_force")
+    >>> model.connect("spring.q", "beam.psi[3]")      # a reference shares a state
+    >>> model.connect("spring.p", "beam.p_psi[3]")
+    >>> model.expose("beam.force[12]", "tip_force")   # an open port becomes an input
     >>> system = model.assemble()
     """
 
@@ -42,13 +43,25 @@ class Interconnection:
 
     # -- building ------------------------------------------------------------------------
     def add(self, name: str, block: Block) -> str:
-        """Add ``block`` under ``name``; returns the name."""
+        """Add ``block`` under ``name``; returns the name.
+
+        The block is checked against the block protocol first
+        (:func:`~phs_blocks.core.validation.check_block`).
+
+        Raises
+        ------
+        BlockError
+            For a block that breaks the protocol (naming the block and the problem).
+        InterconnectionError
+            For a name that is taken or malformed.
+        """
         if not isinstance(block, Block):
             raise InterconnectionError(f"{type(block).__name__} is not a Block", name)
-        if not name or any(c.isspace() for c in name) or name.startswith("input:"):
+        if not isinstance(name, str) or not name or any(c.isspace() for c in name) or name.startswith("input:"):
             raise InterconnectionError("block names must be non-empty, without spaces", repr(name))
         if name in self.graph:
             raise InterconnectionError("a block of this name is already in the graph", name)
+        check_block(block, name)
         self.graph.add_node(name, kind="block", block=block)
         items: list[tuple[str, State | Port | Reference]] = (
             [(s.name, s) for s in block.states()]
@@ -79,6 +92,9 @@ class Interconnection:
 
         if type(block) is not type(old) or interface(block) != interface(old):
             raise InterconnectionError("the new block must have the same class, states, references and ports", name)
+        if block == old:
+            return
+        check_block(block, name)
         self.graph.nodes[name]["block"] = block
         for s in block.states():
             self.graph.nodes[f"{name}.{s.name}"]["spec"] = s
@@ -100,11 +116,18 @@ class Interconnection:
             )
 
     def expose(self, port: str, input_name: str) -> None:
-        """Expose an open port as the system input ``input_name`` (ports may share an input)."""
+        """Expose a port as the system input ``input_name`` (ports may share an input).
+
+        A port that takes an effort as input (a force, a torque, a voltage) may also be
+        connected to one other port: the input then adds to the effort the partner applies
+        (a tip force on a node a spring-damper is attached to). Other ports must be open.
+        """
         if self._kind(port) != "port":
             raise InterconnectionError("only ports can be exposed as inputs", port)
         spec: Port = self.graph.nodes[port]["spec"]
-        self._ensure_free(port)
+        if not isinstance(input_name, str) or not input_name or any(c.isspace() for c in input_name):
+            raise InterconnectionError(f"input names must be non-empty, without spaces, got {input_name!r}", port)
+        self._ensure_free(port, allow="power" if spec.input == "effort" else None)
         if spec.resistance:
             raise InterconnectionError("a resistive port must be connected to another port", port)
         node = f"input:{input_name}"
@@ -116,7 +139,8 @@ class Interconnection:
                 )
         else:
             self.graph.add_node(node, kind="input", name=input_name, unit=spec.input_quantity[1],
-                                quantity=spec.input_quantity[0])
+                                quantity=spec.input_quantity[0], output_unit=spec.output_quantity[1],
+                                output_quantity=spec.output_quantity[0])
             self._inputs.append(input_name)
         self.graph.add_edge(port, node, kind="input")
 
@@ -132,10 +156,21 @@ class Interconnection:
         return list(self._inputs)
 
     def partner(self, node: str) -> str | None:
-        """What a port, reference or state node is connected to (None if open)."""
+        """What a port, reference or state node is connected to (None if open): the other port
+        or the shared state first, else the input node (``"input:<name>"``)."""
+        found = None
         for other, edge in self.graph[node].items():
-            if edge["kind"] in ("power", "identify", "input"):
+            if edge["kind"] in ("power", "identify"):
                 return other
+            if edge["kind"] == "input":
+                found = other
+        return found
+
+    def input_of(self, port: str) -> str | None:
+        """The name of the system input a port is exposed as, or None."""
+        for other, edge in self.graph[port].items():
+            if edge["kind"] == "input":
+                return self.graph.nodes[other]["name"]
         return None
 
     def edges(self, kind: str) -> list[tuple[str, str]]:
@@ -180,10 +215,11 @@ class Interconnection:
             raise InterconnectionError(f"no such port, state or reference{hint}", node)
         return self.graph.nodes[node]["kind"]
 
-    def _ensure_free(self, node: str) -> None:
-        other = self.partner(node)
-        if other is not None:
-            raise InterconnectionError(f"already connected to {other}", node)
+    def _ensure_free(self, node: str, allow: str | None = None) -> None:
+        """Refuse a node that is already connected (``allow``: an edge kind it may already have)."""
+        for other, edge in self.graph[node].items():
+            if edge["kind"] in ("power", "identify", "input") and edge["kind"] != allow:
+                raise InterconnectionError(f"already connected to {other}", node)
 
     def _connect_ports(self, a: str, b: str) -> None:
         pa: Port = self.graph.nodes[a]["spec"]
@@ -199,16 +235,19 @@ class Interconnection:
             raise InterconnectionError(f"both ports take the {pa.input} as input (causality conflict)", where)
         if pa.resistance and pb.resistance:
             raise InterconnectionError("two resistive ports form an algebraic loop", where)
-        self._ensure_free(a)
-        self._ensure_free(b)
+        self._ensure_free(a, allow="input" if pa.input == "effort" else None)
+        self._ensure_free(b, allow="input" if pb.input == "effort" else None)
         self.graph.add_edge(a, b, kind="power")
 
     def _identify(self, ref: str, state: str) -> None:
         r: Reference = self.graph.nodes[ref]["spec"]
         s: State = self.graph.nodes[state]["spec"]
         where = f"{ref} == {state}"
-        if s.kinetic:
-            raise InterconnectionError("momentum states cannot be shared; share a displacement", where)
+        if s.kinetic and not r.kinetic:
+            raise InterconnectionError("momentum states cannot be shared; share a displacement (or declare "
+                                       "the reference kinetic=True to add mass or damping to it)", where)
+        if r.kinetic and not s.kinetic:
+            raise InterconnectionError("a kinetic reference binds a momentum state", where)
         if r.unit != s.unit:
             raise InterconnectionError(f"units differ: {r.unit} against {s.unit}", where)
         if self.graph.nodes[ref]["block"] == self.graph.nodes[state]["block"]:
