@@ -93,6 +93,72 @@ def profile_figure(scenario, result: Result, instants: np.ndarray | None = None,
     return fig, {"zeta": zeta, "time": result.time[instants], "v": v}
 
 
+def _chamber_spans(nodes: np.ndarray, xy: np.ndarray, start: float, end: float) -> np.ndarray:
+    """Points of the centreline ``xy (nodes, 2)`` between arc lengths ``start`` and ``end``."""
+    inside = (nodes > start) & (nodes < end)
+    s = np.concatenate([[start], nodes[inside], [end]])
+    return np.column_stack([np.interp(s, nodes, xy[:, 0]), np.interp(s, nodes, xy[:, 1])])
+
+
+def shape_figure(scenario, nodes: np.ndarray, xy: np.ndarray, times: np.ndarray):
+    """The deformed centreline ``(x, y)`` (mm) in the plane at several instants, equal aspect,
+    chambers drawn thick along it and their coupling points marked.
+
+    ``nodes`` (m) along the undeformed strip, ``xy`` (instants, nodes, 2) in m. Returns the figure.
+    """
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.5, 5))
+    cmap = plt.get_cmap("viridis")
+    for k, (t, shape) in enumerate(zip(times, xy)):
+        color = cmap(k / max(len(times) - 1, 1))
+        ax.plot(shape[:, 0] * 1e3, shape[:, 1] * 1e3, color=color, lw=1.2, label=f"t = {t:.3g} s")
+        for c in scenario.chambers:
+            span = _chamber_spans(nodes, shape, c.start, c.end) * 1e3
+            ax.plot(span[:, 0], span[:, 1], color=color, lw=4, alpha=0.45, solid_capstyle="butt")
+            p = _chamber_spans(nodes, shape, c.coupling_point, c.coupling_point)[0] * 1e3
+            ax.plot(p[0], p[1], "o", color=color, ms=3)
+    ax.plot([0], [0], "ks", ms=6, label="clamp")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    _title(ax, f"{scenario.name}: shape in the plane (chambers thick)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    return fig
+
+
+def shape_animation(scenario, nodes: np.ndarray, xy: np.ndarray, times: np.ndarray, path, fps: int = 20) -> None:
+    """An animated GIF of the centreline ``xy (instants, nodes, 2)`` (m) over ``times``."""
+    plt = _pyplot()
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    fig, ax = plt.subplots(figsize=(5, 4.5))
+    lo, hi = xy.reshape(-1, 2).min(axis=0) * 1e3, xy.reshape(-1, 2).max(axis=0) * 1e3
+    pad = 0.05 * max(hi - lo)
+    ax.set_xlim(lo[0] - pad, hi[0] + pad)
+    ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    ax.grid(alpha=0.3)
+    line, = ax.plot([], [], "k-", lw=1.2)
+    spans = [ax.plot([], [], "-", color="tab:orange", lw=4, alpha=0.6)[0] for _ in scenario.chambers]
+    label = ax.set_title("")
+
+    def draw(k):
+        line.set_data(xy[k, :, 0] * 1e3, xy[k, :, 1] * 1e3)
+        for artist, c in zip(spans, scenario.chambers):
+            span = _chamber_spans(nodes, xy[k], c.start, c.end) * 1e3
+            artist.set_data(span[:, 0], span[:, 1])
+        label.set_text(f"{scenario.name}, t = {times[k]:.3f} s")
+        return [line, *spans, label]
+
+    animation = FuncAnimation(fig, draw, frames=len(times), blit=False)
+    animation.save(str(path), writer=PillowWriter(fps=fps))
+    plt.close(fig)
+
+
 def energy_figure(scenario, result: Result):
     """H, E_supplied, E_dissipated (J) and the energy-balance residual, in J and relative to the
     run's largest E_supplied (right axis).

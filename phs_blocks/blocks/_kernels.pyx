@@ -150,6 +150,72 @@ cdef int hydraulic_ports(int nb, int n_par, const double* par, int nl, int n_own
     return 0
 
 
+# -- the same chambers coupled across their footprint: theta = theta_end - theta_start
+# ChamberElectrics, relative: local (phi, Q, theta_start, theta_end, l_p)
+cdef int chamber_energy_relative(int nb, int n_par, const double* par, int nl, const double* w,
+                                 double* h, double* grad, double* hess) noexcept nogil:
+    cdef int i, a, b
+    cdef double wa[4]
+    cdef double ga[4]
+    cdef double ha[16]
+    cdef int map_[5]  # relative variable -> absolute one (theta_start, theta_end -> theta)
+    cdef double sign[5]
+    map_[0], map_[1], map_[2], map_[3], map_[4] = 0, 1, 2, 2, 3
+    sign[0], sign[1], sign[2], sign[3], sign[4] = 1.0, 1.0, -1.0, 1.0, 1.0
+    for i in range(nb):
+        wa[0], wa[1] = w[i * 5 + 0], w[i * 5 + 1]
+        wa[2], wa[3] = w[i * 5 + 3] - w[i * 5 + 2], w[i * 5 + 4]
+        if chamber_energy(1, n_par, par + i * n_par, 4, wa, h + i, ga, ha if hess != NULL else NULL):
+            return 1
+        for a in range(5):
+            grad[i * 5 + a] = sign[a] * ga[map_[a]]
+            if hess != NULL:
+                for b in range(5):
+                    hess[(i * 5 + a) * 5 + b] = sign[a] * sign[b] * ha[map_[a] * 4 + map_[b]]
+    return 0
+
+
+cdef int chamber_ports_relative(int nb, int n_par, const double* par, int nl, int n_own, const double* w,
+                                double* g, double* dg) noexcept nogil:
+    cdef int i, o
+    cdef double wa[4]
+    cdef double da[8]
+    for i in range(nb):
+        wa[0], wa[1] = w[i * 5 + 0], w[i * 5 + 1]
+        wa[2], wa[3] = w[i * 5 + 3] - w[i * 5 + 2], w[i * 5 + 4]
+        chamber_ports(1, n_par, par + i * n_par, 4, n_own, wa, g + i * 2, da if dg != NULL else NULL)
+        if dg != NULL:
+            for o in range(2):  # (..., own, [phi, Q, theta_start, theta_end, l_p])
+                dg[(i * 2 + o) * 5 + 0] = da[o * 4 + 0]
+                dg[(i * 2 + o) * 5 + 1] = da[o * 4 + 1]
+                dg[(i * 2 + o) * 5 + 2] = -da[o * 4 + 2]
+                dg[(i * 2 + o) * 5 + 3] = da[o * 4 + 2]
+                dg[(i * 2 + o) * 5 + 4] = da[o * 4 + 3]
+    return 0
+
+
+# HydraulicCoupling, relative: local (l_p, theta_start, theta_end); ports rotation_start (-eta d)
+# and rotation_end (+eta d)
+cdef int hydraulic_ports_relative(int nb, int n_par, const double* par, int nl, int n_own, const double* w,
+                                  double* g, double* dg) noexcept nogil:
+    cdef int i
+    cdef const double* p
+    cdef Geometry geo
+    cdef double value, d_l, d_t
+    for i in range(nb):
+        p = par + i * n_par
+        if geometry(w[i * 3 + 2] - w[i * 3 + 1], w[i * 3 + 0], p[0], 1 if dg != NULL else 0, &geo):
+            return 1
+        value = p[1] * geo.d
+        g[i * 2 + 0] = -value
+        g[i * 2 + 1] = value
+        if dg != NULL:
+            d_l, d_t = p[1] * geo.d_l, p[1] * geo.d_t
+            dg[(i * 2 + 0) * 3 + 0], dg[(i * 2 + 0) * 3 + 1], dg[(i * 2 + 0) * 3 + 2] = -d_l, d_t, -d_t
+            dg[(i * 2 + 1) * 3 + 0], dg[(i * 2 + 1) * 3 + 1], dg[(i * 2 + 1) * 3 + 2] = d_l, -d_t, d_t
+    return 0
+
+
 # -- co-rotational beam elements: local (u_a, v_a, psi_a, u_b, v_b, psi_b), or (u_b, v_b, psi_b)
 # at the clamp; see geometric_beam.py. Parameters h, EA, EI (energy) and h, EA, EI, a_K, c_axial
 # (damping).
@@ -284,6 +350,9 @@ def capsules() -> dict:
         "chamber_energy": PyCapsule_New(<void*>chamber_energy, "phs_energy_fn", NULL),
         "chamber_ports": PyCapsule_New(<void*>chamber_ports, "phs_ports_fn", NULL),
         "hydraulic_ports": PyCapsule_New(<void*>hydraulic_ports, "phs_ports_fn", NULL),
+        "chamber_energy_relative": PyCapsule_New(<void*>chamber_energy_relative, "phs_energy_fn", NULL),
+        "chamber_ports_relative": PyCapsule_New(<void*>chamber_ports_relative, "phs_ports_fn", NULL),
+        "hydraulic_ports_relative": PyCapsule_New(<void*>hydraulic_ports_relative, "phs_ports_fn", NULL),
         "corotational_energy": PyCapsule_New(<void*>corotational_energy, "phs_energy_fn", NULL),
         "corotational_damping": PyCapsule_New(<void*>corotational_damping, "phs_dissipation_fn", NULL),
     }

@@ -6,8 +6,10 @@ States: momenta ``p = M q'`` of the free DOFs, then ``q``:
 
     [p'; q'] = [[-D, -I], [I, 0]] [M^-1 p; K q] + [B; 0] u_b,   D = a_M M + a_K K.
 
-Ports at every free node: ``force[k]`` (force in, vertical velocity out) and ``torque[k]``
-(torque in, angular velocity out); ``k`` is the node's position in ``nodes`` (1 .. N).
+Ports at every free node: ``force[k]`` (force in, vertical velocity out), ``torque[k]``
+(torque in, angular velocity out) and ``couple[k]``, a second torque port (where a chamber
+coupled across its footprint ends, so that a chamber starting there can take ``torque[k]``);
+``k`` is the node's position in ``nodes`` (1 .. N).
 """
 
 from __future__ import annotations
@@ -188,6 +190,9 @@ class EulerBernoulliBeam(Block):
                             description=f"vertical force at node {k}"))
             out.append(Port(f"torque[{k}]", ("torque", "N m"), ("angular velocity", "rad/s"), "effort",
                             description=f"torque at node {k}"))
+            out.append(Port(f"couple[{k}]", ("torque", "N m"), ("angular velocity", "rad/s"), "effort",
+                            description=f"a second torque at node {k} (where a chamber coupled across "
+                                        "its footprint ends)"))
         return tuple(out)
 
     @property
@@ -223,7 +228,7 @@ class EulerBernoulliBeam(Block):
     def port_vector(self, port: str) -> np.ndarray:
         kind, k = port.rstrip("]").split("[")
         g = np.zeros(2 * self.n_dofs)
-        g[2 * (int(k) - 1) + (0 if kind == "force" else 1)] = 1.0
+        g[2 * (int(k) - 1) + (0 if kind == "force" else 1)] = 1.0  # torque and couple: the rotation
         return g
 
     def natural_scales(self, input_magnitudes: Mapping[str, float]) -> np.ndarray:

@@ -27,8 +27,9 @@ penalty bar is damped critically (see :class:`CorotationalDamper`). That part of
 on the state.
 
 Ports at every free node ``k``: ``force[k]`` (a dead vertical force, the vertical velocity
-out), ``force_x[k]`` (horizontal) and ``torque[k]`` (angular velocity out); the names of
-:class:`~phs_blocks.blocks.EulerBernoulliBeam` where the two share a meaning.
+out), ``force_x[k]`` (horizontal), ``torque[k]`` and ``couple[k]`` (two torque ports, angular
+velocity out); the names of :class:`~phs_blocks.blocks.EulerBernoulliBeam` where the two share a
+meaning.
 """
 
 from __future__ import annotations
@@ -299,6 +300,9 @@ class GeometricallyExactBeam(Block):
                             description=f"horizontal (dead) force at node {k}"))
             out.append(Port(f"torque[{k}]", ("torque", "N m"), ("angular velocity", "rad/s"), "effort",
                             description=f"torque at node {k}"))
+            out.append(Port(f"couple[{k}]", ("torque", "N m"), ("angular velocity", "rad/s"), "effort",
+                            description=f"a second torque at node {k} (where a chamber coupled across "
+                                        "its footprint ends)"))
         return tuple(out)
 
     def mass_matrix(self) -> sp.csr_matrix:
@@ -314,7 +318,7 @@ class GeometricallyExactBeam(Block):
     def port_vector(self, port: str) -> np.ndarray:
         kind, k = port.rstrip("]").split("[")
         g = np.zeros(2 * self.n_dofs)
-        g[3 * (int(k) - 1) + {"force_x": 0, "force": 1, "torque": 2}[kind]] = 1.0
+        g[3 * (int(k) - 1) + {"force_x": 0, "force": 1, "torque": 2, "couple": 2}[kind]] = 1.0
         return g
 
     def _element_locals(self, e: int, offset: int) -> list[int]:

@@ -20,6 +20,7 @@ from ..blocks import ChamberElectrics, HydraulicCoupling
 from ..core.block import Block
 from ..core import errors
 from ..core.errors import PhsBlocksError
+from ..interconnect.hasel import turns_across
 from ..scenario import Scenario
 from ..scenario.names import resolve_name
 from ..scenario.spec import BEAM_PARAMETERS, CHAMBER_PARAMETERS
@@ -237,10 +238,12 @@ def parameter_blocks(scenario: Scenario, parameters: Sequence[Parameter]) -> dic
         if p.on_beam:
             out["beam"] = scenario.beam.block(scenario.chambers)
             continue
+        beam = scenario.beam.block(scenario.chambers) if scenario.beam is not None else None
         for i in p.chambers:
             chamber = scenario.chambers[i]
+            across = beam is not None and turns_across(beam, chamber)
             if p.field in _ELECTRICS:
-                out[f"chamber{i + 1}.electrics"] = chamber.electrics()
+                out[f"chamber{i + 1}.electrics"] = chamber.electrics(relative=across)
             if p.field in _HYDRAULICS:
-                out[f"chamber{i + 1}.hydraulics"] = chamber.hydraulics()
+                out[f"chamber{i + 1}.hydraulics"] = chamber.hydraulics(relative=across)
     return out

@@ -17,6 +17,7 @@ from typing import Sequence
 import numpy as np
 
 from ..blocks import ChamberElectrics, EulerBernoulliBeam, HydraulicCoupling, LumpedSheet
+from ..blocks.relative import RelativeChamberElectrics, RelativeHydraulicCoupling
 from ..core.block import check_parameters
 from ..core.errors import LayoutError, ParameterError
 from .graph import Interconnection
@@ -24,6 +25,9 @@ from .graph import Interconnection
 #: Relative tolerance (times the beam length) for positions: node matching, overlaps, bounds.
 POSITION_TOL = 1e-9
 
+
+#: How a chamber's angle is taken from the structure (see :class:`Chamber`).
+COUPLINGS = ("absolute", "relative")
 
 #: Chamber parameters that must be positive (``beta`` may be zero, ``start`` is any position).
 CHAMBER_POSITIVE = ("eta", "L_p", "L_v", "L_e", "X_h", "w", "h_f", "eps_r", "eps0", "R", "r", "L_ind", "K_l",
@@ -38,6 +42,10 @@ class Chamber:
     ``[start, start + L_e + L_v]`` and couples at ``start + L_e + L_v/2``. Every value is
     checked at construction (also by ``dataclasses.replace``): finite, positive except ``beta``
     (>= 0) and ``start``, and ``L_p > L_v``.
+
+    ``coupling``: ``"absolute"`` (the paper's: the chamber's angle is the structure's rotation at
+    the coupling point) or ``"relative"`` (the rotation across the chamber, end minus start, its
+    torque a couple on both ends; the mesh then needs nodes at the chamber's start and end).
     """
 
     start: float = 0.0
@@ -58,9 +66,13 @@ class Chamber:
     K_f: float = 3.0
     alpha: float = 30.5
     beta: float = 2.4
+    coupling: str = "absolute"
 
     def __post_init__(self) -> None:
         check_parameters(self, positive=CHAMBER_POSITIVE, nonnegative=("beta",))
+        if self.coupling not in COUPLINGS:
+            raise ParameterError(f"coupling must be one of {', '.join(COUPLINGS)}, got {self.coupling!r}",
+                                 "Chamber.coupling")
         if not isinstance(self.input, str) or not self.input:
             raise ParameterError(f"the input must be a non-empty name, got {self.input!r}", "Chamber.input")
         if not self.L_p > self.L_v:
@@ -76,14 +88,14 @@ class Chamber:
     def end(self) -> float:
         return self.start + self.L_e + self.L_v
 
-    def electrics(self) -> ChamberElectrics:
+    def electrics(self, relative: bool = False) -> ChamberElectrics:
         names = {f.name for f in fields(ChamberElectrics)}
-        return ChamberElectrics(**{k: getattr(self, k) for k in names})
+        cls = RelativeChamberElectrics if relative else ChamberElectrics
+        return cls(**{k: getattr(self, k) for k in names})
 
-    def hydraulics(self, K_f: float | None = None) -> HydraulicCoupling:
-        return HydraulicCoupling(
-            L_p=self.L_p, L_v=self.L_v, K_l=self.K_l, K_f=self.K_f if K_f is None else K_f, eta=self.eta
-        )
+    def hydraulics(self, K_f: float | None = None, relative: bool = False) -> HydraulicCoupling:
+        cls = RelativeHydraulicCoupling if relative else HydraulicCoupling
+        return cls(L_p=self.L_p, L_v=self.L_v, K_l=self.K_l, K_f=self.K_f if K_f is None else K_f, eta=self.eta)
 
 
 def check_layout(length: float, chambers: Sequence[Chamber], nodes: Sequence[float] | None = None) -> None:
@@ -107,7 +119,14 @@ def check_layout(length: float, chambers: Sequence[Chamber], nodes: Sequence[flo
     if nodes is not None:
         nodes = np.asarray(nodes, float)
         for i, c in enumerate(chambers):
-            if np.min(np.abs(nodes - c.coupling_point)) > tol:
+            if c.coupling == "relative":
+                for where, z in (("start", c.start), ("end", c.end)):
+                    if np.min(np.abs(nodes - z)) > tol:
+                        raise LayoutError(
+                            f"no mesh node at the chamber's {where} {z:g} m (a relative coupling takes the "
+                            "rotation across the chamber); add it to the nodes or generate the mesh with "
+                            "max_element_length", f"chambers[{i}]")
+            elif np.min(np.abs(nodes - c.coupling_point)) > tol:
                 raise LayoutError(
                     f"no mesh node at the coupling point {c.coupling_point:g} m (start + L_e + L_v/2); "
                     "add it to the nodes or generate the mesh with max_element_length",
@@ -136,22 +155,70 @@ def mesh_nodes(length: float, chambers: Sequence[Chamber], max_element_length: f
     return tuple(float(z) for z in nodes)
 
 
-def _attach_chambers(model: Interconnection, chambers: Sequence[Chamber], sites: Sequence[tuple[str, str]],
+@dataclass(frozen=True)
+class Site:
+    """Where a chamber meets the structure: at one rotation (``angle``, its torque ``port``), or,
+    coupled relatively, across two (``start_*`` and ``end_*``)."""
+
+    port: str | None = None
+    angle: str | None = None
+    start_port: str | None = None
+    start_angle: str | None = None
+
+    @property
+    def relative(self) -> bool:
+        return self.start_port is not None
+
+
+def _attach_chambers(model: Interconnection, chambers: Sequence[Chamber], sites: Sequence[Site],
                      sheet_carries_K_f: bool) -> None:
-    """Add every chamber's blocks and wire chamber i to ``sites[i] = (torque port, angle state)``
-    of the structure: hydraulics <-> torque port, both ``theta`` == the angle, electrics read the
-    hydraulics' ``l_p``, the voltage port is exposed as the chamber's input."""
-    for i, c in enumerate(chambers, start=1):
-        model.add(f"chamber{i}.hydraulics", c.hydraulics(K_f=0.0 if sheet_carries_K_f else None))
-    for i, c in enumerate(chambers, start=1):
-        model.add(f"chamber{i}.electrics", c.electrics())
-    for i, (c, (torque, angle)) in enumerate(zip(chambers, sites), start=1):
+    """Add every chamber's blocks and wire chamber i to ``sites[i]``: hydraulics <-> the torque
+    port(s), both blocks' angles == the structure's rotation(s), electrics read the hydraulics'
+    ``l_p``, the voltage port is exposed as the chamber's input."""
+    for i, (c, site) in enumerate(zip(chambers, sites), start=1):
+        model.add(f"chamber{i}.hydraulics", c.hydraulics(K_f=0.0 if sheet_carries_K_f else None,
+                                                          relative=site.relative))
+    for i, (c, site) in enumerate(zip(chambers, sites), start=1):
+        model.add(f"chamber{i}.electrics", c.electrics(relative=site.relative))
+    for i, (c, site) in enumerate(zip(chambers, sites), start=1):
         hyd, el = f"chamber{i}.hydraulics", f"chamber{i}.electrics"
-        model.connect(f"{hyd}.rotation", torque)
-        model.connect(f"{hyd}.theta", angle)
-        model.connect(f"{el}.theta", angle)
+        if site.relative:
+            model.connect(f"{hyd}.rotation_start", site.start_port)
+            model.connect(f"{hyd}.rotation_end", site.port)
+            for block in (hyd, el):
+                model.connect(f"{block}.theta_start", site.start_angle)
+                model.connect(f"{block}.theta_end", site.angle)
+        else:
+            model.connect(f"{hyd}.rotation", site.port)
+            model.connect(f"{hyd}.theta", site.angle)
+            model.connect(f"{el}.theta", site.angle)
         model.connect(f"{el}.l_p", f"{hyd}.l_p")
         model.expose(f"{el}.voltage", c.input)
+
+
+def turns_across(beam, chamber: Chamber) -> bool:
+    """Whether ``chamber`` is wired across two rotations of ``beam`` (relative coupling, not
+    starting at the clamp, whose rotation is zero)."""
+    return chamber.coupling == "relative" and beam.node_at(chamber.start, POSITION_TOL) != 0
+
+
+def beam_sites(beam, chambers: Sequence[Chamber]) -> list[Site]:
+    """Each chamber's :class:`Site` on a beam: its coupling node, or (relative coupling) the nodes
+    at its ends; a chamber starting at the clamp turns with its end only. A relatively coupled
+    chamber ends on the node's ``couple`` port, so that a chamber starting there takes ``torque``."""
+    sites = []
+    for c in chambers:
+        if c.coupling == "relative":
+            start, end = beam.node_at(c.start, POSITION_TOL), beam.node_at(c.end, POSITION_TOL)
+            site = Site(port=f"beam.couple[{end}]", angle=f"beam.psi[{end}]")
+            if turns_across(beam, c):
+                site = Site(port=site.port, angle=site.angle, start_port=f"beam.torque[{start}]",
+                            start_angle=f"beam.psi[{start}]")
+            sites.append(site)
+        else:
+            k = beam.node_at(c.coupling_point, POSITION_TOL)
+            sites.append(Site(port=f"beam.torque[{k}]", angle=f"beam.psi[{k}]"))
+    return sites
 
 
 def curling_actuator(
@@ -175,9 +242,7 @@ def curling_actuator(
     check_layout(beam.length, chambers, beam.nodes)
     model = Interconnection(name)
     model.add("beam", beam)
-    nodes = [beam.node_at(c.coupling_point, POSITION_TOL) for c in chambers]
-    _attach_chambers(model, chambers, [(f"beam.torque[{k}]", f"beam.psi[{k}]") for k in nodes],
-                     sheet_carries_K_f=False)
+    _attach_chambers(model, chambers, beam_sites(beam, chambers), sheet_carries_K_f=False)
     if tip_force:
         model.expose(f"beam.{beam.tip_port}", tip_force)
     return model
@@ -188,8 +253,12 @@ def low_scale_actuator(
 ) -> Interconnection:
     """The low-scale model (6): the chambers' blocks on a lumped sheet with inertia ``M_H``
     (kg m^2) and damping ``b`` (N m s/rad); the sheet carries each chamber's ``K_f``."""
+    for i, c in enumerate(chambers):
+        if c.coupling != "absolute":
+            raise LayoutError("the low-scale model's chambers each have their own angle: the coupling must be "
+                              "absolute", f"chambers[{i}].coupling")
     model = Interconnection(name)
     model.add("sheet", LumpedSheet(K_f=tuple(c.K_f for c in chambers), M_H=M_H, b=b))
-    sites = [(f"sheet.torque[{i}]", f"sheet.theta[{i}]") for i in range(1, len(chambers) + 1)]
+    sites = [Site(port=f"sheet.torque[{i}]", angle=f"sheet.theta[{i}]") for i in range(1, len(chambers) + 1)]
     _attach_chambers(model, chambers, sites, sheet_carries_K_f=True)
     return model
