@@ -117,7 +117,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     sc = _scenario(args.scenario)
     out = check_output_folder(args.out)
     result = sc.simulate(progress=_progress(sc.simulation.t_end, args.quiet))
-    written = write_run(sc, result, out, plots=not args.no_plots)
+    written = write_run(sc, result, out, plots=not args.no_plots, animate=args.animate)
     print(f"scenario {sc.name}: {sc.model} model, {result.info['states']} states")
     print(result.summary())
     _warn_energy_balance(result)
@@ -168,7 +168,8 @@ def _progress(t_end: float, quiet: bool) -> Callable[[float], None] | None:
 
 
 #: Subcommands living in their own modules: each has ``register(subparsers)``.
-EXTENSIONS = ("phs_blocks.identify.synthetic", "phs_blocks.identify.command", "phs_blocks.fmu.command")
+EXTENSIONS = ("phs_blocks.equilibrium", "phs_blocks.identify.synthetic", "phs_blocks.identify.command",
+              "phs_blocks.fmu.command")
 
 
 def _version() -> str:
@@ -213,6 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results", metavar="DIR", help="output folder (default: ./results)")
     p.add_argument("--no-plots", action="store_true", help="write only results.csv and results.units.json")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--animate", action="store_true", help="also write shape.gif, the strip's shape over the run")
     p.set_defaults(func=cmd_simulate)
     for module in EXTENSIONS:
         try:

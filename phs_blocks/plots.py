@@ -100,18 +100,20 @@ def _chamber_spans(nodes: np.ndarray, xy: np.ndarray, start: float, end: float) 
     return np.column_stack([np.interp(s, nodes, xy[:, 0]), np.interp(s, nodes, xy[:, 1])])
 
 
-def shape_figure(scenario, nodes: np.ndarray, xy: np.ndarray, times: np.ndarray):
+def shape_figure(scenario, nodes: np.ndarray, xy: np.ndarray, times: np.ndarray, labels=None):
     """The deformed centreline ``(x, y)`` (mm) in the plane at several instants, equal aspect,
     chambers drawn thick along it and their coupling points marked.
 
-    ``nodes`` (m) along the undeformed strip, ``xy`` (instants, nodes, 2) in m. Returns the figure.
+    ``nodes`` (m) along the undeformed strip, ``xy`` (instants, nodes, 2) in m; ``labels`` of the
+    shapes (default: their times). Returns the figure.
     """
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 5))
     cmap = plt.get_cmap("viridis")
     for k, (t, shape) in enumerate(zip(times, xy)):
         color = cmap(k / max(len(times) - 1, 1))
-        ax.plot(shape[:, 0] * 1e3, shape[:, 1] * 1e3, color=color, lw=1.2, label=f"t = {t:.3g} s")
+        label = f"t = {t:.3g} s" if labels is None else labels[k]
+        ax.plot(shape[:, 0] * 1e3, shape[:, 1] * 1e3, color=color, lw=1.2, label=label)
         for c in scenario.chambers:
             span = _chamber_spans(nodes, shape, c.start, c.end) * 1e3
             ax.plot(span[:, 0], span[:, 1], color=color, lw=4, alpha=0.45, solid_capstyle="butt")
@@ -214,5 +216,10 @@ def run_figures(scenario, result: Result) -> list[tuple[str, object]]:
         figures.append(("angles.png", angles_figure(scenario, result)[0]))
     if result.beam is not None:
         figures.append(("profile.png", profile_figure(scenario, result)[0]))
+    elif result.centreline is not None:  # the geometrically exact strip: its shape in the plane
+        instants = profile_instants(result)
+        nodes = np.asarray(scenario.beam.mesh(scenario.chambers))
+        figures.append(("profile.png", shape_figure(scenario, nodes, result.centreline[instants],
+                                                    result.time[instants])))
     figures.append(("energy.png", energy_figure(scenario, result)[0]))
     return figures

@@ -18,12 +18,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
 
+import numpy as np
+
 from .core.errors import PhsBlocksError
 from .simulate.result import Result
 
 #: Every file a run may write; a run replaces the whole set (an earlier plot it does not
 #: redraw is removed, so the folder never mixes two runs).
-RUN_FILES = ("results.csv", "results.units.json", "tip.png", "angles.png", "profile.png", "energy.png")
+RUN_FILES = ("results.csv", "results.units.json", "tip.png", "angles.png", "profile.png", "energy.png", "shape.gif")
 
 
 @dataclass(frozen=True)
@@ -59,8 +61,9 @@ def check_output_folder(out: str | Path) -> Path:
     return out
 
 
-def write_run(scenario, result: Result, out: str | Path, plots: bool = True) -> WrittenRun:
-    """Write ``results.csv``, ``results.units.json`` and (``plots``) the figures to ``out``."""
+def write_run(scenario, result: Result, out: str | Path, plots: bool = True, animate: bool = False) -> WrittenRun:
+    """Write ``results.csv``, ``results.units.json``, (``plots``) the figures and (``animate``)
+    ``shape.gif``, the strip's shape over the run, to ``out``."""
     out = Path(out)
     figures = []
     if plots:
@@ -78,6 +81,13 @@ def write_run(scenario, result: Result, out: str | Path, plots: bool = True) -> 
         for name, fig in figures:
             fig.savefig(stage / name, dpi=120)
             names.append(name)
+        if animate and result.centreline is not None:
+            from .plots import shape_animation
+
+            frames = np.unique(np.linspace(0, result.time.size - 1, min(result.time.size, 200)).round().astype(int))
+            shape_animation(scenario, _arc_nodes(scenario), result.centreline[frames], result.time[frames],
+                            stage / "shape.gif")
+            names.append("shape.gif")
         with _interrupts_held():
             replaced = [n for n in names if (out / n).exists()]
             for name in names:
@@ -102,6 +112,30 @@ def write_run(scenario, result: Result, out: str | Path, plots: bool = True) -> 
             for _, fig in figures:
                 plt.close(fig)
     return WrittenRun([out / n for n in names], replaced, removed)
+
+
+def _arc_nodes(scenario) -> np.ndarray:
+    """The mesh nodes along the undeformed strip, m."""
+    return np.asarray(scenario.beam.mesh(scenario.chambers))
+
+
+def write_equilibrium(scenario, result: Result, out: str | Path, plots: bool = True) -> list[Path]:
+    """Write ``equilibrium.csv`` (and its units) and ``shape.png`` of an equilibrium to ``out``."""
+    out = check_output_folder(out)
+    out.mkdir(parents=True, exist_ok=True)
+    result.to_csv(out / "equilibrium.csv")
+    result.write_units(out / "equilibrium.units.json")
+    files = [out / "equilibrium.csv", out / "equilibrium.units.json"]
+    if plots and result.centreline is not None:
+        import matplotlib.pyplot as plt
+
+        from .plots import shape_figure
+
+        fig = shape_figure(scenario, _arc_nodes(scenario), result.centreline, result.time, labels=["equilibrium"])
+        fig.savefig(out / "shape.png", dpi=120)
+        plt.close(fig)
+        files.append(out / "shape.png")
+    return files
 
 
 def _missing_parents(out: Path) -> list[Path]:

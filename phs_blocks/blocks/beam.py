@@ -200,6 +200,11 @@ class EulerBernoulliBeam(Block):
         """The vertical-force port at the free end."""
         return f"force[{self.n_free_nodes}]"
 
+    @property
+    def tip_torque_port(self) -> str:
+        """The torque port at the free end."""
+        return f"torque[{self.n_free_nodes}]"
+
     def mass_matrix(self) -> sp.csr_matrix:
         return self.matrices()[1]
 

@@ -22,7 +22,7 @@ from ..core.errors import ParameterError
 from ..core.system import PortHamiltonianSystem
 from ..scenario.schema import ScenarioError
 from ..scenario.columns import probes
-from ..scenario.spec import BEAM_PARAMETERS, CHAMBER_PARAMETERS, NONNEGATIVE_PARAMETERS, TIP_FORCE, Scenario
+from ..scenario.spec import BEAM_PARAMETERS, CHAMBER_PARAMETERS, NONNEGATIVE_PARAMETERS, TIP_FORCE, TIP_MOMENT, Scenario
 from ..simulate.signals import Constant, Pulse, Square, Step
 
 #: Signals whose value only jumps (a step held over each communication step is exact).
@@ -33,7 +33,7 @@ PIECEWISE_CONSTANT = (Constant, Step, Pulse, Square)
 CHAMBER_FMU_PARAMETERS: tuple[str, ...] = tuple(p for p in CHAMBER_PARAMETERS if p not in ("L_e", "L_v"))
 
 #: Outputs read from the descriptor state (others need the efforts: a system evaluation).
-STATE_SOURCES = frozenset({"x", "E_supplied", "E_dissipated"})
+STATE_SOURCES = frozenset({"x", "linear", "E_supplied", "E_dissipated"})
 
 
 @dataclass(frozen=True)
@@ -60,12 +60,14 @@ class Variable:
 
 @dataclass(frozen=True)
 class Output(Variable):
-    """An output: ``source`` is ``"x"`` (descriptor state ``index``), ``"e"`` (effort
-    ``index``), ``"y"`` (conjugate output ``index``), ``"H"``, ``"E_supplied"`` or
-    ``"E_dissipated"``."""
+    """An output: ``source`` is ``"x"`` (descriptor state ``index``), ``"linear"``
+    (``offset + sum(coefficients * x[index])``, ``index`` a tuple), ``"e"`` (effort ``index``),
+    ``"y"`` (conjugate output ``index``), ``"H"``, ``"E_supplied"`` or ``"E_dissipated"``."""
 
     source: str = "x"
-    index: int = -1
+    index: int | tuple[int, ...] = -1
+    coefficients: tuple[float, ...] = ()
+    offset: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -113,10 +115,12 @@ def fmu_interface(scenario: Scenario, system: PortHamiltonianSystem) -> Interfac
     """
     signals = scenario.signals
     inputs = []
-    voltages = [name for name in system.input_names if name != TIP_FORCE]
+    voltages = [name for name in system.input_names if name not in (TIP_FORCE, TIP_MOMENT)]
     for name, unit in zip(system.input_names, system.input_units):
         if name == TIP_FORCE:
             text = "vertical force on the free end of the strip (conjugate output: tip_velocity)"
+        elif name == TIP_MOMENT:
+            text = "moment on the free end of the strip (conjugate output: tip_angular_velocity)"
         else:
             driven = [str(i + 1) for i, c in enumerate(scenario.chambers) if c.input == name]
             text = f"voltage driving chamber{'s' if len(driven) > 1 else ''} {', '.join(driven)}" \
@@ -131,7 +135,10 @@ def _outputs(scenario: Scenario, system: PortHamiltonianSystem, voltages: list[s
         "tip_deflection": "vertical deflection v of the free end",
         "tip_rotation": "rotation psi of the free end",
         "tip_velocity": "vertical velocity of the free end (conjugate to tip_force)",
-        "theta": "bending angle at the coupling point of chamber {i}",
+        "tip_angular_velocity": "angular velocity of the free end (conjugate to tip_moment)",
+        "tip_x": "horizontal position of the free end from the clamp",
+        "tip_y": "vertical position of the free end from the clamp",
+        "theta": "bending angle of chamber {i} (at its coupling point, or across it)",
         "l_p": "deformed top-film length of chamber {i}",
         "Q": "charge of chamber {i}",
         "V": "capacitor voltage Q/C of chamber {i}",
@@ -142,6 +149,17 @@ def _outputs(scenario: Scenario, system: PortHamiltonianSystem, voltages: list[s
         if name in columns:
             src, index, unit = columns[name]
             out.append(Output(name, "output", unit, text[name], source=src, index=index))
+    if scenario.beam is not None:
+        n = len(scenario.beam.mesh(scenario.chambers)) - 1
+        if TIP_MOMENT in system.input_names:
+            src, index, unit = columns["tip_angular_velocity"]
+            out.append(Output("tip_angular_velocity", "output", unit, text["tip_angular_velocity"], source=src,
+                              index=index))
+        u = (system.index(f"beam.u[{n}]"),) if scenario.beam.theory != "linear" else ()
+        out.append(Output("tip_x", "output", "m", text["tip_x"], source="linear", index=u,
+                          coefficients=(1.0,) * len(u), offset=float(scenario.beam.length)))
+        src, index, unit = columns["tip_deflection"]
+        out.append(Output("tip_y", "output", unit, text["tip_y"], source=src, index=index))
     for name in voltages:
         j = system.input_names.index(name)
         out.append(Output(f"y_{name}", "output", "A", f"output conjugate to {name}: y*{name} is the "
@@ -150,7 +168,11 @@ def _outputs(scenario: Scenario, system: PortHamiltonianSystem, voltages: list[s
     for kind in ("theta", "l_p", "Q", "V", "i_L"):
         for i in range(1, n + 1):
             src, index, unit = columns[f"{kind}_{i}"]
-            out.append(Output(f"{kind}_{i}", "output", unit, text[kind].format(i=i), source=src, index=index))
+            if src == "x-x":  # an angle across a chamber
+                out.append(Output(f"{kind}_{i}", "output", unit, text[kind].format(i=i), source="linear",
+                                  index=tuple(index), coefficients=(1.0, -1.0)))
+            else:
+                out.append(Output(f"{kind}_{i}", "output", unit, text[kind].format(i=i), source=src, index=index))
     out += [
         Output("H", "output", "J", "total energy (Hamiltonian)", source="H"),
         Output("E_supplied", "output", "J", "energy supplied through the ports since the start", source="E_supplied"),

@@ -143,7 +143,13 @@ class ScenarioModel:
         self._needs_effort = [vr in effort_vrs for vr in range(len(variables))]
         self._x_vrs = np.array([vr for vr, o in self._state_out if o.source == "x"], int)
         self._x_idx = np.array([o.index for _, o in self._state_out if o.source == "x"], int)
-        self._energy_vrs = [(vr, o.source) for vr, o in self._state_out if o.source != "x"]
+        linear = [(vr, o) for vr, o in self._state_out if o.source == "linear"]
+        self._lin_vrs = np.array([vr for vr, _ in linear], int)
+        self._lin_offset = np.array([o.offset for _, o in linear], float)
+        self._lin_map = np.zeros((len(linear), self._base_system.n_states))
+        for k, (_, o) in enumerate(linear):
+            self._lin_map[k, list(o.index)] = o.coefficients
+        self._energy_vrs = [(vr, o.source) for vr, o in self._state_out if o.source not in ("x", "linear")]
         for vr, v in enumerate(variables):
             self.register_variable(self._variable(vr, v), nested=False)
         self._use_vr = len(variables)
@@ -414,6 +420,8 @@ class ScenarioModel:
         else:
             xt, supplied, dissipated = stepper.state, stepper.E_supplied, stepper.E_dissipated
         self._values[self._x_vrs] = xt[self._x_idx]
+        if self._lin_vrs.size:  # tip_x, angles across chambers
+            self._values[self._lin_vrs] = self._lin_offset + self._lin_map @ xt[: self._lin_map.shape[1]]
         for vr, source in self._energy_vrs:
             self._values[vr] = supplied if source == "E_supplied" else dissipated
         self._xt = xt[: self._base_system.n_states]

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..core.system import PortHamiltonianSystem
+from ..interconnect.hasel import turns_across
 from ..simulate.run import Trajectory
 
 if TYPE_CHECKING:
@@ -25,9 +26,10 @@ def probes(scenario: "Scenario", system: PortHamiltonianSystem) -> dict[str, tup
         out["tip_deflection"] = ("x", system.index(f"beam.v[{n}]"), "m")
         out["tip_rotation"] = ("x", system.index(f"beam.psi[{n}]"), "rad")
         out["tip_velocity"] = ("x", system.index(f"beam.p_v[{n}]"), "m/s")
-    graph_theta = _theta_states(scenario)
-    for i in range(1, len(scenario.chambers) + 1):
-        out[f"theta_{i}"] = ("x", system.index(graph_theta[i - 1]), "rad")
+        out["tip_angular_velocity"] = ("x", system.index(f"beam.p_psi[{n}]"), "rad/s")
+    for i, (end, start) in enumerate(_theta_states(scenario), start=1):
+        out[f"theta_{i}"] = ("x", system.index(end), "rad") if start is None else \
+            ("x-x", (system.index(end), system.index(start)), "rad")
     for kind, state, src, unit in (("l_p", "hydraulics.l_p", "x", "m"), ("Q", "electrics.Q", "x", "C"),
                                    ("V", "electrics.Q", "e", "V"), ("i_L", "electrics.phi", "e", "A")):
         for i in range(1, len(scenario.chambers) + 1):
@@ -35,11 +37,20 @@ def probes(scenario: "Scenario", system: PortHamiltonianSystem) -> dict[str, tup
     return out
 
 
-def _theta_states(scenario: "Scenario") -> list[str]:
+def _theta_states(scenario: "Scenario") -> list[tuple[str, str | None]]:
+    """Each chamber's angle: the state it is, or (coupled relatively) ``(end, start)``, its
+    difference."""
     if scenario.beam is None:
-        return [f"sheet.theta[{i}]" for i in range(1, len(scenario.chambers) + 1)]
+        return [(f"sheet.theta[{i}]", None) for i in range(1, len(scenario.chambers) + 1)]
     beam = scenario.beam.block(scenario.chambers)
-    return [f"beam.psi[{beam.node_at(c.coupling_point)}]" for c in scenario.chambers]
+    out = []
+    for c in scenario.chambers:
+        if c.coupling != "relative":
+            out.append((f"beam.psi[{beam.node_at(c.coupling_point)}]", None))
+        else:
+            end, start = beam.node_at(c.end), beam.node_at(c.start)
+            out.append((f"beam.psi[{end}]", f"beam.psi[{start}]" if turns_across(beam, c) else None))
+    return out
 
 
 def result_columns(scenario: "Scenario", system: PortHamiltonianSystem, traj: Trajectory):
@@ -47,8 +58,18 @@ def result_columns(scenario: "Scenario", system: PortHamiltonianSystem, traj: Tr
     columns: dict[str, np.ndarray] = {}
     units: dict[str, str] = {}
     for name, (src, index, unit) in probes(scenario, system).items():
-        columns[name] = (traj.x if src == "x" else traj.e)[:, index]
+        if src == "x-x":
+            columns[name] = traj.x[:, index[0]] - traj.x[:, index[1]]
+        else:
+            columns[name] = (traj.x if src == "x" else traj.e)[:, index]
         units[name] = unit
+    if scenario.beam is not None:  # the free end's position from the clamp
+        n = len(scenario.beam.mesh(scenario.chambers)) - 1
+        length = scenario.beam.length
+        u = traj.x[:, system.index(f"beam.u[{n}]")] if scenario.beam.theory != "linear" else 0.0
+        columns["tip_x"] = length + u * np.ones(traj.time.size)
+        columns["tip_y"] = columns["tip_deflection"].copy()
+        units["tip_x"] = units["tip_y"] = "m"
     if scenario.blocks:
         x = system.from_descriptor(traj.x)
         for spec in scenario.blocks:

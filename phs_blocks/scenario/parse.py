@@ -13,7 +13,7 @@ from dataclasses import MISSING
 from ..core.errors import InterconnectionError, LayoutError, ParameterError, PhsBlocksError
 from ..interconnect import Chamber, check_layout
 from ..interconnect.assemble import check_block_hooks
-from ..interconnect.hasel import POSITION_TOL
+from ..interconnect.hasel import COUPLINGS, POSITION_TOL
 from ..simulate.signals import SIGNAL_KINDS, Constant, Pulse, Ramp, Signal, Sine, Square, Step, Table
 from .blocks import RESERVED, BlockSpec, field_kind, load_class, make_block, parameter_fields
 from .schema import Reader, ScenarioError, check_magnitude, is_number, is_sequence, suggest
@@ -23,7 +23,9 @@ from .spec import (
     MAX_OUTPUTS,
     MAX_STEPS,
     NONNEGATIVE_PARAMETERS,
+    THEORIES,
     TIP_FORCE,
+    TIP_MOMENT,
     BeamSpec,
     Scenario,
     SheetSpec,
@@ -62,11 +64,12 @@ def parse_scenario(data: Mapping[str, Any], source: str | None = None, folder: s
         beam = _beam(top.mapping("beam"), chambers, [line for _, _, line in top.items("chambers")])
     else:
         sheet = _sheet(top.mapping("sheet"), len(chambers))
-        if TIP_FORCE in inputs:
-            top.fail("the low-scale model has no tip; remove 'tip_force'", "inputs")
+        for tip in (TIP_FORCE, TIP_MOMENT):
+            if tip in inputs:
+                top.fail(f"the low-scale model has no tip; remove '{tip}'", "inputs")
     blocks = _blocks(top, folder)
     connections = _connections(top)
-    used = {c.input for c in chambers} | ({TIP_FORCE} if beam is not None else set()) | {n for _, n in expose}
+    used = {c.input for c in chambers} | ({TIP_FORCE, TIP_MOMENT} if beam is not None else set()) | {n for _, n in expose}
     for input_name in inputs:
         if input_name not in used:
             top.mapping("inputs").fail("input is not used by any chamber" + (" or exposed port" if expose else ""),
@@ -224,20 +227,24 @@ def _chambers(top: Reader, inputs: Mapping[str, Signal], exposed: set[str]) -> t
     defaults = top.mapping("chamber_defaults")
     base: dict[str, float] = {}
     if defaults is not None:
-        defaults.allow(set(CHAMBER_PARAMETERS) | {"eta", "input"})
+        defaults.allow(set(CHAMBER_PARAMETERS) | {"eta", "input", "coupling"})
         base = _chamber_values(defaults, {})
         for key in ("eta", "input"):
             if defaults.has(key):
                 base[key] = defaults.number(key, positive=True) if key == "eta" else defaults.string(key)
+        if defaults.has("coupling"):
+            base["coupling"] = _coupling(defaults)
         defaults.finish()
     entries = top.items("chambers", required=True)
-    if not entries:
-        top.fail("at least one chamber is needed", "chambers")
+    if not entries and not top.has("beam"):
+        top.fail("at least one chamber is needed (a bare strip under tip loads needs a 'beam')", "chambers")
     chambers = []
-    voltages = [n for n in inputs if n != TIP_FORCE and n not in exposed]
+    voltages = [n for n in inputs if n not in (TIP_FORCE, TIP_MOMENT) and n not in exposed]
     for i, item, line in entries:
-        r = Reader(item, f"chambers[{i}]", top.source, line).allow(set(CHAMBER_PARAMETERS) | {"start", "eta", "input"})
+        r = Reader(item, f"chambers[{i}]", top.source, line).allow(
+            set(CHAMBER_PARAMETERS) | {"start", "eta", "input", "coupling"})
         values = _chamber_values(r, base)
+        coupling = _coupling(r) if r.has("coupling") else base.get("coupling", "absolute")
         start = r.number("start", required=True, nonnegative=True)
         eta = r.number("eta", base.get("eta", 1.0), positive=True)
         input_name = r.string("input", base.get("input"))
@@ -249,10 +256,14 @@ def _chambers(top: Reader, inputs: Mapping[str, Signal], exposed: set[str]) -> t
         if input_name not in inputs:
             defined = ", ".join(voltages) or "none"
             r.fail(f"input {input_name!r} is not defined under 'inputs' (defined: {defined})", "input")
-        if input_name == TIP_FORCE:
-            r.fail("'tip_force' drives the beam's tip, not a chamber", "input")
+        if input_name in (TIP_FORCE, TIP_MOMENT):
+            r.fail(f"'{input_name}' drives the beam's tip, not a chamber", "input")
+        if coupling == "relative" and top.has("sheet"):
+            r.fail("the low-scale model's chambers each have their own angle: the coupling must be absolute",
+                   "coupling" if r.has("coupling") else None)
         r.finish()
         values = {k: v for k, v in values.items() if k in CHAMBER_PARAMETERS}
+        values["coupling"] = coupling
         L_p, L_v = values.get("L_p", Chamber.L_p), values.get("L_v", Chamber.L_v)
         if L_p <= L_v:
             r.fail(f"L_p ({L_p:g} m) must exceed L_v ({L_v:g} m): the passive "
@@ -267,7 +278,14 @@ def _chambers(top: Reader, inputs: Mapping[str, Signal], exposed: set[str]) -> t
 
 
 _BEAM_KEYS = {"length", "width", "thickness", "area", "inertia", "density", "youngs_modulus", "rayleigh",
-              "nodes", "max_element_length"}
+              "nodes", "max_element_length", "theory"}
+
+
+def _coupling(r: Reader) -> str:
+    value = r.string("coupling")
+    if value not in COUPLINGS:
+        r.fail(f"must be one of {', '.join(COUPLINGS)}, got {value!r}", "coupling")
+    return value
 
 
 def _beam(r: Reader, chambers: tuple[Chamber, ...], chamber_lines: list) -> BeamSpec:
@@ -289,6 +307,9 @@ def _beam(r: Reader, chambers: tuple[Chamber, ...], chamber_lines: list) -> Beam
     I = inertia if inertia is not None else width * thickness**3 / 12
     rho = r.number("density", required=True, positive=True)
     E = r.number("youngs_modulus", required=True, positive=True)
+    theory = r.string("theory", "linear")
+    if theory not in THEORIES:
+        r.fail(f"must be one of {', '.join(THEORIES)}, got {theory!r}", "theory")
     a_M = a_K = 0.0
     rayleigh = r.mapping("rayleigh")
     if rayleigh is not None:
@@ -332,7 +353,7 @@ def _beam(r: Reader, chambers: tuple[Chamber, ...], chamber_lines: list) -> Beam
         if problem:
             r.fail(f"the {derived} from width and thickness: {problem}", "thickness")
     spec = BeamSpec(length=length, E=E, rho=rho, A=A, I=I, a_M=a_M, a_K=a_K, nodes=nodes,
-                    max_element_length=max_element, width=width, thickness=thickness)
+                    max_element_length=max_element, width=width, thickness=thickness, theory=theory)
     if max_element is not None and len(spec.mesh(chambers)) - 1 > MAX_ELEMENTS:
         r.fail(f"the generated mesh has {len(spec.mesh(chambers)) - 1} elements; a beam may have at most "
                f"{MAX_ELEMENTS}", "max_element_length")

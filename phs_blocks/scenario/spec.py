@@ -17,7 +17,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from ..blocks import EulerBernoulliBeam
+from ..blocks import EulerBernoulliBeam, GeometricallyExactBeam
 from ..core.system import PortHamiltonianSystem
 from ..interconnect import Chamber, Interconnection, curling_actuator, low_scale_actuator, mesh_nodes
 from ..simulate import Result, SolverSettings, simulate_system
@@ -25,6 +25,10 @@ from ..simulate.signals import SIGNAL_KINDS, Signal
 from .blocks import BlockSpec, attach
 
 TIP_FORCE = "tip_force"
+TIP_MOMENT = "tip_moment"
+
+#: ``beam.theory``: the linear Euler-Bernoulli strip of the paper, or the geometrically exact one.
+THEORIES = {"linear": EulerBernoulliBeam, "geometrically_exact": GeometricallyExactBeam}
 
 #: Limits on what one run may need, checked when a scenario is read (beyond them a run would
 #: exhaust memory or never end): output instants (rows of results.csv), beam elements, and
@@ -68,7 +72,8 @@ CHAMBER_PARAMETERS: dict[str, tuple[str, str]] = {
 
 @dataclass(frozen=True)
 class BeamSpec:
-    """The Euler-Bernoulli strip (SI units). ``nodes`` or ``max_element_length`` fixes the mesh."""
+    """The strip (SI units). ``nodes`` or ``max_element_length`` fixes the mesh; ``theory`` is
+    ``"linear"`` (Euler-Bernoulli) or ``"geometrically_exact"`` (large rotations)."""
 
     length: float
     E: float
@@ -81,14 +86,15 @@ class BeamSpec:
     max_element_length: float | None = None
     width: float | None = None
     thickness: float | None = None
+    theory: str = "linear"
 
     def mesh(self, chambers: tuple[Chamber, ...]) -> tuple[float, ...]:
         if self.nodes is not None:
             return self.nodes
         return mesh_nodes(self.length, chambers, self.max_element_length)
 
-    def block(self, chambers: tuple[Chamber, ...]) -> EulerBernoulliBeam:
-        return EulerBernoulliBeam(
+    def block(self, chambers: tuple[Chamber, ...]) -> EulerBernoulliBeam | GeometricallyExactBeam:
+        return THEORIES[self.theory](
             nodes=self.mesh(chambers), E=self.E, I=self.I, rho=self.rho, A=self.A, a_M=self.a_M, a_K=self.a_K
         )
 
@@ -165,6 +171,8 @@ class Scenario:
             else:
                 beam.update(area=b.A, inertia=b.I)
             beam.update(density=b.rho, youngs_modulus=b.E, rayleigh={"a_M": b.a_M, "a_K": b.a_K})
+            if b.theory != "linear":
+                beam["theory"] = b.theory
             if b.nodes is not None:
                 beam["nodes"] = list(b.nodes)
             else:
@@ -173,7 +181,8 @@ class Scenario:
         if self.sheet is not None:
             out["sheet"] = {"inertia": list(self.sheet.inertia), "damping": list(self.sheet.damping)}
         out["chambers"] = [
-            {f.name: getattr(c, f.name) for f in fields(Chamber)} for c in self.chambers
+            {f.name: getattr(c, f.name) for f in fields(Chamber) if f.name != "coupling" or c.coupling != "absolute"}
+            for c in self.chambers
         ]
         if self.blocks:
             out["blocks"] = {b.name: b.to_dict(relative_to) for b in self.blocks}
@@ -267,6 +276,8 @@ class Scenario:
         if self.beam is not None:
             beam = self.beam.block(self.chambers)
             model = curling_actuator(beam, self.chambers, tip_force=TIP_FORCE, name=self.name)
+            if TIP_MOMENT in self.signals:
+                model.expose(f"beam.{beam.tip_torque_port}", TIP_MOMENT)
             aliases = {"[tip]": f"[{beam.n_free_nodes}]"}
         else:
             model = low_scale_actuator(self.chambers, self.sheet.inertia, self.sheet.damping, name=self.name)
@@ -316,12 +327,52 @@ class Scenario:
         )
         columns, units = result_columns(self, system, traj)
         info = dict(traj.stats, scenario=self.name, states=system.n_states)
-        beam = None
-        if self.beam is not None:
-            nodes = np.asarray(self.beam.mesh(self.chambers))
-            q = [system.index(f"beam.{k}[{i}]") for i in range(1, nodes.size) for k in ("v", "psi")]
-            beam = (nodes, traj.x[:, q])
-        return Result(traj.time, columns, units, info, beam)
+        return Result(traj.time, columns, units, info, *self._shapes(system, traj.x))
+
+    def _shapes(self, system: PortHamiltonianSystem, x: np.ndarray):
+        """``(beam, centreline)`` of a :class:`Result`: the nodes and nodal ``(v, psi)`` (the
+        linear beam's Hermite profile), and the centreline ``(x, y)`` of every node (m)."""
+        if self.beam is None:
+            return None, None
+        block = self.beam.block(self.chambers)
+        nodes = np.asarray(block.nodes)
+        q = [system.index(f"beam.{k}[{i}]") for i in range(1, nodes.size) for k in ("v", "psi")]
+        if isinstance(block, GeometricallyExactBeam):
+            dofs = [system.index(f"beam.{k}[{i}]") for i in range(1, nodes.size) for k in ("u", "v", "psi")]
+            return None, block.centreline(x[:, dofs])
+        v = np.concatenate([np.zeros((x.shape[0], 1)), x[:, q[0::2]]], axis=1)
+        return (nodes, x[:, q]), np.stack([np.broadcast_to(nodes, v.shape), v], axis=-1)
+
+    def equilibrium(self, inputs: Mapping[str, float] | None = None, system: PortHamiltonianSystem | None = None
+                    ) -> Result:
+        """The rest state under constant inputs, reached quasi-statically from rest, as a one-row
+        :class:`Result` with the columns of :meth:`simulate` (``time`` holds ``t_end``; the time
+        integrals ``E_supplied`` and ``E_dissipated`` are NaN).
+
+        ``inputs`` (name -> value) replaces the inputs' values at ``t_end`` (the default).
+        Solved directly: Newton with continuation in the load
+        (:func:`phs_blocks.simulate.equilibrium.solve_equilibrium`).
+        """
+        from ..simulate.equilibrium import solve_equilibrium
+        from ..simulate.run import Trajectory
+        from .columns import result_columns
+        from .schema import ScenarioError
+
+        system = system or self.build()
+        t_end = self.simulation.t_end
+        values = {name: float(s.at(t_end)) for name, s in zip(system.input_names, self.input_signals(system))}
+        for name, value in (inputs or {}).items():
+            if name not in values:
+                raise ScenarioError(f"no such input (inputs: {', '.join(system.input_names)})", name)
+            values[name] = float(value)
+        u = np.array([values[name] for name in system.input_names])
+        eq = solve_equilibrium(system, u)
+        nan = np.array([np.nan])
+        traj = Trajectory(np.array([t_end]), eq.xt[None], eq.e[None], np.array([eq.H]), nan, nan, u[None],
+                          eq.y[None], dict(eq.stats))
+        columns, units = result_columns(self, system, traj)
+        info = dict(eq.stats, scenario=self.name, states=system.n_states, equilibrium=True)
+        return Result(traj.time, columns, units, info, *self._shapes(system, eq.xt[None]))
 
 
 def signal_to_dict(signal: Signal) -> dict[str, Any]:

@@ -40,7 +40,9 @@ class Result:
     ``result.time`` and ``result["tip_deflection"]`` (any name in :attr:`names`);
     ``info`` holds the run's statistics (``wall_time``, ``steps``, ``max_energy_residual``...);
     ``beam`` the mesh nodes (m) and the nodal ``(v, psi)`` of the free nodes over time
-    ``(n_t, 2 N)``, for deflection profiles (None without a beam).
+    ``(n_t, 2 N)``, for the linear beam's Hermite deflection profiles (None without a linear
+    beam); ``centreline`` the positions ``(x, y)`` of every node, the clamp first, over time
+    ``(n_t, N + 1, 2)`` in m (None without a beam).
     """
 
     time: np.ndarray
@@ -48,6 +50,7 @@ class Result:
     units: dict[str, str] = field(default_factory=dict)
     info: dict = field(default_factory=dict)
     beam: tuple[np.ndarray, np.ndarray] | None = None
+    centreline: np.ndarray | None = None
 
     @property
     def names(self) -> list[str]:
