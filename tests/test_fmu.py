@@ -525,3 +525,24 @@ def test_the_fmu_carries_the_compiled_engine_and_falls_back_without_it(fmus, tmp
     assert len(warnings) == 1 and "not built" in warnings[0]
     d = r["differences"]["tip_deflection"]
     assert d["max_abs"] <= 1e-4 * d["peak"]
+
+
+def test_fmu_of_a_geometrically_exact_scenario_outputs_the_tip_position(tmp_path):
+    """The curl scenario (shortened) with a tip moment: tip_x, tip_y, the angles across the
+    chambers and the tip moment's conjugate output equal the in-process run."""
+    from phs_blocks.cli import shipped_scenario
+
+    data = load_yaml_text(shipped_scenario("paper-6-chambers-curl").read_text())
+    data["simulation"] = dict(data["simulation"], t_end=0.6, output_interval=0.01)
+    data["inputs"]["tip_moment"] = {"kind": "step", "amplitude": 2e-6, "t_on": 0.1}
+    path = tmp_path / "curl.yaml"
+    path.write_text(dump_yaml(data))
+    run("-m", "phs_blocks.cli", "fmu", "build", path, "-o", tmp_path / "curl.fmu")
+    interface_names = {v.get("name") for v in model_description(tmp_path / "curl.fmu").iter("ScalarVariable")}
+    assert {"tip_x", "tip_y", "tip_moment", "tip_angular_velocity"} <= interface_names
+    run(HARNESS / "simulate_fmpy.py", path, "--fmu", tmp_path / "curl.fmu", "--out", tmp_path, "--no-plot",
+        "--json", tmp_path / "r.json")
+    d = json.loads((tmp_path / "r.json").read_text())["differences"]
+    for name in ("tip_x", "tip_y", "theta_3", "tip_angular_velocity"):
+        assert d[name]["max_abs"] <= 1e-4 * d[name]["peak"], name
+    assert d["tip_x"]["peak"] > 0.1  # the free end's position, from the clamp
