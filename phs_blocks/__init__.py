@@ -14,6 +14,7 @@ from .core import (
 from .interconnect import Chamber, Interconnection, curling_actuator, low_scale_actuator, mesh_nodes
 from .scenario import Scenario, ScenarioError, load_scenario
 from .simulate import Result
+from .sweeps import SweepResult, sweep
 
 __version__ = "0.1.0"
 
@@ -39,4 +40,6 @@ __all__ = [
     "ScenarioError",
     "load_scenario",
     "Result",
+    "sweep",
+    "SweepResult",
 ]

@@ -1,0 +1,238 @@
+"""What a sweep's parameter names set in a scenario.
+
+A name resolves to one or more key paths of the scenario's mapping (:meth:`Scenario.to_dict`,
+the YAML format), so a variant is the base mapping with those values put in and validated like
+any scenario. Accepted names:
+
+* model.md's beam names ``E``, ``rho``, ``A``, ``I``, ``a_M``, ``a_K``;
+* a chamber parameter alone (``K_f``, ``eta``, ...): every chamber's, set to one value; the
+  same as ``chambers[*].K_f``;
+* one chamber's, in either spelling of the one naming rule: ``chambers[2].K_f`` (0-based list
+  index, as in key paths) or ``K_f_3`` (1-based suffix, as ``theta_3`` and the FMU's ``K_f_3``):
+  both name the third chamber;
+* any key path of the scenario: ``inputs.u_H.amplitude``, ``simulation.t_end``,
+  ``beam.rayleigh.a_K``, ``beam.thickness``, ``sheet.inertia[0]``;
+* a user block's parameter (``spring.k``, for ``blocks: {spring: ...}``).
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import re
+from dataclasses import dataclass, fields
+from typing import Any, Mapping
+
+from ..interconnect import Chamber
+from ..scenario import Scenario, ScenarioError
+from ..scenario.spec import CHAMBER_PARAMETERS
+from .errors import SweepError
+
+Path = tuple[str | int, ...]
+
+#: model.md's beam names and where the scenario format keeps them.
+BEAM_KEYS: dict[str, Path] = {
+    "E": ("beam", "youngs_modulus"),
+    "rho": ("beam", "density"),
+    "A": ("beam", "area"),
+    "I": ("beam", "inertia"),
+    "a_M": ("beam", "rayleigh", "a_M"),
+    "a_K": ("beam", "rayleigh", "a_K"),
+}
+
+#: Chamber parameters a name alone sets in every chamber (not where a chamber sits).
+SHARED_CHAMBER_KEYS = (*CHAMBER_PARAMETERS, "eta")
+
+_CHAMBER_FIELDS = tuple(f.name for f in fields(Chamber))
+_SUFFIXED = re.compile(r"^(?P<field>[A-Za-z_][A-Za-z0-9_]*?)_(?P<number>\d+)$")
+_SEGMENT = re.compile(r"^(?P<name>[A-Za-z_][A-Za-z0-9_]*)(?P<indices>(?:\[(?:\d+|\*)\])*)$")
+_INDEX = re.compile(r"\[(\d+|\*)\]")
+
+
+@dataclass(frozen=True)
+class Target:
+    """Where a varied name puts its values.
+
+    Parameters
+    ----------
+    key : str
+        The name as the user wrote it (the table's column).
+    paths : tuple of key paths
+        Every place in the scenario mapping it sets (several for a shared chamber name).
+    text : bool
+        True when the values are strings (such as a chamber's ``input``), else numbers.
+    """
+
+    key: str
+    paths: tuple[Path, ...]
+    text: bool = False
+
+    @property
+    def key_paths(self) -> tuple[str, ...]:
+        return tuple(format_path(p) for p in self.paths)
+
+
+def format_path(path: Path) -> str:
+    """``("chambers", 2, "K_f")`` -> ``"chambers[2].K_f"``."""
+    out = ""
+    for part in path:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else part)
+    return out
+
+
+def resolve(key: str, base: Mapping[str, Any]) -> Target:
+    """The :class:`Target` of ``key`` in the scenario mapping ``base``.
+
+    Raises
+    ------
+    SweepError
+        Naming the key, for a name that sets nothing in this scenario (with a did-you-mean
+        hint), a chamber number out of range, or a whole section instead of a value.
+    """
+    if not isinstance(key, str) or not key.strip():
+        raise SweepError(f"a parameter name must be a non-empty string, got {key!r}", "vary")
+    key = key.strip()
+    chambers = base.get("chambers", [])
+    if key in BEAM_KEYS:
+        if "beam" not in base:
+            raise SweepError(f"{key!r} is a beam parameter and this scenario has no beam "
+                             "(the low-scale model: vary sheet.inertia or sheet.damping)", key)
+        paths: tuple[Path, ...] = (BEAM_KEYS[key],)
+    elif key in SHARED_CHAMBER_KEYS:
+        paths = tuple(("chambers", i, key) for i in range(len(chambers)))
+    elif (match := _SUFFIXED.match(key)) and match.group("field") in _CHAMBER_FIELDS:
+        field, number = match.group("field"), int(match.group("number"))
+        if not 1 <= number <= len(chambers):
+            raise SweepError(f"chamber numbers in {field}_<i> run from 1 to {len(chambers)} ({field}_1 is "
+                             f"chambers[0].{field}), got {number}", key)
+        paths = (("chambers", number - 1, field),)
+    else:
+        paths = _key_paths(key, base)
+    for path in paths:
+        _check_leaf(key, path, base)
+    text = all(isinstance(_get(base, p), str) for p in paths if _has(base, p)) and any(_has(base, p) for p in paths)
+    return Target(key, paths, text)
+
+
+def _key_paths(key: str, base: Mapping[str, Any]) -> tuple[Path, ...]:
+    """Paths of a key path (``chambers[*].eta`` expands ``*``), or a user block's parameter."""
+    segments = key.split(".")
+    blocks = base.get("blocks")
+    if isinstance(blocks, Mapping) and segments[0] in blocks and segments[0] not in base:
+        segments = ["blocks", *segments]
+    paths: list[Path] = [()]
+    for segment in segments:
+        match = _SEGMENT.match(segment)
+        if match is None:
+            raise SweepError("not a parameter name or key path (such as K_f, chambers[2].K_f, K_f_3, "
+                             "inputs.u_H.amplitude)", key)
+        grown = []
+        for path in paths:
+            grown.append((*path, match.group("name")))
+        paths = grown
+        for index in _INDEX.findall(match.group("indices")):
+            grown = []
+            for path in paths:
+                node = _get(base, path) if _has(base, path) else None
+                if not isinstance(node, list):
+                    raise SweepError(f"{format_path(path)} is not a list", key)
+                if index == "*":
+                    grown += [(*path, i) for i in range(len(node))]
+                elif int(index) >= len(node):
+                    raise SweepError(f"{format_path(path)} has {len(node)} items ({format_path(path)}[0] .. "
+                                     f"[{len(node) - 1}], 0-based)", key)
+                else:
+                    grown.append((*path, int(index)))
+            paths = grown
+    return tuple(paths)
+
+
+def _check_leaf(key: str, path: Path, base: Mapping[str, Any]) -> None:
+    """A path must end at a value of the scenario, or at a key its section accepts."""
+    if path[0] == "chamber_defaults":
+        raise SweepError(f"a sweep sets the chambers themselves: {path[-1]} or chambers[*].{path[-1]} sets every "
+                         "chamber", key)
+    if len(path) == 1 and path[0] not in base:
+        raise SweepError(_unknown(key, base), key)
+    for depth in range(1, len(path)):
+        if not _has(base, path[:depth]):
+            raise SweepError(f"the scenario has no {format_path(path[:depth])}{_hint(key, base)}", key)
+    if _has(base, path):
+        value = _get(base, path)
+        if isinstance(value, Mapping):
+            raise SweepError(f"{format_path(path)} is a section; vary one of its keys "
+                             f"({', '.join(f'{key}.{k}' for k in value)})", key)
+        if isinstance(value, list):
+            raise SweepError(f"{format_path(path)} is a list; vary one item ({key}[0]) or all ({key}[*])", key)
+        return
+    parent = _get(base, path[:-1])
+    if not isinstance(parent, Mapping):
+        raise SweepError(f"{format_path(path[:-1])} holds no keys", key)
+    # A key the base scenario leaves at its default (beam.area, simulation.max_step): ask the
+    # scenario parser whether the section accepts it.
+    probe = copy.deepcopy(dict(base))
+    _get(probe, path[:-1])[path[-1]] = 1.0
+    try:
+        Scenario.from_dict(probe)
+    except ScenarioError as err:
+        if err.path == format_path(path) and err.message.startswith("unknown key"):
+            raise SweepError(err.message, key) from None
+
+
+def _hint(key: str, base: Mapping[str, Any]) -> str:
+    names = candidate_names(base)
+    hint = {n.lower(): n for n in names}.get(key.lower())
+    if hint is None:
+        close = difflib.get_close_matches(key, names, n=1, cutoff=0.6)
+        hint = close[0] if close else None
+    return f"; did you mean {hint!r}?" if hint and hint != key else ""
+
+
+def _unknown(key: str, base: Mapping[str, Any]) -> str:
+    beam = f"beam {', '.join(BEAM_KEYS)}; " if "beam" in base else ""
+    return (f"unknown parameter{_hint(key, base)} (names: {beam}chamber ones such as K_f for every chamber, "
+            "chambers[i].K_f or K_f_<i+1> for one; any key path such as inputs.u_H.amplitude)")
+
+
+def candidate_names(base: Mapping[str, Any]) -> list[str]:
+    """Every name that sets a value of ``base`` (for hints)."""
+    names = list(BEAM_KEYS) if "beam" in base else []
+    names += list(SHARED_CHAMBER_KEYS)
+    chambers = base.get("chambers", [])
+    names += [f"{k}_{i + 1}" for i in range(len(chambers)) for k in _CHAMBER_FIELDS]
+
+    def walk(node: Any, path: Path) -> None:
+        if isinstance(node, Mapping):
+            for k, v in node.items():
+                walk(v, (*path, k))
+        elif isinstance(node, list) and node and all(isinstance(v, (Mapping, list)) for v in node):
+            for i, v in enumerate(node):
+                walk(v, (*path, i))
+        elif path and not isinstance(node, list):
+            names.append(format_path(path))
+
+    walk(base, ())
+    return names
+
+
+def _has(data: Any, path: Path) -> bool:
+    for part in path:
+        if isinstance(part, int):
+            if not isinstance(data, list) or part >= len(data):
+                return False
+        elif not isinstance(data, Mapping) or part not in data:
+            return False
+        data = data[part]
+    return True
+
+
+def _get(data: Any, path: Path) -> Any:
+    for part in path:
+        data = data[part]
+    return data
+
+
+def put(data: dict, target: Target, value: Any) -> None:
+    """Set ``value`` at every path of ``target`` in the mapping ``data`` (in place)."""
+    for path in target.paths:
+        _get(data, path[:-1])[path[-1]] = value
