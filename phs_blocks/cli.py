@@ -87,7 +87,7 @@ def _progress(t_end: float, quiet: bool) -> Callable[[float], None] | None:
 
 
 #: Subcommands living in their own modules: each has ``register(subparsers)``.
-EXTENSIONS = ("phs_blocks.fmu.command", "phs_blocks.identify.command")
+EXTENSIONS = ("phs_blocks.fmu.command", "phs_blocks.identify.command", "phs_blocks.sweeps.command")
 
 
 def build_parser() -> argparse.ArgumentParser:
