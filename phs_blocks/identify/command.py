@@ -1,4 +1,5 @@
-"""``phs-blocks identify SCENARIO --data MEASURED.csv --params L_ind,a_M,... [--validate OTHER.csv] [--out DIR]``.
+"""``phs-blocks identify SCENARIO --data MEASURED.csv --params L_ind,a_M,... [--validate OTHER.csv]
+[--jobs N | --scheduler tcp://HOST:PORT] [--out DIR]``.
 
 Checks the scenario, the parameter list and both data files before it starts, so bad input
 exits with status 2 and one line, writing nothing. Progress: a bar on a terminal (with tqdm), a
@@ -30,8 +31,11 @@ def register(subparsers) -> None:
                         "chamber (chambers[3].K_f, 0-based)")
     p.add_argument("--validate", metavar="OTHER.csv", help="validation data: report the identified model's fit")
     p.add_argument("--out", default="identification", help="output folder (default: ./identification)")
-    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
-                   help="worker processes for the simulations (default: number of cores)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--jobs", "--workers", dest="jobs", type=int, default=None,
+                       help="local worker processes for the simulations (default: number of cores)")
+    where.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                       help="run the simulations on this Dask scheduler's workers (docs/sweep.md)")
     p.add_argument("--max-iterations", type=int, default=50, help="residual evaluations per fit (default 50)")
     p.add_argument("--input-tolerance", type=float, default=2e-3,
                    help="measured inputs are reduced to their breakpoints within this fraction of their peak "
@@ -52,7 +56,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
     from .parameters import parse_parameters
     from .report import summary, write_outputs
 
-    for option, value, low in (("--jobs", args.jobs, 1), ("--max-iterations", args.max_iterations, 1)):
+    jobs = args.jobs if args.jobs is not None else os.cpu_count() or 1
+    for option, value, low in (("--jobs", jobs, 1), ("--max-iterations", args.max_iterations, 1)):
         if value < low:
             raise PhsBlocksError(f"must be at least {low}, got {value}", option)
     if not 0 <= args.input_tolerance < 1:
@@ -66,11 +71,13 @@ def cmd_identify(args: argparse.Namespace) -> int:
     parameters = parse_parameters(args.params, scenario)
     data = read_data(args.data, scenario)
     validation = read_data(args.validate, scenario) if args.validate else None
+    where = f"the Dask scheduler {args.scheduler}" if args.scheduler else (
+        f"{jobs} process" + ("es" if jobs > 1 else ""))
     print(f"identify {', '.join(p.name for p in parameters)} of {scenario.name} from {data.source} "
-          f"({data.time.size} samples) on {args.jobs} process" + ("es" if args.jobs > 1 else ""))
+          f"({data.time.size} samples) on {where}")
     progress, close = _progress(args.quiet)
     try:
-        result = identify(scenario, data, parameters, validation=validation, jobs=args.jobs,
+        result = identify(scenario, data, parameters, validation=validation, jobs=jobs, scheduler=args.scheduler,
                           input_tolerance=args.input_tolerance, max_uncertainty=args.max_uncertainty,
                           max_iterations=args.max_iterations, progress=progress)
     finally:

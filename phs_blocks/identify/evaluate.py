@@ -3,7 +3,8 @@
 :class:`Evaluator` builds the experiment's interconnection once; each evaluation swaps the
 blocks whose parameters changed (:meth:`Interconnection.replace`), assembles (milliseconds) and
 simulates. :class:`SimulationPool` runs evaluations in worker processes, each with its own
-evaluator built once by the pool's initializer.
+evaluator built once by the pool's initializer, or on a Dask scheduler's workers (the
+experiment sent to each worker once; each task builds its evaluator, about a millisecond).
 """
 
 from __future__ import annotations
@@ -80,6 +81,11 @@ def _worker_tip(values: np.ndarray) -> np.ndarray | None:
     return _worker_evaluator.try_tip(values)
 
 
+def cluster_tip(experiment: Experiment, parameters: tuple[Parameter, ...], values: np.ndarray) -> np.ndarray | None:
+    """One evaluation as a Dask task: pure, nothing kept on the worker."""
+    return Evaluator(experiment, parameters).try_tip(values)
+
+
 class SimulationPool:
     """Evaluate many parameter vectors of one experiment in worker processes.
 
@@ -91,30 +97,53 @@ class SimulationPool:
         Worker processes (default: the number of cores). Even with one, the runs go to a
         worker: its BLAS is single-threaded (:func:`single_threaded_blas`), which this process's
         need not be.
+    scheduler : str, optional
+        A Dask scheduler's address (``tcp://host:8786``): the runs go to its workers instead
+        (``jobs`` is then the number of threads they offer). Needs dask.distributed.
 
     Use as a context manager so the workers are shut down.
     """
 
-    def __init__(self, experiment: Experiment, parameters: Sequence[Parameter], jobs: int | None = None) -> None:
+    def __init__(self, experiment: Experiment, parameters: Sequence[Parameter], jobs: int | None = None,
+                 scheduler: str | None = None) -> None:
+        self.simulations = 0
+        self._executor: ProcessPoolExecutor | None = None
+        self._cluster = None
+        self._parameters = tuple(parameters)
+        if scheduler is not None:
+            from ..sweeps.cluster import connect
+
+            self._cluster = connect(scheduler)
+            self.jobs = self._cluster.threads
+            self._experiment = self._cluster.client.scatter(experiment, broadcast=True)
+            return
         jobs = (os.cpu_count() or 1) if jobs is None else int(jobs)
         if jobs < 1:
             raise PhsBlocksError(f"--jobs must be at least 1, got {jobs}", "--jobs")
         self.jobs = jobs
-        self.simulations = 0
-        self._executor: ProcessPoolExecutor | None = ProcessPoolExecutor(
-            max_workers=jobs, initializer=_start_worker, initargs=(experiment, tuple(parameters)))
+        self._executor = ProcessPoolExecutor(
+            max_workers=jobs, initializer=_start_worker, initargs=(experiment, self._parameters))
 
     def map(self, values: Sequence[np.ndarray]) -> list[np.ndarray | None]:
         """Tip deflections at the data times for each parameter vector (None: failed run)."""
+        values = [np.asarray(v, float) for v in values]
+        self.simulations += len(values)
+        if self._cluster is not None:
+            client = self._cluster.client
+            futures = client.map(cluster_tip, [self._experiment] * len(values), [self._parameters] * len(values),
+                                 values, pure=False)
+            return client.gather(futures)
         if self._executor is None:
             raise RuntimeError("the pool is closed")
-        self.simulations += len(values)
-        return list(self._executor.map(_worker_tip, [np.asarray(v, float) for v in values]))
+        return list(self._executor.map(_worker_tip, values))
 
     def close(self) -> None:
         if self._executor is not None:
             self._executor.shutdown(cancel_futures=True)
             self._executor = None
+        if self._cluster is not None:
+            self._cluster.close()
+            self._cluster = None
 
     def __enter__(self) -> "SimulationPool":
         return self

@@ -216,6 +216,7 @@ def identify(
     *,
     validation: MeasuredData | str | Path | None = None,
     jobs: int | None = None,
+    scheduler: str | None = None,
     input_tolerance: float = 2e-3,
     resolution: float = RESOLUTION,
     max_uncertainty: float = MAX_UNCERTAINTY,
@@ -236,6 +237,8 @@ def identify(
         Validation data: the identified model's fit on them is reported.
     jobs : int, optional
         Worker processes for the simulations (default: the number of cores).
+    scheduler : str, optional
+        A Dask scheduler's address (``tcp://host:8786``): the simulations go to its workers.
     input_tolerance : float
         Relative tolerance of the measured inputs' piecewise-linear reduction
         (:func:`~phs_blocks.identify.data.piecewise_linear`).
@@ -264,7 +267,7 @@ def identify(
     identity = np.eye(len(parameters))
     counters = {"iterations": 0}
 
-    with SimulationPool(exp, parameters, jobs) as pool:
+    with SimulationPool(exp, parameters, jobs, scheduler) as pool:
         objective = _Objective(exp, pool, step)
 
         def report(stage: str, theta: np.ndarray, analysis: Identifiability | None = None) -> None:
