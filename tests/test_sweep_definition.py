@@ -79,7 +79,7 @@ def test_a_default_key_the_scenario_accepts_is_a_name(paper):
 
 
 def test_two_names_of_one_value_are_refused(paper):
-    with pytest.raises(SweepError, match="'K_f' both set chambers\\[2\\].K_f"):
+    with pytest.raises(SweepError, match=re.escape("'K_f' and 'K_f_3' both set chambers[2].K_f")):
         plan(paper, {"K_f": [2, 3], "K_f_3": [1, 2]})
 
 

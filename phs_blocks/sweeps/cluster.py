@@ -48,7 +48,7 @@ class Cluster:
             if self.local is not None:
                 self.local.close()
 
-    def __enter__(self) -> "Cluster":
+    def __enter__(self) -> Cluster:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -110,8 +110,8 @@ def resolve(key: str, base: Mapping[str, Any]) -> Target:
         paths = _key_paths(key, base)
     for path in paths:
         _check_leaf(key, path, base)
-    text = all(isinstance(_get(base, p), str) for p in paths if _has(base, p)) and any(_has(base, p) for p in paths)
-    return Target(key, paths, text)
+    present = [_get(base, p) for p in paths if _has(base, p)]
+    return Target(key, paths, text=bool(present) and all(isinstance(v, str) for v in present))
 
 
 def _key_paths(key: str, base: Mapping[str, Any]) -> tuple[Path, ...]:

@@ -58,7 +58,7 @@ def tip_work(scenario: Scenario, result: Result) -> float:
     load that is constant between samples."""
     force = result["tip_force"] if "tip_force" in result else np.zeros(result.time.shape)
     _, y = tip_position(scenario, result)
-    return float(-np.sum(0.5 * (force[1:] + force[:-1]) * np.diff(y)))
+    return float(-np.sum(0.5 * (force[1:] + force[:-1]) * np.diff(y))) + 0.0  # no -0.0 for no load
 
 
 def _relative_residual(scenario: Scenario, result: Result) -> float:

@@ -37,7 +37,7 @@ def _pyplot():
     return plt
 
 
-def headline_metrics(result: "SweepResult") -> list[str]:
+def headline_metrics(result: SweepResult) -> list[str]:
     names = [m for m in HEADLINE if m in result.metrics]
     return names or [m for m in result.metrics if m != "wall_time"][:4]
 
@@ -52,7 +52,7 @@ def file_slug(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name.replace("*", "all"))
 
 
-def _groups(result: "SweepResult", key: str) -> dict[tuple, np.ndarray]:
+def _groups(result: SweepResult, key: str) -> dict[tuple, np.ndarray]:
     """Rows by the values of the other given (not sampled) names, in variant order."""
     plan = result.plan
     others = [i for i, a in enumerate(plan.axes) if a.key != key and not isinstance(a, Distribution)]
@@ -62,7 +62,7 @@ def _groups(result: "SweepResult", key: str) -> dict[tuple, np.ndarray]:
     return {k: np.array(v) for k, v in out.items()}
 
 
-def metric_figure(result: "SweepResult", key: str):
+def metric_figure(result: SweepResult, key: str):
     """The headline metrics against the varied ``key``."""
     plt = _pyplot()
     names = headline_metrics(result)
@@ -102,7 +102,7 @@ def metric_figure(result: "SweepResult", key: str):
     return fig, {"x": x, **{name: table[name] for name in names}}
 
 
-def heatmap_figure(result: "SweepResult", metric: str = "peak_tip_deflection"):
+def heatmap_figure(result: SweepResult, metric: str = "peak_tip_deflection"):
     """``metric`` over a grid of two names (rows: the first, columns: the second)."""
     plt = _pyplot()
     plan = result.plan
@@ -123,7 +123,7 @@ def heatmap_figure(result: "SweepResult", metric: str = "peak_tip_deflection"):
     return fig, {"rows": a, "columns": b, "values": grid}
 
 
-def histogram_figure(result: "SweepResult", metric: str = "peak_tip_deflection"):
+def histogram_figure(result: SweepResult, metric: str = "peak_tip_deflection"):
     """The distribution of ``metric`` over the draws (per grid point when there are few)."""
     plt = _pyplot()
     plan = result.plan
@@ -151,7 +151,7 @@ def histogram_figure(result: "SweepResult", metric: str = "peak_tip_deflection")
     return fig, {"values": values, "bins": bins}
 
 
-def sweep_figures(result: "SweepResult") -> list[tuple[str, object]]:
+def sweep_figures(result: SweepResult) -> list[tuple[str, object]]:
     """``[(file name, figure), ...]`` for a sweep."""
     plan = result.plan
     figures = [(f"sweep_{file_slug(key)}.png", metric_figure(result, key)[0]) for key in plan.keys]

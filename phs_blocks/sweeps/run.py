@@ -19,7 +19,7 @@ from typing import Any, Callable, Mapping, Sequence
 from ..scenario import Scenario, load_scenario
 from .cluster import Cluster, connect
 from .errors import SweepError
-from .keys import Target, put, resolve
+from .keys import Target, format_path, put, resolve
 from .metrics import Outcome, RunMetrics, describe_error, evaluate, metric_names, metric_units
 from .table import ERROR, SweepTable
 from .values import Axis, Distribution, combine as combine_axes, parse_values
@@ -103,9 +103,7 @@ def _check_overlaps(targets: Sequence[Target]) -> None:
     for t in targets:
         for path in t.paths:
             if path in seen:
-                other = seen[path]
-                why = "is given twice" if other == t.key else f"and {other!r} both set {t.key_paths[t.paths.index(path)]}"
-                raise SweepError(f"{t.key!r} {why}", t.key)
+                raise SweepError(f"{seen[path]!r} and {t.key!r} both set {format_path(path)}", t.key)
             seen[path] = t.key
 
 
