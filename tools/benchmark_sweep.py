@@ -17,6 +17,7 @@ Usage: python tools/benchmark_sweep.py [--variants 64] [--workers 2] [--repeat 2
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 import time
 from pathlib import Path
@@ -56,7 +57,8 @@ def main() -> None:
 
     def local(workers: int):
         start = time.perf_counter()
-        lc = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+        lc = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
+                                      silence_logs=logging.ERROR)
         client = distributed.Client(lc)
         client.wait_for_workers(workers)
         took = time.perf_counter() - start

@@ -81,7 +81,7 @@ def connect(client: Any = None, workers: int | None = None) -> Cluster:
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise SweepError(f"must be a whole number >= 1, got {workers!r}", "workers")
         local = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                         dashboard_address=None)
+                                         dashboard_address=":0")
         cluster = Cluster(distributed.Client(local), own=True, local=local)
     elif isinstance(client, str):
         try:

@@ -3,6 +3,10 @@
 A worker returns these summaries, not the run (a full result pickles to about 0.5 MB). Each
 metric is a function ``(scenario, result) -> float`` in SI units; ``peak`` is the sample where
 ``|tip_deflection|`` is largest.
+
+What a worker does with a variant is a *runner*: a picklable callable ``scenario -> (metrics,
+result or None)``; :class:`RunMetrics` simulates and summarises. :func:`evaluate` wraps any
+runner so that its failure becomes the variant's error.
 """
 
 from __future__ import annotations

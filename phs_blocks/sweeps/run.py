@@ -84,6 +84,9 @@ def plan(
     _check_overlaps(targets)
     axes = tuple(parse_values(t.key, spec, t.text) for t, spec in zip(targets, vary.values()))
     names = metric_names(scenario, metrics)
+    clash = [n for n in names if n in vary or n == ERROR]
+    if clash:
+        raise SweepError(f"metric {clash[0]!r} would share its column with a varied name or the error", "metrics")
     values, seed, samples = combine_axes(axes, samples, seed, combine == "zip")
     variants, errors = [], []
     for row in values:
