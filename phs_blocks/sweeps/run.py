@@ -295,7 +295,8 @@ def sweep(
         :data:`~phs_blocks.sweeps.metrics.METRICS`) or functions ``(scenario, result) -> float``.
     client : optional
         None: a LocalCluster of single-threaded worker processes (``workers``, default one
-        per core), closed afterwards. A scheduler address ``"tcp://host:8786"``, or a
+        per core), closed afterwards; they import the calling script, so call ``sweep`` under
+        ``if __name__ == "__main__":`` there. A scheduler address ``"tcp://host:8786"``, or a
         ``distributed.Client`` (left open).
     seed : int, optional
         Seed of the draws (default: a fresh one, recorded in the provenance).
