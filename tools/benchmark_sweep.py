@@ -88,7 +88,7 @@ def main() -> None:
                 identical &= not any(swept.table["error"]) and all(
                     np.array_equal(swept.table[m], [row[m] for row in serial_rows], equal_nan=True) for m in names)
     finally:
-        for client, lc in ((one, one_cluster), (many, many_cluster)):
+        for client, lc in ((many, many_cluster), (one, one_cluster)):  # last made, first closed
             client.close()
             lc.close()
 
