@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 from concurrent.futures import ProcessPoolExecutor
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -97,15 +97,16 @@ class SimulationPool:
         Worker processes (default: the number of cores). Even with one, the runs go to a
         worker: its BLAS is single-threaded (:func:`single_threaded_blas`), which this process's
         need not be.
-    scheduler : str, optional
-        A Dask scheduler's address (``tcp://host:8786``): the runs go to its workers instead
-        (``jobs`` is then the number of threads they offer). Needs dask.distributed.
+    scheduler : str or distributed.Client, optional
+        A Dask scheduler's address (``tcp://host:8786``) or a client of one: the runs go to its
+        workers instead (``jobs`` is then the number of threads they offer). Needs
+        dask.distributed.
 
     Use as a context manager so the workers are shut down.
     """
 
     def __init__(self, experiment: Experiment, parameters: Sequence[Parameter], jobs: int | None = None,
-                 scheduler: str | None = None) -> None:
+                 scheduler: Any = None) -> None:
         self.simulations = 0
         self._executor: ProcessPoolExecutor | None = None
         self._cluster = None

@@ -15,7 +15,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -216,7 +216,7 @@ def identify(
     *,
     validation: MeasuredData | str | Path | None = None,
     jobs: int | None = None,
-    scheduler: str | None = None,
+    scheduler: Any = None,
     input_tolerance: float = 2e-3,
     resolution: float = RESOLUTION,
     max_uncertainty: float = MAX_UNCERTAINTY,
@@ -237,8 +237,9 @@ def identify(
         Validation data: the identified model's fit on them is reported.
     jobs : int, optional
         Worker processes for the simulations (default: the number of cores).
-    scheduler : str, optional
-        A Dask scheduler's address (``tcp://host:8786``): the simulations go to its workers.
+    scheduler : str or distributed.Client, optional
+        A Dask scheduler's address (``tcp://host:8786``) or a client of one: the simulations go
+        to its workers.
     input_tolerance : float
         Relative tolerance of the measured inputs' piecewise-linear reduction
         (:func:`~phs_blocks.identify.data.piecewise_linear`).
