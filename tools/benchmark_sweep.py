@@ -55,42 +55,40 @@ def main() -> None:
     warm_up = plan(scenario.replace(simulation=SimulationSpec(t_end=0.6, output_interval=0.01)),
                    {"K_f": [2.0, 3.0, 4.0, 5.0]})
 
-    def local(workers: int):
+    def on_cluster(workers: int):
+        """Start a LocalCluster, warm its workers, sweep, close: (start time, sweep time, result)."""
         start = time.perf_counter()
-        lc = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
-                                      silence_logs=logging.ERROR)
-        client = distributed.Client(lc)
-        client.wait_for_workers(workers)
-        took = time.perf_counter() - start
-        execute(warm_up, client)
-        return lc, client, took
+        with distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                      dashboard_address=":0", silence_logs=logging.ERROR) as lc, \
+                distributed.Client(lc) as client:
+            client.wait_for_workers(workers)
+            started = time.perf_counter() - start
+            execute(warm_up, client)
+            start = time.perf_counter()
+            swept = execute(the_plan, client)
+            return started, time.perf_counter() - start, swept
 
-    one_cluster, one, _ = local(1)
-    many_cluster, many, started = local(args.workers)
-    best = {"serial": np.inf, "metrics": np.inf, "one": np.inf, "round_trip": np.inf, "many": np.inf}
+    best = {"serial": np.inf, "metrics": np.inf, "one": np.inf, "round_trip": np.inf, "many": np.inf,
+            "start": np.inf}
     identical = True
-    try:
-        for _ in range(args.repeat):
-            start = time.perf_counter()
-            results = [v.simulate() for v in the_plan.variants]
-            best["serial"] = min(best["serial"], time.perf_counter() - start)
-            start = time.perf_counter()
-            serial_rows = [{m: METRICS[m][0](v, r) for m in names} for v, r in zip(the_plan.variants, results)]
-            best["metrics"] = min(best["metrics"], time.perf_counter() - start)
-            del results
-            for client, label in ((one, "one"), (many, "many")):
-                start = time.perf_counter()
-                swept = execute(the_plan, client)
-                took = time.perf_counter() - start
-                best[label] = min(best[label], took)
-                if label == "one":
-                    best["round_trip"] = min(best["round_trip"], took - float(np.sum(swept.table["wall_time"])))
-                identical &= not any(swept.table["error"]) and all(
-                    np.array_equal(swept.table[m], [row[m] for row in serial_rows], equal_nan=True) for m in names)
-    finally:
-        for client, lc in ((many, many_cluster), (one, one_cluster)):  # last made, first closed
-            client.close()
-            lc.close()
+    for _ in range(args.repeat):
+        # serial first, with no cluster alive: a LocalCluster's scheduler runs in this process
+        start = time.perf_counter()
+        results = [v.simulate() for v in the_plan.variants]
+        best["serial"] = min(best["serial"], time.perf_counter() - start)
+        start = time.perf_counter()
+        serial_rows = [{m: METRICS[m][0](v, r) for m in names} for v, r in zip(the_plan.variants, results)]
+        best["metrics"] = min(best["metrics"], time.perf_counter() - start)
+        del results
+        for workers, label in ((1, "one"), (args.workers, "many")):
+            started, took, swept = on_cluster(workers)
+            best[label] = min(best[label], took)
+            if label == "one":
+                best["round_trip"] = min(best["round_trip"], took - float(np.sum(swept.table["wall_time"])))
+            else:
+                best["start"] = min(best["start"], started)
+            identical &= not any(swept.table["error"]) and all(
+                np.array_equal(swept.table[m], [row[m] for row in serial_rows], equal_nan=True) for m in names)
 
     serial = best["serial"]
     bare = serial / n
@@ -102,6 +100,7 @@ def main() -> None:
     print(f"  metrics of a run:                   {best['metrics'] / n * 1e3:7.2f} ms per variant")
     print(f"  machinery in all:                   {machinery * 1e3:7.2f} ms per variant = "
           f"{machinery / bare * 100:.2f} % of a bare run")
+    started = best["start"]
     print(f"LocalCluster of {args.workers} workers: start {started:.2f} s, sweep (warm) {best['many']:.2f} s")
     print(f"speed-up over serial: {serial / best['many']:.2f}x warm, {serial / (started + best['many']):.2f}x "
           f"counting the cluster's start")
