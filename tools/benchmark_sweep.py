@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import logging
 import math
+import os
 import time
 from pathlib import Path
 
@@ -41,6 +42,7 @@ def main() -> None:
     from phs_blocks.sweeps import METRICS, execute, plan
     from phs_blocks.sweeps.metrics import metric_names
 
+    load = os.getloadavg()
     side = math.isqrt(args.variants)
     scenario = pb.load_scenario(ROOT / "scenarios" / "paper-6-chambers-pulse.yaml")
     vary = {"K_f": f"2:4:{side}", "inputs.u_H.amplitude": f"500:1500:{side}"}
@@ -82,6 +84,8 @@ def main() -> None:
         del results
         for workers, label in ((1, "one"), (args.workers, "many")):
             started, took, swept = on_cluster(workers)
+            if label == "many" and took < best["many"]:
+                best["task_time"] = float(np.sum(swept.table["wall_time"]))
             best[label] = min(best[label], took)
             if label == "one":
                 best["round_trip"] = min(best["round_trip"], took - float(np.sum(swept.table["wall_time"])))
@@ -104,7 +108,11 @@ def main() -> None:
     print(f"LocalCluster of {args.workers} workers: start {started:.2f} s, sweep (warm) {best['many']:.2f} s")
     print(f"speed-up over serial: {serial / best['many']:.2f}x warm, {serial / (started + best['many']):.2f}x "
           f"counting the cluster's start")
+    print(f"  (in that sweep: {best['task_time'] / best['many']:.2f} runs at a time; a run took "
+          f"{best['task_time'] / n / bare:.2f}x its serial time: other processes on the cores show here)")
     print(f"every sweep's metrics identical to the serial runs': {identical}")
+    print(f"load average at the start {load[0]:.2f}, at the end {os.getloadavg()[0]:.2f} "
+          f"({os.cpu_count()} cores)")
 
 
 if __name__ == "__main__":
