@@ -41,6 +41,7 @@ class _SimulatePackage(type(_simulation_package)):
 
 
 _simulation_package.__class__ = _SimulatePackage
+from .sweeps import SweepResult, sweep
 
 __version__ = "0.1.0"
 
@@ -83,4 +84,6 @@ __all__ = [
     "Sine",
     "Square",
     "Table",
+    "sweep",
+    "SweepResult",
 ]
