@@ -35,8 +35,8 @@ TIME = "time"
 TIP = "tip_deflection"
 
 #: Simulation output columns that may sit in a data file and are not inputs.
-_RESULT_COLUMN = re.compile(r"^(tip_rotation|tip_velocity|H|E_supplied|E_dissipated|"
-                            r"(theta|l_p|Q|V|i_L)_\d+)$")
+_RESULT_COLUMN = re.compile(r"^(tip_rotation|tip_velocity|tip_angular_velocity|tip_x|tip_y|H|E_supplied|"
+                            r"E_dissipated|(theta|l_p|Q|V|i_L)_\d+|y_\w+|\w+\.\S+)$")
 
 #: Knots are placed where an input departs from a straight line by more than this many noise
 #: standard deviations (or the relative tolerance, whichever is larger).
