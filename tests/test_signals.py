@@ -45,3 +45,20 @@ def test_segments_and_output_times():
     assert t.size == 1001 and t[-1] == 10.0 and np.allclose(np.diff(t), 0.01)
     t = output_times(1.0, 0.3)
     assert np.allclose(t, [0, 0.3, 0.6, 0.9, 1.0])
+
+
+def test_peak_is_the_signed_value_of_largest_magnitude():
+    """Against a dense sample of each signal (and the exact crest of a sine)."""
+    t_end = 3.0
+    signals = [Pulse(1000.0, 0.5, 2.0), Step(-300.0, 1.0, initial=50.0), Ramp(-2.0, 0.5, 2.5),
+               Sine(2.0, 0.7, offset=-0.5, phase=0.3), Square(3.0, 0.8, duty=0.3, offset=-4.0),
+               Table(((0.0, 0.0), (1.0, 5.0), (2.0, -7.0), (4.0, 10.0)))]
+    dense = np.linspace(0.0, t_end, 300001)
+    for s in signals:
+        values = s.sample(dense)
+        expected = values[np.argmax(np.abs(values))]
+        assert s.peak(t_end) == pytest.approx(expected, abs=1e-9), s
+    assert Sine(2.0, 0.7, offset=-0.5).peak(t_end) == -2.5  # the trough, exactly
+    assert Sine(2.0, 1.0).peak(0.1) == pytest.approx(2.0 * np.sin(0.2 * np.pi))  # before the first crest
+    assert Step(5.0, t_on=1.0).peak(0.5) == 0.0  # not on yet
+    assert Pulse(-1.0, 0.2, 0.4).peak(1.0) == -1.0 and Constant(-3.0).peak(1.0) == -3.0

@@ -193,3 +193,49 @@ def test_cli_identify_on_a_scheduler_matches_a_local_identification(client, shor
     local = identify(pb.load_scenario(path), data, "a_K", jobs=1, max_iterations=4)
     assert report["params"]["a_K"] == local.params["a_K"]
     assert local.fit > local.fit_start and report["params"]["a_K"] != short.beam.a_K
+
+
+def test_cli_static_sweep_is_the_tip_voltage_curve_of_equilibria(client, tmp_path, capsys):
+    """--static: one equilibrium per amplitude with the pulse held at its level; the curve rises
+    monotonically and, while the beam is straight, as the square of the voltage (the chambers'
+    electrostatic force goes as V^2)."""
+    out = tmp_path / "static"
+    amplitudes = [100.0, 200.0, 1000.0, 3000.0, 6000.0]
+    code = main(["sweep", str(PAPER_SCENARIO), "--vary", "inputs.u_H.amplitude=" + ",".join(map(str, amplitudes)),
+                 "--static", "--scheduler", client.scheduler.address, "--out", str(out), "--quiet"])
+    assert code == 0, capsys.readouterr().err
+    with open(out / "sweep.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert list(rows[0])[:3] == ["inputs.u_H.amplitude", "tip_deflection", "peak_tip_deflection"]
+    scenario = pb.load_scenario(PAPER_SCENARIO)
+    tips = []
+    for row, amplitude in zip(rows, amplitudes):
+        reference = scenario.equilibrium({"u_H": amplitude})
+        for name in ("tip_deflection", "tip_rotation", "tip_x", "tip_y", "H"):
+            assert float(row[name]) == reference[name][0], name
+        tips.append(float(row["tip_deflection"]))
+    assert np.all(np.diff(tips) > 0)
+    assert tips[1] / tips[0] == pytest.approx(4.0, rel=1e-3)
+    info = json.loads((out / "sweep.json").read_text())
+    assert info["mode"] == {"static": True, "hold": "peak"}
+    assert info["metrics"]["tip_rotation"]["unit"] == "rad"
+    assert "--static" in info["command"]
+    assert (out / "sweep_inputs.u_H.amplitude.png").stat().st_size > 0
+    assert "largest static tip deflection" in capsys.readouterr().out
+
+
+def test_static_sweep_held_at_t_end_and_own_metrics(client, short):
+    """hold='end' is equilibrium() itself: the pulse is off at t_end, so the beam rests straight;
+    a user metric sees the one-row equilibrium."""
+    def curvature(scenario, result):
+        return float(result["tip_rotation"][0] / scenario.beam.length)
+
+    late = short.replace(simulation=SimulationSpec(t_end=7.0, output_interval=0.1))
+    result = pb.sweep(late, {"inputs.u_H.amplitude": [500.0, 1000.0]}, metrics=["tip_deflection", curvature],
+                      client=client, static=True, hold="end")
+    assert np.all(result.table["tip_deflection"] == 0.0)
+    held = pb.sweep(late, {"inputs.u_H.amplitude": [500.0, 1000.0]}, metrics=["tip_rotation", curvature],
+                    client=client, static=True)
+    for row, amplitude in zip(held.table, (500.0, 1000.0)):
+        rotation = late.equilibrium({"u_H": amplitude})["tip_rotation"][0]
+        assert row["curvature"] == rotation / late.beam.length and row["tip_rotation"] == rotation

@@ -230,3 +230,19 @@ def test_cli_bad_scenario_exits_2(tmp_path, capsys):
     assert main(["sweep", str(path), "--vary", "K_f_1=2,3", "--out", str(tmp_path / "out")]) == 2
     assert "chambers[1].K_f: must be positive" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+def test_static_mode_metrics_and_holds_are_checked(paper):
+    assert plan(paper, {"K_f": [2.0]}, static=True).metrics[:2] == ("tip_deflection", "peak_tip_deflection")
+    with pytest.raises(SweepError, match="unknown metric 'settling_time' \\(static metrics"):
+        plan(paper, {"K_f": [2.0]}, metrics=["settling_time"], static=True)
+    with pytest.raises(SweepError, match="expected 'peak'"):
+        plan(paper, {"K_f": [2.0]}, static=True, hold="start")
+    low = pb.load_scenario(ROOT / "scenarios" / "low-scale-4-chambers.yaml")
+    with pytest.raises(SweepError, match="no beam"):
+        plan(low, {"K_f": [2.0]}, static=True)
+
+
+def test_cli_hold_needs_static(tmp_path, capsys):
+    assert main(["sweep", "--vary", "K_f=2", "--hold", "end", "--out", str(tmp_path / "s")]) == 2
+    assert "--hold" in capsys.readouterr().err and not (tmp_path / "s").exists()

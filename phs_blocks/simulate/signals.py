@@ -34,6 +34,21 @@ class Signal:
         """Values at many times (right-continuous)."""
         return np.array([self.at(float(s)) for s in np.asarray(t, float)])
 
+    def peak(self, t_end: float) -> float:
+        """The value of largest magnitude over ``[0, t_end]``, with its sign (the positive one
+        of a tie): the level a pulse or step holds, what a static analysis applies."""
+        return _largest(self._extremes(t_end))
+
+    def _extremes(self, t_end: float) -> list[float]:
+        # piecewise constant or linear: the extremes are at the ends and either side of a breakpoint
+        points = self.breakpoints(t_end)
+        return [self.at(0.0), self.at(t_end, left=True), *(self.at(t) for t in points),
+                *(self.at(t, left=True) for t in points)]
+
+
+def _largest(values: list[float]) -> float:
+    return max(values, key=lambda v: (abs(v), v))
+
 
 def _after(t: float, t0: float, left: bool) -> bool:
     return t > t0 if left else t >= t0
@@ -111,6 +126,17 @@ class Sine(Signal):
 
     def magnitude(self, t_end: float) -> float:
         return abs(self.offset) + abs(self.amplitude)
+
+    def _extremes(self, t_end: float) -> list[float]:
+        # the crests 2 pi f t + phase = pi/2 + k pi that fall inside [0, t_end]
+        values = [self.at(0.0), self.at(t_end)]
+        if self.frequency > 0:
+            turns = 2 * math.pi * self.frequency
+            first = math.ceil((self.phase - math.pi / 2) / math.pi)
+            last = math.floor((turns * t_end + self.phase - math.pi / 2) / math.pi)
+            values += [self.offset + self.amplitude * (1.0 if k % 2 == 0 else -1.0)
+                       for k in range(first, min(last, first + 1) + 1)]
+        return values
 
 
 @dataclass(frozen=True)

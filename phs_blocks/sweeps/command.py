@@ -39,6 +39,12 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, help="seed of the draws (default: a fresh one, kept in sweep.json)")
     p.add_argument("--zip", action="store_true", help="zip the lists (equal lengths) instead of a full factorial")
     p.add_argument("--metrics", help="comma-separated metric columns (default: all of them)")
+    p.add_argument("--static", action="store_true",
+                   help="solve each variant's equilibrium instead of running it (characteristic curves: "
+                        "tip_deflection, tip_rotation, tip_x, tip_y, H per variant)")
+    p.add_argument("--hold", choices=("peak", "end"),
+                   help="with --static: hold each input at its largest value over the run (default; a "
+                        "pulse's amplitude) or at its value at t_end")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask scheduler's workers")
     where.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
@@ -74,13 +80,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     if args.workers is not None and args.workers < 1:
         raise PhsBlocksError(f"must be at least 1, got {args.workers}", "--workers")
+    if args.hold and not args.static:
+        raise PhsBlocksError("holds the inputs of a static sweep: give --static too", "--hold")
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise PhsBlocksError("exists and is not a folder", str(out))
     scenario = load_scenario(args.scenario if args.scenario else shipped_scenario())
     metrics = [m.strip() for m in args.metrics.split(",")] if args.metrics else None
     sweep_plan = plan(scenario, parse_vary(args.vary), args.samples, metrics, seed=args.seed,
-                      combine="zip" if args.zip else "grid", keep_results=args.save_runs)
+                      combine="zip" if args.zip else "grid", keep_results=args.save_runs,
+                      static=args.static, hold=args.hold or "peak")
     invalid = sum(v is None for v in sweep_plan.variants)
     if args.scheduler:
         where = f"the scheduler {args.scheduler}"
@@ -120,7 +129,10 @@ def command_line(args: argparse.Namespace) -> str:
                           ("--scheduler", args.scheduler), ("--workers", args.workers)):
         if value is not None:
             words += [option, str(value)]
-    words += [flag for flag, on in (("--zip", args.zip), ("--save-runs", args.save_runs)) if on]
+    words += [flag for flag, on in (("--zip", args.zip), ("--static", args.static), ("--save-runs", args.save_runs))
+              if on]
+    if args.hold:
+        words += ["--hold", args.hold]
     return shlex.join([*words, "--out", args.out])
 
 
@@ -148,10 +160,12 @@ def summary(result) -> str:
         lines.append(f"  variant {i} ({_values(result, i)}): {table[i]['error']}")
     if len(failed) > 5:
         lines.append(f"  ... and {len(failed) - 5} more (the error column of sweep.csv)")
-    if "peak_tip_deflection" in table and ok.any():
-        peaks = np.abs(table["peak_tip_deflection"])
+    column = "tip_deflection" if result.plan.static else "peak_tip_deflection"
+    if column in table and ok.any():
+        peaks = np.abs(table[column])
         i = int(np.nanargmax(np.where(ok, peaks, np.nan)))
-        lines.append(f"largest peak tip deflection: {table[i]['peak_tip_deflection'] * 1e3:.6g} mm "
+        what = "static" if result.plan.static else "peak"
+        lines.append(f"largest {what} tip deflection: {table[i][column] * 1e3:.6g} mm "
                      f"(variant {i}: {_values(result, i)})")
     return "\n".join(lines)
 

@@ -5,8 +5,9 @@ metric is a function ``(scenario, result) -> float`` in SI units; ``peak`` is th
 ``|tip_deflection|`` is largest.
 
 What a worker does with a variant is a *runner*: a picklable callable ``scenario -> (metrics,
-result or None)``; :class:`RunMetrics` simulates and summarises. :func:`evaluate` wraps any
-runner so that its failure becomes the variant's error.
+result or None)``; :class:`RunMetrics` simulates and summarises, :class:`StaticMetrics` solves
+the variant's equilibrium instead (the static mode: characteristic curves such as tip against
+voltage). :func:`evaluate` wraps any runner so that its failure becomes the variant's error.
 """
 
 from __future__ import annotations
@@ -93,15 +94,41 @@ METRICS: dict[str, tuple[Callable[[Scenario, Result], float], str, str, bool]] =
     "steps": (lambda s, r: float(r.info.get("steps", np.nan)), "1", "integrator steps", False),
 }
 
+def _column(name: str) -> Callable[[Scenario, Result], float]:
+    return lambda s, r: float(r[name][0])
+
+
+#: The static mode's metrics, of the one-row equilibrium: name -> (function, unit, description).
+STATIC_METRICS: dict[str, tuple[Callable[[Scenario, Result], float], str, str]] = {
+    "tip_deflection": (_column("tip_deflection"), "m", "static tip deflection"),
+    "peak_tip_deflection": (_column("tip_deflection"), "m",
+                            "the static tip deflection again, so that scripts read both modes alike"),
+    "tip_rotation": (_column("tip_rotation"), "rad", "static rotation of the tip"),
+    "tip_x": (_column("tip_x"), "m", "horizontal tip position from the clamp"),
+    "tip_y": (_column("tip_y"), "m", "vertical tip position"),
+    "H": (_column("H"), "J", "energy stored at rest"),
+    "newton_iterations": (lambda s, r: float(r.info.get("newton_iterations", np.nan)), "1",
+                          "Newton iterations of the load continuation"),
+}
+
+#: How a static sweep holds each input: at its value of largest magnitude over the run (a
+#: pulse's or step's level), or at its value at t_end (as ``Scenario.equilibrium()``).
+HOLDS = ("peak", "end")
+
 #: Written by :func:`evaluate` itself: the variant's time on its worker (build, run, metrics).
 WALL_TIME = ("wall_time", "s", "time on its worker: assembly, run and metrics")
 
 
-def metric_names(scenario: Scenario, metrics: Sequence[str | Callable] | None) -> tuple[str, ...]:
+def metric_names(scenario: Scenario, metrics: Sequence[str | Callable] | None, static: bool = False
+                 ) -> tuple[str, ...]:
     """The table's metric columns for ``metrics`` (None: every built-in that applies)."""
     has_tip = scenario.beam is not None
+    if static and not has_tip:
+        raise SweepError("the static mode solves the beam's equilibrium: the low-scale model has no beam",
+                         "static")
+    builtin = STATIC_METRICS if static else METRICS
     if metrics is None:
-        names = [name for name, (_, _, _, tip) in METRICS.items() if has_tip or not tip]
+        names = [name for name, entry in builtin.items() if static or has_tip or not entry[3]]
         return (*names, WALL_TIME[0])
     if isinstance(metrics, str):
         metrics = [m.strip() for m in metrics.split(",")]
@@ -109,10 +136,11 @@ def metric_names(scenario: Scenario, metrics: Sequence[str | Callable] | None) -
     for m in metrics:
         name = m if isinstance(m, str) else getattr(m, "__name__", "")
         if isinstance(m, str):
-            if m not in METRICS and m != WALL_TIME[0]:
-                raise SweepError(f"unknown metric {m!r} (metrics: {', '.join([*METRICS, WALL_TIME[0]])}; or pass "
+            if m not in builtin and m != WALL_TIME[0]:
+                mode = "static metrics" if static else "metrics"
+                raise SweepError(f"unknown metric {m!r} ({mode}: {', '.join([*builtin, WALL_TIME[0]])}; or pass "
                                  "a function (scenario, result) -> float)", "metrics")
-            if m in METRICS and METRICS[m][3] and not has_tip:
+            if not static and m in METRICS and METRICS[m][3] and not has_tip:
                 raise SweepError(f"{m!r} needs a tip: the low-scale model has none", "metrics")
         elif not callable(m) or not name.isidentifier():
             raise SweepError(f"a metric is a built-in name or a named function (scenario, result) -> float, "
@@ -162,6 +190,44 @@ class RunMetrics:
         return out, result if self.keep_result else None
 
 
+@dataclass(frozen=True)
+class StaticMetrics:
+    """Solve a variant's equilibrium and summarise it (the sweep's static mode).
+
+    Parameters
+    ----------
+    metrics : tuple
+        Names of :data:`STATIC_METRICS` (``"wall_time"``) or functions
+        ``(scenario, result) -> float`` of the one-row equilibrium result.
+    hold : {"peak", "end"}
+        Each input held at its value of largest magnitude over ``[0, t_end]`` (a pulse's or
+        step's level: the characteristic curve against ``inputs.u_H.amplitude``), or at its value
+        at ``t_end`` (as :meth:`Scenario.equilibrium` by default).
+    keep_result : bool
+        Also send the one-row :class:`Result` back.
+    """
+
+    metrics: tuple[str | Callable[[Scenario, Result], float], ...]
+    hold: str = "peak"
+    keep_result: bool = False
+
+    def __call__(self, scenario: Scenario) -> tuple[dict[str, float], Result | None]:
+        system = scenario.build()
+        inputs = None
+        if self.hold == "peak":
+            t_end = scenario.simulation.t_end
+            inputs = {name: signal.peak(t_end) for name, signal in zip(system.input_names,
+                                                                      scenario.input_signals(system))}
+        result = scenario.equilibrium(inputs, system=system)
+        out: dict[str, float] = {}
+        for m in self.metrics:
+            if m == WALL_TIME[0]:
+                continue
+            name, function = (m, STATIC_METRICS[m][0]) if isinstance(m, str) else (m.__name__, m)
+            out[name] = float(function(scenario, result))
+        return out, result if self.keep_result else None
+
+
 def evaluate(runner: Callable[[Scenario], tuple[dict[str, float], Result | None]], scenario: Scenario) -> Outcome:
     """Run one variant on a worker; any error becomes the variant's error, never the sweep's."""
     start = time.perf_counter()
@@ -182,12 +248,13 @@ def describe_error(err: BaseException) -> str:
     return f"{type(err).__name__}: {text}" if text else type(err).__name__
 
 
-def metric_units(names: Sequence[str]) -> dict[str, dict[str, Any]]:
+def metric_units(names: Sequence[str], static: bool = False) -> dict[str, dict[str, Any]]:
     """``{name: {unit, description}}`` of the built-in metrics among ``names``."""
     out = {}
+    builtin = {**METRICS, **STATIC_METRICS} if static else {**STATIC_METRICS, **METRICS}
     for name in names:
-        if name in METRICS:
-            out[name] = {"unit": METRICS[name][1], "description": METRICS[name][2]}
+        if name in builtin:
+            out[name] = {"unit": builtin[name][1], "description": builtin[name][2]}
         elif name == WALL_TIME[0]:
             out[name] = {"unit": WALL_TIME[1], "description": WALL_TIME[2]}
         else:

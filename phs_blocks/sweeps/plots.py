@@ -24,6 +24,8 @@ if TYPE_CHECKING:
 
 #: Metrics the figures show, when the table has them.
 HEADLINE = ("peak_tip_deflection", "peak_time", "settling_time", "E_dissipated")
+#: The static mode's.
+STATIC_HEADLINE = ("tip_deflection", "tip_rotation", "tip_x", "tip_y")
 #: Up to this many lines (or histograms) in one panel; more become points.
 MAX_GROUPS = 8
 
@@ -38,12 +40,12 @@ def _pyplot():
 
 
 def headline_metrics(result: SweepResult) -> list[str]:
-    names = [m for m in HEADLINE if m in result.metrics]
+    names = [m for m in (STATIC_HEADLINE if result.plan.static else HEADLINE) if m in result.metrics]
     return names or [m for m in result.metrics if m != "wall_time"][:4]
 
 
 def _label(name: str) -> str:
-    unit = metric_units([name])[name]["unit"]
+    unit = metric_units([name], static=name in STATIC_HEADLINE)[name]["unit"]
     return f"{name} [{unit}]" if unit and unit != "1" else name
 
 

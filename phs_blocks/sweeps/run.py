@@ -20,7 +20,7 @@ from ..scenario import Scenario, load_scenario
 from .cluster import Cluster, connect
 from .errors import SweepError
 from .keys import Target, format_path, put, resolve
-from .metrics import Outcome, RunMetrics, describe_error, evaluate, metric_names, metric_units
+from .metrics import HOLDS, Outcome, RunMetrics, StaticMetrics, describe_error, evaluate, metric_names, metric_units
 from .table import ERROR, SweepTable
 from .values import Axis, Distribution, combine as combine_axes, parse_values
 
@@ -55,6 +55,11 @@ class SweepPlan:
     def monte_carlo(self) -> bool:
         return any(isinstance(a, Distribution) for a in self.axes)
 
+    @property
+    def static(self) -> bool:
+        """Equilibria instead of runs."""
+        return isinstance(self.runner, StaticMetrics)
+
 
 def plan(
     scenario: Scenario | str | Path,
@@ -65,6 +70,8 @@ def plan(
     seed: int | None = None,
     combine: str = "grid",
     keep_results: bool = False,
+    static: bool = False,
+    hold: str = "peak",
 ) -> SweepPlan:
     """Resolve names, read values, combine them and validate every variant (see :func:`sweep`).
 
@@ -83,7 +90,10 @@ def plan(
     targets = tuple(resolve(key, base) for key in vary)
     _check_overlaps(targets)
     axes = tuple(parse_values(t.key, spec, t.text) for t, spec in zip(targets, vary.values()))
-    names = metric_names(scenario, metrics)
+    if hold not in HOLDS:
+        raise SweepError(f"expected 'peak' (each input at its largest value) or 'end' (at t_end), got {hold!r}",
+                         "hold")
+    names = metric_names(scenario, metrics, static)
     clash = [n for n in names if n in vary or n == ERROR]
     if clash:
         raise SweepError(f"metric {clash[0]!r} would share its column with a varied name or the error", "metrics")
@@ -96,7 +106,9 @@ def plan(
     if all(v is None for v in variants):
         raise SweepError(f"every variant is invalid; variant 0: {errors[0]}", "vary")
     own = metrics is not None and not isinstance(metrics, str)
-    runner = RunMetrics(tuple(metrics) if own else names, keep_result=keep_results)
+    chosen = tuple(metrics) if own else names
+    runner = (StaticMetrics(chosen, hold, keep_result=keep_results) if static
+              else RunMetrics(chosen, keep_result=keep_results))
     return SweepPlan(scenario, targets, axes, combine, samples, seed, tuple(values), tuple(variants),
                      tuple(errors), names, runner)
 
@@ -176,7 +188,8 @@ class SweepResult:
             "combine": p.combine,
             "samples": p.samples if p.monte_carlo else None,
             "seed": p.seed,
-            "metrics": metric_units(p.metrics),
+            "mode": ({"static": True, "hold": p.runner.hold} if p.static else {"static": False}),
+            "metrics": metric_units(p.metrics, p.static),
             "variants": [
                 {"values": dict(zip(p.keys, values)), "hash": v.digest() if v is not None else None,
                  "error": row[ERROR] or None}
@@ -273,6 +286,8 @@ def sweep(
     workers: int | None = None,
     save_runs: str | Path | None = None,
     progress: Callable[[int, int], None] | None = None,
+    static: bool = False,
+    hold: str = "peak",
 ) -> SweepResult:
     """Run many variants of a scenario on a Dask cluster; one table row per variant.
 
@@ -306,6 +321,13 @@ def sweep(
         Folder for every run's full results (``variant-00000.csv``, ...).
     progress : callable, optional
         Called with ``(done, total)`` as variants finish.
+    static : bool
+        Solve each variant's equilibrium (:meth:`Scenario.equilibrium`) instead of running it:
+        the characteristic curves (tip against voltage). Metrics: see
+        :data:`~phs_blocks.sweeps.metrics.STATIC_METRICS`.
+    hold : {"peak", "end"}
+        Static mode: each input held at its value of largest magnitude over the run (a
+        pulse's or step's level), or at its value at ``t_end``.
 
     Returns
     -------
@@ -320,5 +342,5 @@ def sweep(
         invalid, no reachable cluster.
     """
     sweep_plan = plan(scenario, vary, samples, metrics, seed=seed, combine=combine,
-                      keep_results=save_runs is not None)
+                      keep_results=save_runs is not None, static=static, hold=hold)
     return execute(sweep_plan, client, workers=workers, save_runs=save_runs, progress=progress)
