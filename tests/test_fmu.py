@@ -223,6 +223,46 @@ def test_fmus_of_two_scenarios_run_side_by_side_in_one_process(fmus, tmp_path):
         assert np.max(np.abs(np.array(tip) - expected)) <= 1e-4 * np.max(np.abs(expected))
 
 
+ONE_AND_ALL = """
+import json, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from phs_blocks.fmu.hosts import fmpy_instance
+md = read_model_description(sys.argv[1])
+messages = []
+fmu = fmpy_instance(extract(sys.argv[1]), md, "one", logger=lambda i, s, m: messages.append(m))
+vr = {v.name: v.valueReference for v in md.modelVariables}
+outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+fmu.setupExperiment(startTime=0.0); fmu.enterInitializationMode(); fmu.exitInitializationMode()
+worst = 0.0
+for k in range(80):
+    fmu.doStep(0.01 * k, 0.01)
+    alone = {name: fmu.getReal([vr[name]])[0] for name in ("tip_deflection", "theta_1", "E_supplied", "H")}
+    together = dict(zip(outputs, fmu.getReal([vr[n] for n in outputs])))
+    worst = max(worst, max(abs(alone[n] - together[n]) for n in alone))
+try:
+    fmu.getReal([10 ** 6])
+    bad = "no error"
+except FMICallException as err:
+    bad = str(err)
+fmu.doStep(0.8, 0.01)
+json.dump({"worst": worst, "bad": bad, "after": fmu.getReal([vr["tip_deflection"]])[0], "tip": together["tip_deflection"],
+           "messages": messages}, open(sys.argv[2], "w"))
+"""
+
+
+def test_one_output_read_alone_equals_the_same_read_with_all_of_them(fmus, tmp_path):
+    """A master recording one output per step takes a shorter path through the FMU: its value is
+    the one a read of every output gives, exactly; a read of an unknown variable is an error the
+    instance survives."""
+    run("-c", ONE_AND_ALL, fmus["paper"], tmp_path / "out.json")
+    r = json.loads((tmp_path / "out.json").read_text())
+    assert r["worst"] == 0.0 and abs(r["tip"]) > 1e-3
+    assert r["bad"] != "no error"
+    assert any("1000000" in m for m in r["messages"])
+    assert abs(r["after"]) > 1e-3
+
+
 def test_libcosim_matches_the_in_process_simulation(fmus, tmp_path):
     pytest.importorskip("libcosimpy")
     run(HARNESS / "libcosim.py", "--fmu", fmus["paper"], "--t-end", "2", "--json", tmp_path / "c.json")

@@ -63,6 +63,8 @@ from .interface import (
 
 #: The scenario file inside the FMU's resources folder.
 SCENARIO_FILE = "scenario.yaml"
+#: Up to this many variables, fmi2GetReal computes the state outputs it is asked for alone.
+FEW_OUTPUTS = 4
 
 #: Relative mismatch between the master's time and the FMU's accepted in ``fmi2DoStep``.
 TIME_TOL = 1e-9
@@ -149,7 +151,14 @@ class ScenarioModel:
         self._lin_map = np.zeros((len(linear), self._base_system.n_states))
         for k, (_, o) in enumerate(linear):
             self._lin_map[k, list(o.index)] = o.coefficients
-        self._energy_vrs = [(vr, o.source) for vr, o in self._state_out if o.source not in ("x", "linear")]
+        n = self._base_system.n_states  # E_supplied and E_dissipated follow the state in the stepper's
+        self._energy_vrs = [(vr, n if o.source == "E_supplied" else n + 1)
+                            for vr, o in self._state_out if o.source not in ("x", "linear")]
+        # vr -> (None, position in the stepper's state) or (offset, indices, coefficients)
+        self._state_rules: dict[int, tuple] = {int(vr): (None, int(k)) for vr, k in zip(self._x_vrs, self._x_idx)}
+        self._state_rules.update({vr: (None, k) for vr, k in self._energy_vrs})
+        self._state_rules.update({vr: (float(o.offset), np.array(o.index, int), np.array(o.coefficients, float))
+                                  for vr, o in linear})
         for vr, v in enumerate(variables):
             self.register_variable(self._variable(vr, v), nested=False)
         self._use_vr = len(variables)
@@ -167,6 +176,7 @@ class ScenarioModel:
         self._failure: str | None = None
         self._engine_said = False
         self._jump_cache: tuple | None = None
+        self._followers_cache: tuple | None = None
         self._start_time, self._stop_time, self._tolerance = 0.0, None, None
         self._scenario: Scenario | None = None
         self._settings: tuple = ()
@@ -256,32 +266,35 @@ class ScenarioModel:
             return False
 
     def _step(self, current_time: float, step_size: float) -> bool:
-        reason = self._not_ready()
-        if reason:
-            self._error(reason)
+        if self._issues or self._failure or self._phase != "stepping":
+            self._error(self._not_ready())
             return False
         stepper = self._stepper
-        if abs(current_time - stepper.t) > TIME_TOL * max(1.0, abs(stepper.t)):
-            self._error(f"fmi2DoStep at t = {current_time:.12g} s, but the FMU is at t = {stepper.t:.12g} s")
+        t0 = stepper.t
+        if abs(current_time - t0) > TIME_TOL * max(1.0, abs(t0)):
+            self._error(f"fmi2DoStep at t = {current_time:.12g} s, but the FMU is at t = {t0:.12g} s")
             return False
         if not step_size >= 0:
             self._error(f"communication step size {step_size!r} must not be negative")
             return False
-        t_end = stepper.t + step_size
-        following = self._following()
+        t_end = t0 + step_size
+        following, followed = self._followers()
+        values, n_in = self._values, self._n_inputs
         if following:
-            self._apply_scenario_inputs(stepper.t, following)
-        u = self._values[: self._n_inputs].tolist()  # plain floats: a few inputs, every step
+            self._apply_scenario_inputs(t0, following)
+        u = values[:n_in].tolist()  # plain floats: a few inputs, every step
         if not all(map(math.isfinite, u)):
             bad = ", ".join(f"{v.name} = {x!r}" for v, x in zip(self.interface.inputs, u) if not math.isfinite(x))
             self._error(f"input {bad} is not finite: step from t = {current_time:.9g} s discarded")
             return False
-        for t_jump in (self._jumps(stepper.t, t_end, following) if following else ()):
+        if followed:
+            for t_jump in self._jumps(t0, t_end, followed):
+                self._hold(u)
+                stepper.advance(t_jump)
+                self._apply_scenario_inputs(t_jump, following)
+                u = values[:n_in].tolist()
+        if u != self._held:
             self._hold(u)
-            stepper.advance(t_jump)
-            self._apply_scenario_inputs(t_jump, following)
-            u = self._values[: self._n_inputs].tolist()
-        self._hold(u)
         stepper.advance(t_end)
         self._outputs_stale = self._efforts_stale = True  # computed when read
         return True
@@ -295,19 +308,31 @@ class ScenarioModel:
 
     def _following(self) -> list[int]:
         """Inputs that follow the scenario's signals now."""
-        if not self._use_scenario_inputs or all(self._set_by_master):
-            return []
-        return [k for k, taken in enumerate(self._set_by_master) if not taken]
+        return self._followers()[0]
+
+    def _followers(self) -> tuple[list[int], tuple[int, ...]]:
+        """The inputs that follow the scenario's signals, and those of them that jump (piecewise
+        constant); kept until an input changes hands (:meth:`_hands_changed`)."""
+        cached = self._followers_cache
+        if cached is None:
+            if not self._use_scenario_inputs or all(self._set_by_master):
+                following = []
+            else:
+                following = [k for k, taken in enumerate(self._set_by_master) if not taken]
+            followed = tuple(k for k in following if isinstance(self._signals[k], PIECEWISE_CONSTANT))
+            cached = self._followers_cache = (following, followed)
+        return cached
+
+    def _hands_changed(self) -> None:
+        self._followers_cache = None
 
     def _apply_scenario_inputs(self, t: float, following: list[int] | None = None) -> None:
+        signals, values = self._signals, self._values
         for k in self._following() if following is None else following:
-            self._values[k] = self._signals[k].at(t)
+            values[k] = signals[k].at(t)
 
-    def _jumps(self, t0: float, t1: float, following: list[int]) -> list[float]:
+    def _jumps(self, t0: float, t1: float, followed: tuple[int, ...]) -> list[float]:
         """Jumps of the followed piecewise-constant signals strictly inside (t0, t1)."""
-        followed = tuple(k for k in following if isinstance(self._signals[k], PIECEWISE_CONSTANT))
-        if not followed:
-            return []
         cached = self._jump_cache
         if cached is None or cached[0] != followed or t1 > cached[1]:
             # every jump up to a horizon, sorted once (communication steps ask every millisecond)
@@ -316,8 +341,10 @@ class ScenarioModel:
             cached = self._jump_cache = (followed, horizon, times)
         times = cached[2]
         tol = TIME_TOL * max(1.0, abs(t1))
-        lo, hi = bisect.bisect_right(times, t0 + tol), bisect.bisect_left(times, t1 - tol)
-        return times[lo:hi]
+        lo = bisect.bisect_right(times, t0 + tol)
+        if lo == len(times) or times[lo] >= t1 - tol:
+            return []
+        return times[lo:bisect.bisect_left(times, t1 - tol)]
 
     @property
     def last_successful_time(self) -> float | None:
@@ -344,7 +371,10 @@ class ScenarioModel:
     def get_real(self, vrs: list[int]) -> list[float]:
         try:
             if self._outputs_stale:
-                self._refresh_states()
+                if len(vrs) <= FEW_OUTPUTS:
+                    self._refresh_some(vrs)
+                else:
+                    self._refresh_states()
             if self._efforts_stale:
                 needs = self._needs_effort
                 if any(needs[vr] for vr in vrs):
@@ -379,12 +409,15 @@ class ScenarioModel:
                                 "before fmi2ExitInitializationMode")
                 else:
                     self._use_scenario_inputs = bool(value)
+                    self._hands_changed()
 
     def _set(self, vr: int, value: float) -> None:
         variable = self._variables[vr]
         kind = self._kind[vr]
         if kind == "input":
-            self._set_by_master[vr] = True  # the master has taken this input over
+            if not self._set_by_master[vr]:
+                self._set_by_master[vr] = True  # the master has taken this input over
+                self._hands_changed()
             self._values[vr] = value
             if not math.isfinite(value):
                 self._error(f"input {variable.name} = {value!r} is not finite: steps are discarded until "
@@ -416,20 +449,41 @@ class ScenarioModel:
         stepper = self._stepper
         if stepper is None:
             system = self._base_system
-            xt, supplied, dissipated = system.to_descriptor(system.x0), 0.0, 0.0
+            y = np.concatenate([system.to_descriptor(system.x0), [0.0, 0.0]])
         else:
-            xt, supplied, dissipated = stepper.state, stepper.E_supplied, stepper.E_dissipated
-        self._values[self._x_vrs] = xt[self._x_idx]
+            y = stepper.state  # descriptor state, then E_supplied, E_dissipated
+        values = self._values
+        values[self._x_vrs] = y[self._x_idx]
         if self._lin_vrs.size:  # tip_x, angles across chambers
-            self._values[self._lin_vrs] = self._lin_offset + self._lin_map @ xt[: self._lin_map.shape[1]]
-        for vr, source in self._energy_vrs:
-            self._values[vr] = supplied if source == "E_supplied" else dissipated
-        self._xt = xt[: self._base_system.n_states]
+            values[self._lin_vrs] = self._lin_offset + self._lin_map @ y[: self._lin_map.shape[1]]
+        for vr, k in self._energy_vrs:
+            values[vr] = y[k]
         self._outputs_stale = False
+
+    def _refresh_some(self, vrs: list[int]) -> None:
+        """The state outputs among ``vrs`` alone (a master that records the tip each step)."""
+        stepper = self._stepper
+        if stepper is None:
+            self._refresh_states()
+            return
+        y, values, rules = stepper.state, self._values, self._state_rules
+        for vr in vrs:
+            rule = rules.get(vr)
+            if rule is None:
+                continue
+            if rule[0] is None:
+                values[vr] = y[rule[1]]
+            else:
+                offset, index, coefficients = rule
+                values[vr] = offset + float(np.dot(coefficients, y[index]))
 
     def _refresh_efforts(self) -> None:
         """Outputs that need the efforts (one evaluation of the system)."""
-        e, H, y = self._base_system.observe(self._xt) if self._stepper is None else self._stepper.observe()
+        if self._stepper is None:
+            system = self._base_system
+            e, H, y = system.observe(system.to_descriptor(system.x0))
+        else:
+            e, H, y = self._stepper.observe()
         for vr, o in self._effort_out:
             self._values[vr] = H if o.source == "H" else (e if o.source == "e" else y)[o.index]
         self._efforts_stale = False
@@ -473,6 +527,7 @@ class ScenarioModel:
         self._values = state.values.copy()
         self._set_by_master = list(state.set_by_master) or [False] * self._n_inputs
         self._use_scenario_inputs = state.use_scenario_inputs
+        self._hands_changed()
         self._outputs_stale = self._efforts_stale = True
 
     @staticmethod

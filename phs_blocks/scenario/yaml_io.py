@@ -45,7 +45,7 @@ class LineList(list):
         return (list, (list(self),))
 
 
-class _Loader(yaml.SafeLoader):
+class _Loader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):  # libyaml parses 5x faster
     pass
 
 

@@ -28,6 +28,7 @@ from pathlib import Path
 OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
 #: Added to a returned status when messages are queued.
 PENDING = 16
+_uint, _double = ctypes.c_uint, ctypes.c_double
 _CATEGORY = {OK: "logAll", WARNING: "logStatusWarning", DISCARD: "logStatusDiscard", ERROR: "logStatusError"}
 
 
@@ -156,7 +157,14 @@ class Bridge:
         return self._run("fmi2Terminate", self.slave.terminate)
 
     def do_step(self, t: float, h: float) -> int:
-        return self._run("fmi2DoStep", lambda: bool(self.slave.do_step(t, h)))
+        slave = self.slave
+        try:
+            done = slave.do_step(t, h)
+        except Exception:  # noqa: BLE001  (the slow path logs it)
+            return self._run("fmi2DoStep", lambda: bool(slave.do_step(t, h)))
+        if self.messages or getattr(slave, "log_queue", None):
+            return self._run("fmi2DoStep", lambda: bool(done))
+        return OK if done else DISCARD
 
     def _get(self, what: str, getter, ctype, vr: int, n: int, out: int, convert=None) -> int:
         def get():
@@ -175,7 +183,18 @@ class Bridge:
         return self._run(what, set_) if n else OK
 
     def get_real(self, vr: int, n: int, out: int) -> int:
+        if n == 1:  # the common case, every communication step: one output
+            return self._get_one_real("fmi2GetReal", self.slave.get_real, vr, out)
         return self._get("fmi2GetReal", self.slave.get_real, ctypes.c_double, vr, n, out)
+
+    def _get_one_real(self, what: str, getter, vr: int, out: int) -> int:
+        try:
+            _double.from_address(out).value = getter([_uint.from_address(vr).value])[0]
+        except Exception:  # noqa: BLE001  (the slow path logs it)
+            return self._get(what, getter, ctypes.c_double, vr, 1, out)
+        if self.messages or getattr(self.slave, "log_queue", None):
+            return self._run(what, lambda: None)
+        return OK
 
     def set_real(self, vr: int, n: int, values: int) -> int:
         return self._set("fmi2SetReal", self.slave.set_real, ctypes.c_double, vr, n, values)
@@ -340,6 +359,8 @@ class Bridge:
         return self._run(what, set_) if n else OK
 
     def get_float64(self, vr: int, n: int, out: int, n_values: int) -> int:
+        if n == 1 == n_values:
+            return self._get_one_real("fmi3GetFloat64", self.slave.get_float64, vr, out)
         return self._get3("fmi3GetFloat64", self.slave.get_float64, ctypes.c_double, vr, n, out, n_values)
 
     def set_float64(self, vr: int, n: int, values: int, n_values: int) -> int:
