@@ -9,7 +9,9 @@ times, in this process, each the best of ``--repeat`` runs:
   communication step (``Scenario.simulate``);
 * the FMU in fmpy's ``simulate_fmu`` at that communication step, recording ``tip_deflection``
   (what a controller reads), and recording every output (37 of them; the voltages, currents and
-  energies need a system evaluation at each step).
+  energies need a system evaluation at each step);
+* the bare loop: fmpy's ``FMU2Slave`` instantiated once, then ``doStep`` and one ``getReal`` of
+  the tip per communication step, nothing recorded (what a master's own loop costs at least).
 
 Prints wall times, real-time factors (simulated time / wall time) and the ratio of each FMU run
 to the in-process one. Timings are of this machine now: the load average is printed with them.
@@ -64,6 +66,7 @@ def main(argv: list[str] | None = None) -> int:
             "fmpy_tip_deflection": best_of(args.repeat, lambda: run_fmpy(
                 fmu, scenario, step=args.step, outputs=["tip_deflection"])),
             "fmpy_all_outputs": best_of(args.repeat, lambda: run_fmpy(fmu, scenario, step=args.step)),
+            "bare_loop": bare_loop(fmu, t_end, args.step, args.repeat),
         }
     load_after = os.getloadavg()
     steps = round(t_end / args.step)
@@ -73,7 +76,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'case':<34}{'wall (s)':>10}{'real-time factor':>18}{'ratio to in-process':>22}")
     labels = {"in_process": "in-process Scenario.simulate",
               "fmpy_tip_deflection": "FMU in fmpy, tip_deflection",
-              "fmpy_all_outputs": "FMU in fmpy, all 37 outputs"}
+              "fmpy_all_outputs": "FMU in fmpy, all 37 outputs",
+              "bare_loop": "FMU2Slave doStep loop, tip only"}
     figures = {}
     for name, wall in cases.items():
         figures[name] = {"wall_time": wall, "real_time_factor": t_end / wall, "ratio_to_in_process": wall / cases["in_process"]}
@@ -83,6 +87,35 @@ def main(argv: list[str] | None = None) -> int:
                                                "load_average": [load_before[0], load_after[0]],
                                                "cases": figures}, indent=1))
     return 0
+
+
+def bare_loop(fmu: Path, t_end: float, step: float, repeat: int) -> float:
+    """Best wall time of ``doStep`` + ``getReal(tip_deflection)`` over the run, one instance per
+    repetition (instantiation and initialisation not timed)."""
+    import time
+
+    from fmpy import extract, read_model_description
+
+    from phs_blocks.fmu.hosts import fmpy_instance
+
+    md = read_model_description(str(fmu))
+    unzipped = extract(str(fmu))
+    tip = next(v.valueReference for v in md.modelVariables if v.name == "tip_deflection")
+    steps = round(t_end / step)
+    best = float("inf")
+    for k in range(repeat):
+        instance = fmpy_instance(unzipped, md, f"bare{k}", logger=lambda *_: None)
+        instance.setupExperiment(startTime=0.0)
+        instance.enterInitializationMode()
+        instance.exitInitializationMode()
+        start = time.perf_counter()
+        for n in range(steps):
+            instance.doStep(n * step, step)
+            instance.getReal([tip])
+        best = min(best, time.perf_counter() - start)
+        instance.terminate()
+        instance.freeInstance()
+    return best
 
 
 if __name__ == "__main__":
