@@ -115,14 +115,20 @@ def _dynamic(plan: EvaluationPlan, values: list[dict]):
             yield port, g, dg
 
 
-def observe(plan: EvaluationPlan, xt: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
-    """Efforts, energy and conjugate outputs ``y = B^T P^T e`` at one state (no rates)."""
-    X = np.asarray(xt, float)[None]
+def observe(plan: EvaluationPlan, xt: np.ndarray) -> tuple[np.ndarray, np.ndarray | float, np.ndarray]:
+    """Efforts, energy and conjugate outputs ``y = B^T P^T e`` (no rates, no dissipation).
+
+    ``xt`` is one descriptor state (n,) or ``k`` of them (k, n), evaluated in one pass; what a
+    run's output grid and an FMU's outputs need, much cheaper than :func:`evaluate`.
+    """
+    single = np.ndim(xt) == 1
+    X = np.atleast_2d(np.asarray(xt, float))
     e, energy, _ = efforts(plan, X)
     y_ports = _ops(plan)["P0T"](e)
     for port, g, _ in _dynamic(plan, port_values(plan, X)):
         y_ports[:, port.column] += (g * e[:, port.own]).sum(axis=-1)
-    return e[0], float(energy[0]), (y_ports @ _ops(plan)["B"])[0]
+    y = y_ports @ _ops(plan)["B"]
+    return (e[0], float(energy[0]), y[0]) if single else (e, energy, y)
 
 
 def evaluate(plan: EvaluationPlan, xt: np.ndarray, u: np.ndarray, jacobian: bool = False) -> Evaluation:

@@ -204,11 +204,13 @@ class PortHamiltonianSystem:
         e, energy, _ = _ev.efforts(self.plan, self.state_vector(xt, "xt")[None])
         return e[0], float(energy[0])
 
-    def observe(self, xt: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
-        """Efforts ``e``, energy ``H`` and conjugate outputs ``y`` at one descriptor state.
+    def observe(self, xt: np.ndarray) -> tuple[np.ndarray, float | np.ndarray, np.ndarray]:
+        """Efforts ``e``, energy ``H`` and conjugate outputs ``y`` at a descriptor state (n,), or
+        at ``k`` of them (k, n) in one vectorised pass.
 
-        What an observer (an FMU's outputs) needs, without the rates: cheaper than
-        :meth:`evaluate`. ``y = G(x)^T e`` does not depend on the inputs.
+        What an observer (an FMU's outputs, a run's output grid) needs, without the rates and
+        the dissipation: cheaper than :meth:`evaluate`. ``y = G(x)^T e`` does not depend on the
+        inputs.
         """
         return _ev.observe(self.plan, self.state_vector(xt, "xt"))
 

@@ -157,8 +157,7 @@ def _simulate(system, signals, t_end, output_interval, settings, x0, progress) -
         stats["engine"] = getattr(solver, "engine", type(solver).__name__)
     X = Y[:, :n]
     U = np.array([[s.at(t) for s in signals] for t in times]).reshape(times.size, len(signals))
-    ev = system.evaluate(X, U)
-    E, H, Yout = ev.e, ev.H, ev.y
+    E, H, Yout = system.observe(X)
     stats["wall_time"] = _time.perf_counter() - start
     traj = Trajectory(times, X, E, H, Y[:, n], Y[:, n + 1], U, Yout, stats)
     stats["max_energy_residual"] = float(np.max(np.abs(traj.energy_residual)))
