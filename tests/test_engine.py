@@ -134,3 +134,33 @@ def test_a_state_outside_the_chamber_geometry_is_rejected_not_accepted(paper_sys
     xt[paper_system.index("chamber1.hydraulics.l_p")] = 0.005  # shorter than the base (L_v = 0.01)
     with pytest.raises(FloatingPointError):
         problem.evaluate(0.0, xt)
+
+
+def _actuator(n_chambers: int, beam_class) -> pb.PortHamiltonianSystem:
+    """``n`` chambers at a 0.02 m pitch, two elements per chamber (the paper's mesh rule)."""
+    nodes = [0.0]
+    for k in range(n_chambers):
+        nodes += [0.02 * k + 0.015, 0.02 * k + 0.021 if k < n_chambers - 1 else 0.02 * n_chambers]
+    beam = beam_class(nodes=tuple(nodes), E=2.66e7, I=5.0e-14, rho=2000.0, A=1.5e-5, a_M=5e-6, a_K=2.28e-2)
+    return pb.curling_actuator(beam, [pb.Chamber(start=0.02 * k) for k in range(n_chambers)]).assemble()
+
+
+@pytest.mark.parametrize("beam_class", [pb.EulerBernoulliBeam, pb.GeometricallyExactBeam])
+def test_band_ordering_keeps_the_band_of_a_strip_whatever_its_length(beam_class):
+    """A strip is a chain: a good ordering gives a band that does not grow with the number of
+    chambers (started from the middle of the chain, every level holds both halves). The
+    ordering is a permutation, and the band holds every entry of the Jacobian and mass."""
+    bands = []
+    for n in (6, 60):
+        system = _actuator(n, beam_class)
+        arrays = compiled.plan_arrays(system.plan)
+        order = arrays["order"]
+        assert sorted(order) == list(range(system.n_states))
+        position = np.empty(system.n_states, dtype=int)
+        position[order] = np.arange(system.n_states)
+        df = system.plan.jacobian.df
+        mass = system.plan.mass.tocoo()
+        d = np.r_[position[df.rows] - position[df.cols], position[mass.row] - position[mass.col]]
+        bands.append((d.max(), -d.min()))
+    assert bands[0] == bands[1]
+    assert max(bands[1]) <= (10 if beam_class is pb.EulerBernoulliBeam else 14)
