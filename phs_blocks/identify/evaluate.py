@@ -95,9 +95,9 @@ class SimulationPool:
     experiment : Experiment
     parameters : sequence of Parameter
     jobs : int, optional
-        Worker processes (default: the number of cores). Even with one, the runs go to a
-        worker: its BLAS is single-threaded (:func:`single_threaded_blas`), which this process's
-        need not be.
+        Worker processes (default: the number of cores). With one, the runs are made in this
+        process by one evaluator (no worker to start: a worker's imports cost about as much as
+        twenty runs of the paper scenario); every run limits BLAS to one thread itself.
     scheduler : str or distributed.Client, optional
         A Dask scheduler's address (``tcp://host:8786``) or a client of one: the runs go to its
         workers instead (``jobs`` is then the number of threads they offer). Needs
@@ -110,6 +110,7 @@ class SimulationPool:
                  scheduler: Any = None) -> None:
         self.simulations = 0
         self._executor: ProcessPoolExecutor | None = None
+        self._local: Evaluator | None = None
         self._cluster = None
         self._parameters = tuple(parameters)
         if scheduler is not None:
@@ -123,6 +124,9 @@ class SimulationPool:
         if jobs < 1:
             raise PhsBlocksError(f"--jobs must be at least 1, got {jobs}", "--jobs")
         self.jobs = jobs
+        if jobs == 1:
+            self._local = Evaluator(experiment, self._parameters)
+            return
         self._executor = ProcessPoolExecutor(
             max_workers=jobs, initializer=_start_worker, initargs=(experiment, self._parameters))
 
@@ -135,11 +139,14 @@ class SimulationPool:
             futures = client.map(cluster_tip, [self._experiment] * len(values), [self._parameters] * len(values),
                                  values, pure=False)
             return client.gather(futures)
+        if self._local is not None:
+            return [self._local.try_tip(v) for v in values]
         if self._executor is None:
             raise RuntimeError("the pool is closed")
         return list(self._executor.map(_worker_tip, values))
 
     def close(self) -> None:
+        self._local = None
         if self._executor is not None:
             self._executor.shutdown(cancel_futures=True)
             self._executor = None
