@@ -43,6 +43,15 @@ class _SimulatePackage(type(_simulation_package)):
 _simulation_package.__class__ = _SimulatePackage
 from .sweeps import SweepResult, sweep
 
+
+def build_fmu(model, output=None, **options):
+    """Build the co-simulation FMU of a scenario or an interconnection
+    (:func:`phs_blocks.fmu.build.build_fmu`; needs pythonfmu)."""
+    from .fmu.build import build_fmu as build
+
+    return build(model, output, **options)
+
+
 __version__ = "0.1.0"
 
 __all__ = [
@@ -86,4 +95,5 @@ __all__ = [
     "Table",
     "sweep",
     "SweepResult",
+    "build_fmu",
 ]

@@ -21,13 +21,17 @@ import tempfile
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Mapping, Sequence
 
 from .. import __version__
 from ..core.errors import PhsBlocksError
+from ..interconnect import Interconnection
 from ..scenario import Scenario, dump_yaml
+from .assembly import ASSEMBLY_FILE, make_assembly, pickled_modules, user_top_modules, write_assembly
 from .description import finish_model_description, finish_model_description3
 from .binary import BINARIES, BRIDGE, SOURCES, compile_binary, compiler, libpython_hint, platform_folder
 from .interface import fmu_interface, input_table, variable_bounds
+from .user_code import UserCode, collect, module_path
 
 #: The package's import name (the FMU carries a renamed copy).
 PACKAGE = "phs_blocks"
@@ -151,10 +155,11 @@ def code_digest(root: Path, files: list[Path]) -> str:
     return h.hexdigest()
 
 
-def fmu_names(scenario: Scenario, code: str) -> FmuNames:
-    """Model identifier ``phs_<scenario name>_<hash of scenario and code>`` and package name."""
+def fmu_names(scenario: Scenario, code: str, user_code: str = "") -> FmuNames:
+    """Model identifier ``phs_<scenario name>_<hash of scenario, code and user code>`` and
+    package name."""
     slug = re.sub(r"[^0-9a-zA-Z]+", "_", scenario.name).strip("_").lower()[:40] or "scenario"
-    tag = hashlib.sha256(f"{scenario.digest()}:{code}".encode()).hexdigest()[:10]
+    tag = hashlib.sha256(f"{scenario.digest()}:{code}{':' + user_code if user_code else ''}".encode()).hexdigest()[:10]
     return FmuNames(identifier=f"phs_{slug}_{tag}", package=f"{PACKAGE}_{code[:10]}")
 
 
@@ -235,22 +240,37 @@ _namespace_references = [globals()]
 '''
 
 
-def build_fmu(scenario: Scenario, output: str | Path | None = None, *, binary: str = "auto",
-              fmi_version: int = 2) -> Path:
-    """Build the co-simulation FMU of ``scenario``.
+def build_fmu(model: Scenario | Interconnection, output: str | Path | None = None, *,
+              inputs: Sequence[str] | Mapping[str, Any] | None = None, outputs: Sequence[str] | None = None,
+              binary: str = "auto", fmi_version: int = 2, **settings: Any) -> Path:
+    """Build the co-simulation FMU of a scenario or of an interconnection.
 
     Parameters
     ----------
-    scenario : Scenario
+    model : Scenario or Interconnection
+        A scenario (its inputs, outputs and parameters: docs/fmu.md), or an interconnection
+        built in Python. Blocks from the user's own modules are carried inside the FMU (their
+        source, imports of phs_blocks pointed at the FMU's copy), so the FMU runs where neither
+        phs_blocks nor those modules are installed.
     output : path, optional
-        The ``.fmu`` file to write (default: ``<scenario name>.fmu`` in the working folder).
-        Nothing is written if the build fails.
+        The ``.fmu`` file to write (default: ``<name>.fmu`` in the working folder). Nothing is
+        written if the build fails.
+    inputs : sequence of names, or mapping name -> signal, optional
+        Interconnection only: the exposed inputs that become FMU inputs (default: all; the others
+        are held at 0); a mapping gives the signal an input follows while the master does not
+        set it.
+    outputs : sequence of str, optional
+        Interconnection only: state names (momentum form), ``y_<input>``, ``H``,
+        ``E_supplied``, ``E_dissipated`` (default: all).
     binary : {"auto", "phs_blocks", "pythonfmu"}
         The FMU's binary for this platform: phs_blocks' own (compiled now; "auto" takes it
         when a C compiler is found) or pythonfmu's prebuilt one, which crashes some hosts when
         it is unloaded (see docs/fmu.md). Other platforms' binaries are pythonfmu's.
     fmi_version : {2, 3}
         FMI 2.0 (pythonfmu) or FMI 3.0 (pythonfmu3).
+    **settings
+        Interconnection only: the default experiment, ``t_end`` (s, default 1) and the other
+        ``simulation`` keys (``output_interval``, default ``t_end / 1000``, ``rtol``, ...).
 
     Returns
     -------
@@ -260,14 +280,21 @@ def build_fmu(scenario: Scenario, output: str | Path | None = None, *, binary: s
     Raises
     ------
     PhsBlocksError
-        If pythonfmu is missing, ``output`` cannot be written, or ``binary="phs_blocks"`` cannot
-        be compiled.
+        If pythonfmu is missing, ``output`` cannot be written, ``binary="phs_blocks"`` cannot
+        be compiled, a user block's module cannot be carried (naming the module, file and
+        import), or an input, output or setting is unknown.
     """
-    if scenario.user_modules():  # issue 12, item 4: the FMU does not carry them yet
-        raise PhsBlocksError(f"FMUs of scenarios with blocks from your own modules "
-                             f"({', '.join(scenario.user_modules())}) are not supported yet", "blocks")
     if fmi_version not in (2, 3):
         raise PhsBlocksError(f"fmi_version must be 2 or 3, not {fmi_version!r}")
+    if isinstance(model, Scenario):
+        if inputs is not None or outputs is not None or settings:
+            given = [k for k, v in (("inputs", inputs), ("outputs", outputs)) if v is not None] + list(settings)
+            raise PhsBlocksError(f"{', '.join(given)}: only for an Interconnection (a scenario's FMU has the "
+                                 "scenario's inputs, outputs and experiment)")
+        scenario, assembly = model, None
+    else:
+        assembly = make_assembly(model, inputs, outputs, **settings)
+        scenario = None
     tool = "pythonfmu" if fmi_version == 2 else "pythonfmu3"
     try:
         builder = importlib.import_module(tool)
@@ -279,36 +306,53 @@ def build_fmu(scenario: Scenario, output: str | Path | None = None, *, binary: s
         raise PhsBlocksError(f"binary must be one of {', '.join(BINARIES)}, not {binary!r}")
     root = Path(__file__).resolve().parents[1]
     files = package_files(root, ENTRY if fmi_version == 2 else ENTRY3)
+    if assembly is not None:
+        data, modules = pickled_modules(assembly)
+        carried = {type(b).__module__.split(".")[0] for _, b in assembly.model.blocks()} | user_top_modules(modules)
+        carried.discard(PACKAGE)
+        own = {m[len(PACKAGE) + 1:] for m in modules if m.startswith(PACKAGE + ".")}
+        files = sorted(set(files).union(*(package_files(root, m) for m in own)))
+        user = collect({name: module_path(name) for name in sorted(carried)})
+        subject = assembly
+    else:
+        user = collect(scenario_modules(scenario))
+        subject = scenario
     code = code_digest(root, files + [p.relative_to(root) for p in SOURCES])
-    names = fmu_names(scenario, code)
-    output = _output_path(scenario, output)
-    interface = fmu_interface(scenario, scenario.build())
+    names = fmu_names(subject, code, user.digest())
+    output = _output_path(subject, output)
+    interface = fmu_interface(subject, subject.build())
     with tempfile.TemporaryDirectory(prefix="phs_fmu_") as tmp:
         stage = Path(tmp) / "stage"
         package = stage / names.package
         for f in files:
             (package / f).parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(root / f, package / f)
-        (stage / SCENARIO_FILE).write_text(dump_yaml(scenario.to_dict()), encoding="utf-8")
-        reqs = requirements(root, files)
+        carried_files = user.write(stage, names.package)
+        if assembly is not None:
+            model_file = stage / ASSEMBLY_FILE
+            write_assembly(model_file, data, user.names)
+        else:
+            model_file = stage / SCENARIO_FILE
+            model_file.write_text(dump_yaml(fmu_scenario_dict(scenario, user)), encoding="utf-8")
+        reqs = sorted(set(requirements(root, files)) | set(user.requirements), key=str.lower)
         (stage / REQUIREMENTS_FILE).write_text(
             f"# Python packages the host's interpreter needs for this FMU (phs_blocks {__version__} is inside it)\n"
             + "".join(f"{r}\n" for r in reqs), encoding="utf-8")
         script = stage / f"{names.identifier}.py"
-        script.write_text(slave_module_source(scenario, names, fmi_version), encoding="utf-8")
+        script.write_text(slave_module_source(subject, names, fmi_version), encoding="utf-8")
         built = Path(tmp) / "out" / f"{names.identifier}.fmu"
         state = ({"canGetAndSetFMUstate": True, "canSerializeFMUstate": True} if fmi_version == 2
                  else {"canGetAndSetFMUState": True, "canSerializeFMUState": True})
         try:
             built = Path(FmuBuilder.build_FMU(
                 script, dest=built if fmi_version == 2 else built.parent,
-                project_files=[package, stage / SCENARIO_FILE, stage / REQUIREMENTS_FILE], **state))
+                project_files=[package, model_file, stage / REQUIREMENTS_FILE, *carried_files], **state))
         finally:
-            _forget(names, stage)
+            _forget(names, stage, user)
         native = native_binary(Path(tmp), binary, fmi_version)
         annotations = {
-            "scenario": scenario.name,
-            "scenario_sha256": scenario.digest(),
+            "scenario": subject.name,
+            "scenario_sha256": subject.digest(),
             "phs_blocks_version": __version__,
             "code_sha256": code,
             "pythonfmu_version": pythonfmu_version,
@@ -316,15 +360,53 @@ def build_fmu(scenario: Scenario, output: str | Path | None = None, *, binary: s
             "requirements": " ".join(reqs),
             "compiled_engine": compiled_engine(files),
         }
+        if user.modules:
+            annotations["user_modules"] = " ".join(f"{m.name}={m.private}" for m in user.modules)
+            annotations["user_code_sha256"] = user.digest()
         attributes = {"generationTool": f"phs_blocks {__version__} ({tool} {pythonfmu_version})",
-                      "modelName": scenario.name}  # pythonfmu's is the identifier
+                      "modelName": subject.name}  # pythonfmu's is the identifier
         finished = Path(tmp) / "finished.fmu"
-        extra = {f"documentation/{INPUTS_FILE}": inputs_csv(scenario, interface).encode()}
+        extra = {f"documentation/{INPUTS_FILE}": inputs_csv(subject, interface).encode()}
         finish_fmu(built, finished, names.identifier, {v.name: v.unit for v in interface.variables},
                    annotations, attributes, native=native, extra=extra, bounds=variable_bounds(interface),
                    fmi_version=fmi_version)
         shutil.move(finished, output)
     return output
+
+
+def scenario_modules(scenario: Scenario) -> dict[str, Path]:
+    """``{top-level module: file or package folder}`` of the scenario's user block classes.
+
+    Raises
+    ------
+    PhsBlocksError
+        At ``blocks.<name>.class`` when a module cannot be imported or carried.
+    """
+    out: dict[str, Path] = {}
+    for spec in scenario.blocks:
+        if ":" not in spec.cls:
+            continue
+        try:
+            cls = spec.block_class()
+            top = cls.__module__.split(".")[0]
+            if top == "__main__":
+                raise PhsBlocksError("the class is defined in the script you run (__main__): an FMU can carry "
+                                     "only blocks from a module of their own")
+            if top != PACKAGE:
+                out[top] = module_path(top)
+        except PhsBlocksError as err:
+            raise PhsBlocksError(f"{spec.cls}: {err}", f"blocks.{spec.name}.class") from None
+    return out
+
+
+def fmu_scenario_dict(scenario: Scenario, user: UserCode) -> dict:
+    """The scenario as the FMU carries it: user block classes named by their private modules."""
+    data = scenario.to_dict()
+    for spec in scenario.blocks:
+        if ":" in spec.cls:
+            cls = spec.block_class()
+            data["blocks"][spec.name]["class"] = f"{user.private(cls.__module__)}:{cls.__qualname__}"
+    return data
 
 
 def _output_path(scenario: Scenario, output: str | Path | None) -> Path:
@@ -414,11 +496,12 @@ def finish_fmu(built: Path, target: Path, identifier: str, units: dict[str, str]
     return target
 
 
-def _forget(names: FmuNames, stage: Path) -> None:
+def _forget(names: FmuNames, stage: Path, user: UserCode | None = None) -> None:
     """Undo what building did to this interpreter: pythonfmu imports the slave module (and so
-    the package copy) to write the model description."""
-    for key in [k for k in sys.modules if k == names.identifier or k == names.package
-                or k.startswith(names.package + ".")]:
+    the package copy and the carried user modules) to write the model description."""
+    private = [names.package] + [m.private for m in (user.modules if user else ())]
+    for key in [k for k in sys.modules if k == names.identifier
+                or any(k == p or k.startswith(p + ".") for p in private)]:
         del sys.modules[key]
     while str(stage) in sys.path:
         sys.path.remove(str(stage))

@@ -21,6 +21,7 @@ import numpy as np
 from ..core.errors import ParameterError
 from ..core.system import PortHamiltonianSystem
 from ..scenario.schema import ScenarioError
+from ..scenario.blocks import field_kind, parameter_fields
 from ..scenario.columns import probes
 from ..scenario.spec import BEAM_PARAMETERS, CHAMBER_PARAMETERS, NONNEGATIVE_PARAMETERS, TIP_FORCE, TIP_MOMENT, Scenario
 from ..simulate.signals import Constant, Pulse, Square, Step
@@ -31,6 +32,11 @@ PIECEWISE_CONSTANT = (Constant, Step, Pulse, Square)
 #: Chamber parameters the FMU exposes. ``L_e`` and ``L_v`` are left out: they move the
 #: coupling point ``start + L_e + L_v/2``, which must stay on a mesh node.
 CHAMBER_FMU_PARAMETERS: tuple[str, ...] = tuple(p for p in CHAMBER_PARAMETERS if p not in ("L_e", "L_v"))
+
+#: The energy audit's outputs.
+ENERGY_TEXT = {"H": "total energy (Hamiltonian)",
+               "E_supplied": "energy supplied through the ports since the start",
+               "E_dissipated": "energy dissipated since the start"}
 
 #: Outputs read from the descriptor state (others need the efforts: a system evaluation).
 STATE_SOURCES = frozenset({"x", "linear", "E_supplied", "E_dissipated"})
@@ -73,12 +79,14 @@ class Output(Variable):
 @dataclass(frozen=True)
 class Parameter(Variable):
     """A parameter: ``target`` is ``"beam"`` (BeamSpec ``field``), ``"chamber"`` (Chamber
-    ``field`` of chamber ``chamber``, 0-based, or of all chambers when None) or ``"nominal"``
-    (the typical magnitude of input ``field``, for the absolute tolerances)."""
+    ``field`` of chamber ``chamber``, 0-based, or of all chambers when None), ``"block"`` (the
+    dataclass field ``field`` of the block called ``block``, named ``block.field``) or
+    ``"nominal"`` (the typical magnitude of input ``field``, for the absolute tolerances)."""
 
     target: str = "chamber"
     field: str = ""
     chamber: int | None = None
+    block: str | None = None
 
 
 @dataclass(frozen=True)
@@ -113,11 +121,18 @@ def fmu_interface(scenario: Scenario, system: PortHamiltonianSystem) -> Interfac
     -------
     Interface
     """
+    if not isinstance(scenario, Scenario):  # an interconnection built from Python
+        from .assembly import assembly_interface
+
+        return assembly_interface(scenario, system)
     signals = scenario.signals
     inputs = []
+    exposed = {name: port for port, name in scenario.expose}
     voltages = [name for name in system.input_names if name not in (TIP_FORCE, TIP_MOMENT)]
     for name, unit in zip(system.input_names, system.input_units):
-        if name == TIP_FORCE:
+        if name in exposed:
+            text = f"input of port {exposed[name]} (conjugate output: y_{name})"
+        elif name == TIP_FORCE:
             text = "vertical force on the free end of the strip (conjugate output: tip_velocity)"
         elif name == TIP_MOMENT:
             text = "moment on the free end of the strip (conjugate output: tip_angular_velocity)"
@@ -126,7 +141,8 @@ def fmu_interface(scenario: Scenario, system: PortHamiltonianSystem) -> Interfac
             text = f"voltage driving chamber{'s' if len(driven) > 1 else ''} {', '.join(driven)}" \
                    f" (conjugate output: y_{name})"
         inputs.append(Variable(name, "input", unit, text, 0.0))
-    return Interface(tuple(inputs), _outputs(scenario, system, voltages), _parameters(scenario, voltages, signals))
+    units = dict(zip(system.input_names, system.input_units))
+    return Interface(tuple(inputs), _outputs(scenario, system, voltages), _parameters(scenario, voltages, signals, units))
 
 
 def _outputs(scenario: Scenario, system: PortHamiltonianSystem, voltages: list[str]) -> tuple[Output, ...]:
@@ -162,8 +178,12 @@ def _outputs(scenario: Scenario, system: PortHamiltonianSystem, voltages: list[s
         out.append(Output("tip_y", "output", unit, text["tip_y"], source=src, index=index))
     for name in voltages:
         j = system.input_names.index(name)
-        out.append(Output(f"y_{name}", "output", "A", f"output conjugate to {name}: y*{name} is the "
-                          "electrical power supplied", source="y", index=j))
+        if name in scenario.exposed_inputs:
+            out.append(Output(f"y_{name}", "output", system.output_units[j], f"output conjugate to {name}: "
+                              f"y*{name} is the power supplied through it", source="y", index=j))
+        else:
+            out.append(Output(f"y_{name}", "output", "A", f"output conjugate to {name}: y*{name} is the "
+                              "electrical power supplied", source="y", index=j))
     n = len(scenario.chambers)
     for kind in ("theta", "l_p", "Q", "V", "i_L"):
         for i in range(1, n + 1):
@@ -173,15 +193,15 @@ def _outputs(scenario: Scenario, system: PortHamiltonianSystem, voltages: list[s
                                   index=tuple(index), coefficients=(1.0, -1.0)))
             else:
                 out.append(Output(f"{kind}_{i}", "output", unit, text[kind].format(i=i), source=src, index=index))
-    out += [
-        Output("H", "output", "J", "total energy (Hamiltonian)", source="H"),
-        Output("E_supplied", "output", "J", "energy supplied through the ports since the start", source="E_supplied"),
-        Output("E_dissipated", "output", "J", "energy dissipated since the start", source="E_dissipated"),
-    ]
+    for spec in scenario.blocks:  # the states of the scenario's own blocks, by name
+        states = system.blocks.get(spec.name, slice(0, 0))
+        out += [state_output(system, i) for i in range(states.start, states.stop)]
+    out += [Output(name, "output", "J", text, source=name) for name, text in ENERGY_TEXT.items()]
     return tuple(out)
 
 
-def _parameters(scenario: Scenario, voltages: list[str], signals: Mapping) -> tuple[Parameter, ...]:
+def _parameters(scenario: Scenario, voltages: list[str], signals: Mapping, units: Mapping[str, str]
+                ) -> tuple[Parameter, ...]:
     out: list[Parameter] = []
     if scenario.beam is not None:
         for name, (unit, text) in BEAM_PARAMETERS.items():
@@ -199,9 +219,16 @@ def _parameters(scenario: Scenario, voltages: list[str], signals: Mapping) -> tu
         for i, c in enumerate(chambers):
             out.append(Parameter(f"{name}_{i + 1}", "parameter", unit, f"{text}, chamber {i + 1}",
                                  float(getattr(c, name)), target="chamber", field=name, chamber=i))
+    for spec in scenario.blocks:
+        values = {**parameter_fields(spec.block_class()), **spec.values}
+        out += block_parameters(spec.name, spec.block_class(), values)
     t_end = scenario.simulation.t_end
+    exposed = scenario.exposed_inputs
     for name in voltages:
         start = signals[name].magnitude(t_end) if name in signals else 0.0
+        if name in exposed:
+            out.append(nominal_parameter(name, units[name], float(start)))
+            continue
         out.append(Parameter(f"{name}_nominal", "parameter", "V",
                              f"typical largest |{name}|: sets the absolute tolerances of charges and fluxes "
                              "(start: the scenario signal's largest value)", float(start),
@@ -209,10 +236,49 @@ def _parameters(scenario: Scenario, voltages: list[str], signals: Mapping) -> tu
     return tuple(out)
 
 
+def nominal_parameter(name: str, unit: str, start: float) -> Parameter:
+    """``<input>_nominal``: the typical largest magnitude of an input (absolute tolerances)."""
+    return Parameter(f"{name}_nominal", "parameter", unit,
+                     f"typical largest |{name}|: sets the absolute tolerances of the states it drives "
+                     "(start: the largest value of its signal)", start, target="nominal", field=name)
+
+
+def block_parameters(block: str, cls: type, values: Mapping[str, object]) -> list[Parameter]:
+    """The FMU parameters ``block.field`` of a block: every field whose value is a real number
+    (not a bool; an int only where the field is declared float)."""
+    out = []
+    for name, value in values.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+            continue
+        if isinstance(value, (int, np.integer)) and field_kind(cls, name) != "float":
+            continue
+        out.append(Parameter(f"{block}.{name}", "parameter", "1",
+                             f"parameter {name} of block {block} ({cls.__name__}); checked by the block "
+                             "when the FMU initialises", float(value), target="block", field=name, block=block))
+    return out
+
+
+def state_output(system: PortHamiltonianSystem, i: int) -> Output:
+    """The output of state ``i`` by its name, in the momentum form (a momentum is ``M v`` of the
+    velocities the integrator carries)."""
+    name, unit = system.state_names[i], system.state_units[i]
+    kinetic = [int(k) for k in np.asarray(system.plan.kinetic).ravel()]
+    if i not in kinetic:
+        return Output(name, "output", unit, f"state {name}", source="x", index=i)
+    mass = system.plan.mass
+    row = np.asarray(mass.toarray() if hasattr(mass, "toarray") else mass, float)[kinetic.index(i)]
+    nonzero = np.flatnonzero(row)
+    return Output(name, "output", unit, f"state {name} (momentum)", source="linear",
+                  index=tuple(kinetic[j] for j in nonzero), coefficients=tuple(float(row[j]) for j in nonzero))
+
+
 def check_value(parameter: Parameter, value: float) -> str | None:
-    """Why ``value`` is not acceptable for ``parameter``, or None."""
+    """Why ``value`` is not acceptable for ``parameter``, or None (a block's parameter: the
+    block checks its values itself, when the FMU initialises)."""
     if not math.isfinite(value):
         return f"{parameter.name} = {value!r} is not finite"
+    if parameter.target == "block":
+        return None
     if parameter.target == "nominal" or parameter.field in NONNEGATIVE_PARAMETERS:
         if value < 0:
             return f"{parameter.name} = {value:g} must not be negative"
@@ -232,8 +298,16 @@ def apply_parameters(scenario: Scenario, interface: Interface, values: Mapping[s
     ScenarioError
         If the new values break a rule of the scenario format (e.g. ``L_p`` <= ``L_v``).
     """
+    if not isinstance(scenario, Scenario):  # an interconnection built from Python
+        return scenario.with_parameters(interface, values)
+
     def changed(p: Parameter) -> bool:
         return p.name in values and values[p.name] != p.start
+
+    block_changes = {p.name: float(values[p.name]) for p in interface.parameters
+                     if p.target == "block" and changed(p)}
+    if block_changes:  # the blocks check their values (ScenarioError at blocks.<name>.<field>)
+        scenario = scenario.with_values(block_changes)
 
     beam_changes = {p.field: float(values[p.name]) for p in interface.parameters
                     if p.target == "beam" and changed(p)}
@@ -272,13 +346,13 @@ _OUTPUT_MIN_PREFIXES = ("l_p_",)
 def variable_bounds(interface: Interface) -> dict[str, dict[str, str]]:
     """``min``/``nominal`` attributes of the model description, where physics gives them.
 
-    Every parameter is non-negative (``min="0"``; those that must be positive are refused at 0
-    when set) with its start magnitude as ``nominal``; ``E_dissipated`` and the film lengths
+    Every parameter but a block's is non-negative (``min="0"``; those that must be positive are
+    refused at 0 when set) with its start magnitude as ``nominal``; ``E_dissipated`` and the film lengths
     ``l_p_i`` have ``min="0"``.
     """
     out: dict[str, dict[str, str]] = {}
     for p in interface.parameters:
-        attrs = {"min": "0"}
+        attrs = {"min": "0"} if p.target != "block" else {}
         if p.start:
             attrs["nominal"] = repr(abs(float(p.start)))
         out[p.name] = attrs

@@ -48,9 +48,10 @@ from typing import Any
 import numpy as np
 from .. import __version__
 from ..core.errors import PhsBlocksError
-from ..scenario import Scenario, load_scenario
+from ..scenario import Scenario
 from ..simulate import Stepper, StepperState, compiled
 from ..simulate.signals import Constant
+from .assembly import load_model
 from .interface import (
     PIECEWISE_CONSTANT,
     STATE_SOURCES,
@@ -121,7 +122,7 @@ class ScenarioModel:
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self._base = load_scenario(Path(self.resources) / SCENARIO_FILE)
+        self._base = load_model(Path(self.resources))  # a scenario, or an interconnection (.assembly)
         self._base_system = self._base.build()
         self.interface: Interface = fmu_interface(self._base, self._base_system)
         sc = self._base

@@ -172,6 +172,8 @@ def _load(name: str, path: Path):
         other = getattr(existing, "__file__", None)
         if other is not None and Path(other).resolve() == path:
             return existing
+        if re.match(r"^phs_user_[0-9a-f]{10}_", name):  # a module an FMU carries: named by its content
+            return existing
         raise PhsBlocksError(f"a different module {name!r} is already imported (from {other}); this scenario's "
                              f"is {path}: rename one of them")
     package = path.name == "__init__.py"
