@@ -44,6 +44,29 @@ UNITS: dict[str, tuple[str, dict[str, int]]] = {
     "1": ("", {}),
 }
 
+
+
+def fmi_unit(unit: str) -> tuple[str, dict[str, int]]:
+    """(FMI unit name, SI base-unit exponents) of a phs_blocks unit string: from :data:`UNITS`,
+    else derived (a user block's ``"kg m/s"`` -> ``"kg.m/s"``, kg 1, m 1, s -1).
+
+    Raises
+    ------
+    ValueError
+        For a unit that is not (unprefixed) SI.
+    """
+    if unit in UNITS:
+        return UNITS[unit]
+    from ..core.units import dimension
+
+    try:
+        exponents = dimension(unit)
+    except KeyError:
+        raise ValueError(f"unit {unit!r} is not an SI unit phs_blocks knows") from None
+    base = {k: e for k, e in zip(("kg", "m", "s", "A", "K", "mol", "cd"), exponents) if e}
+    return " ".join(unit.split()).replace(" ", "."), base
+
+
 _ORDER = ("ModelExchange", "CoSimulation", "UnitDefinitions", "TypeDefinitions", "LogCategories",
           "DefaultExperiment", "VendorAnnotations", "ModelVariables", "ModelStructure")
 
@@ -64,7 +87,7 @@ def finish_model_description(
     xml : bytes
         A model description as pythonfmu writes it.
     units : mapping
-        Variable name -> phs_blocks unit string (a key of :data:`UNITS`).
+        Variable name -> phs_blocks unit string (:func:`fmi_unit`).
     tool : str
         Name of the ``VendorAnnotations/Tool`` element.
     annotations : mapping, optional
@@ -82,7 +105,7 @@ def finish_model_description(
     Raises
     ------
     ValueError
-        For a unit missing from :data:`UNITS`, or an output whose initial is ``exact``.
+        For a unit that is not SI, or an output whose initial is ``exact``.
     """
     root = _parse(xml, attributes)
     variables = root.find("ModelVariables")
@@ -91,9 +114,10 @@ def finish_model_description(
     for index, sv in enumerate(variables.findall("ScalarVariable"), start=1):
         name = sv.get("name")
         unit = units.get(name, "1")
-        if unit not in UNITS:
-            raise ValueError(f"unit {unit!r} of {name} is not in phs_blocks.fmu.description.UNITS")
-        fmi_name, base = UNITS[unit]
+        try:
+            fmi_name, base = fmi_unit(unit)
+        except ValueError as err:
+            raise ValueError(f"{name}: {err}") from None
         if fmi_name:
             sv[0].set("unit", fmi_name)
             used[fmi_name] = base

@@ -15,7 +15,7 @@ from pythonfmu3 import Boolean, Fmi3Causality, Fmi3Initial, Fmi3Slave, Fmi3Statu
 from pythonfmu3 import Float64, Unit
 from pythonfmu3.default_experiment import DefaultExperiment
 
-from .description import UNITS
+from .description import fmi_unit
 from .model import SCENARIO_FILE, ScenarioModel, Snapshot
 
 __all__ = ["SCENARIO_FILE", "ScenarioSlave3", "Snapshot"]
@@ -29,7 +29,7 @@ class ScenarioSlave3(ScenarioModel, Fmi3Slave):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        used = {UNITS[v.unit][0]: UNITS[v.unit][1] for v in self.interface.variables if UNITS[v.unit][0]}
+        used = {fmi_unit(v.unit)[0]: fmi_unit(v.unit)[1] for v in self.interface.variables if fmi_unit(v.unit)[0]}
         self.register_units([Unit(name, **base) for name, base in sorted(used.items())])
         self._time_vr = len(self.vars)  # FMI 3.0 wants the independent variable
         self.register_variable(Float64("time", causality=Fmi3Causality.independent,
@@ -40,7 +40,7 @@ class ScenarioSlave3(ScenarioModel, Fmi3Slave):
         return self._start_time if self._stepper is None else self._stepper.t
 
     def _real_kwargs(self, v) -> dict[str, Any]:
-        name = UNITS[v.unit][0]
+        name = fmi_unit(v.unit)[0]
         return {"unit": name} if name else {}
 
     def setup_experiment(self, start_time: float, stop_time: float | None = None,
