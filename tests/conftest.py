@@ -38,6 +38,34 @@ def chambers_from(dicts: list[dict]) -> list[pb.Chamber]:
 
 
 @pytest.fixture(scope="session")
+def bare_python(tmp_path_factory) -> Path:
+    """A fresh venv's python with fmpy (the host) and what an FMU's requirements.txt lists, and
+    neither phs_blocks nor any module of the tests (built once per session)."""
+    import subprocess
+    import venv
+
+    from phs_blocks.fmu.build import ENTRY, PACKAGE, package_files, requirements
+
+    pytest.importorskip("fmpy")
+    folder = tmp_path_factory.mktemp("venv")
+    venv.create(folder / "env", with_pip=True)
+    python = folder / "env" / "bin" / "python"
+    root = ROOT / PACKAGE
+    pip = [str(python), "-m", "pip", "install", "-q", "--disable-pip-version-check"]
+    for args in (["--no-deps", "fmpy"], ["lxml", "attrs", "msgpack", *requirements(root, package_files(root, ENTRY))]):
+        done = subprocess.run(pip + args, capture_output=True, text=True, env=bare_environment(), timeout=600)
+        assert done.returncode == 0, done.stderr
+    return python
+
+
+def bare_environment() -> dict[str, str]:
+    """The environment without PYTHONPATH (a bare venv sees only its own packages)."""
+    import os
+
+    return {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+
+
+@pytest.fixture(scope="session")
 def paper_beam() -> pb.EulerBernoulliBeam:
     return pb.EulerBernoulliBeam(nodes=tuple(PAPER_NODES), **PAPER_BEAM)
 

@@ -12,7 +12,6 @@ import json
 import os
 import subprocess
 import sys
-import venv
 import xml.etree.ElementTree as ET
 import zipfile
 from dataclasses import replace
@@ -314,18 +313,19 @@ def test_closed_loop_in_libcosim_follows_the_reference(fmus, tmp_path):
     assert len(ssp_rows) == 201 and ssp_rows == osp_rows[:201]
 
 
-def test_fmu_runs_in_a_python_without_phs_blocks(fmus, tmp_path_factory):
+def test_fmu_runs_in_a_python_without_phs_blocks(fmus, bare_python, tmp_path_factory):
     """A plain venv with only the FMU's requirements.txt (and fmpy, the host) installed."""
-    folder = tmp_path_factory.mktemp("venv")
-    venv.create(folder / "env", with_pip=True)
-    python = folder / "env" / "bin" / "python"
+    from conftest import bare_environment
+
+    folder = tmp_path_factory.mktemp("bare")
+    python = bare_python
     with zipfile.ZipFile(fmus["paper"]) as z:
         (folder / "requirements.txt").write_bytes(z.read("resources/requirements.txt"))
     pip = [str(python), "-m", "pip", "install", "-q", "--disable-pip-version-check"]
-    clean = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    for args in (["--no-deps", "fmpy"], ["lxml", "attrs", "msgpack", "-r", str(folder / "requirements.txt")]):
-        done = subprocess.run(pip + args, capture_output=True, text=True, env=clean, timeout=600)
-        assert done.returncode == 0, done.stderr
+    clean = bare_environment()
+    done = subprocess.run(pip + ["-r", str(folder / "requirements.txt")], capture_output=True, text=True, env=clean,
+                          timeout=600)
+    assert done.returncode == 0, done.stderr
     script = (
         "import json, sys\n"
         "import numpy as np\n"
