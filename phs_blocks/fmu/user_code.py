@@ -117,7 +117,7 @@ def module_path(name: str) -> Path:
     if module is None:
         spec = importlib.util.find_spec(name)
         if spec is None:
-            raise PhsBlocksError(f"cannot find module {name!r} on the Python path: the FMU cannot carry it")
+            raise PhsBlocksError(f"cannot find module {name!r} on the Python path")
         origin = spec.origin
     else:
         origin = getattr(module, "__file__", None)
@@ -164,7 +164,7 @@ def collect(names: dict[str, Path]) -> UserCode:
                 try:
                     queue[top] = module_path(top)
                 except PhsBlocksError as err:
-                    raise PhsBlocksError(f"imports {top!r}, which the FMU cannot carry: {err.message}",
+                    raise PhsBlocksError(f"module {name!r} imports {top!r}, which an FMU cannot carry: {err.message}",
                                          f"{path.parent / f}:{line}") from None
     modules = []
     for name in sorted(found):
