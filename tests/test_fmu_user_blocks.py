@@ -162,7 +162,13 @@ def built(folder) -> dict[str, Path]:
     assert done.returncode == 0, done.stderr
     done = run(["-c", BUILD_ASSEMBLY, folder / "plain.yaml", folder / "assembly.fmu"], folder, [folder / "lib"])
     assert done.returncode == 0, done.stderr
-    return {"scenario": folder / "spring.fmu", "assembly": folder / "assembly.fmu"}
+    other = folder / "v2"  # the same module name, another source: its spring is twice as stiff
+    other.mkdir()
+    (other / f"{MODULE}.py").write_text(SPRINGS.replace("np.array([[self.k]])", "np.array([[2 * self.k]])"))
+    (other / "spring.yaml").write_text(scenario_text(True))
+    done = run(["-m", "phs_blocks.cli", "fmu", "build", "spring.yaml", "-o", "spring2.fmu"], other, [])
+    assert done.returncode == 0, done.stderr
+    return {"scenario": folder / "spring.fmu", "assembly": folder / "assembly.fmu", "v2": other / "spring2.fmu"}
 
 
 def run_bare(python: Path, fmu: Path, tmp_path: Path, start: dict, outputs: list[str]) -> dict:
@@ -226,6 +232,31 @@ def test_interconnection_fmu_runs_without_phs_blocks_or_the_package_and_matches(
     assert [n for n, sv in variables.items() if sv.get("causality") == "output"] == OUTPUTS
     assert variables["beam.p_psi[4]"][0].get("unit") == "kg.m^2/s"  # a momentum: kg m^2/s
     assert {"spring.k", "spring.c", "beam.E"} <= set(variables)
+
+
+TWO_IN_ONE = """
+import json, sys
+from fmpy import simulate_fmu
+first, second, k = sys.argv[1], sys.argv[2], float(sys.argv[4])
+runs = [simulate_fmu(first, start_values={"spring.k": 2 * k}, output=["tip_deflection"]),
+        simulate_fmu(second, start_values={"spring.k": k}, output=["tip_deflection"]),
+        simulate_fmu(first, output=["tip_deflection"])]
+json.dump([r["tip_deflection"].tolist() for r in runs], open(sys.argv[3], "w"))
+"""
+
+
+def test_two_fmus_with_different_versions_of_a_module_run_in_one_process(built, folder, tmp_path):
+    """One host process (with the real phs_blocks importable) runs the FMU of my module and the FMU
+    of a changed copy of it (same module name, stiffness 2 k): each runs its own code."""
+    done = run(["-c", TWO_IN_ONE, built["scenario"], built["v2"], tmp_path / "out.json", K], tmp_path, [])
+    assert done.returncode == 0, done.stderr
+    doubled, changed_code, as_built = (np.array(r) for r in json.loads((tmp_path / "out.json").read_text()))
+    scenario = pb.load_scenario(folder / "spring.yaml")
+    for tip, reference in ((doubled, scenario.with_values({"spring.k": 2 * K})), (changed_code, scenario.with_values(
+            {"spring.k": 2 * K})), (as_built, scenario)):
+        ref = np.asarray(reference.simulate()["tip_deflection"])
+        assert np.max(np.abs(tip - ref)) <= 1e-6 * np.max(np.abs(ref))
+    assert np.max(np.abs(as_built - doubled)) > 0.05 * np.max(np.abs(as_built))
 
 
 def test_the_fmu_carries_the_module_with_its_imports_pointed_at_its_own_copy(built):

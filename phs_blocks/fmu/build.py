@@ -160,7 +160,12 @@ def fmu_names(scenario: Scenario, code: str, user_code: str = "") -> FmuNames:
     package name."""
     slug = re.sub(r"[^0-9a-zA-Z]+", "_", scenario.name).strip("_").lower()[:40] or "scenario"
     tag = hashlib.sha256(f"{scenario.digest()}:{code}{':' + user_code if user_code else ''}".encode()).hexdigest()[:10]
-    return FmuNames(identifier=f"phs_{slug}_{tag}", package=f"{PACKAGE}_{code[:10]}")
+    return FmuNames(identifier=f"phs_{slug}_{tag}", package=package_name(code))
+
+
+def package_name(code: str) -> str:
+    """The import name of the FMU's copy of phs_blocks, ``phs_blocks_<code hash>``."""
+    return f"{PACKAGE}_{code[:10]}"
 
 
 def requirements(root: Path, files: list[Path]) -> list[str]:
@@ -312,12 +317,13 @@ def build_fmu(model: Scenario | Interconnection, output: str | Path | None = Non
         carried.discard(PACKAGE)
         own = {m[len(PACKAGE) + 1:] for m in modules if m.startswith(PACKAGE + ".")}
         files = sorted(set(files).union(*(package_files(root, m) for m in own)))
-        user = collect({name: module_path(name) for name in sorted(carried)})
+        top_modules = {name: module_path(name) for name in sorted(carried)}
         subject = assembly
     else:
-        user = collect(scenario_modules(scenario))
+        top_modules = scenario_modules(scenario)
         subject = scenario
     code = code_digest(root, files + [p.relative_to(root) for p in SOURCES])
+    user = collect(top_modules, package_name(code))
     names = fmu_names(subject, code, user.digest())
     output = _output_path(subject, output)
     interface = fmu_interface(subject, subject.build())

@@ -2,13 +2,14 @@
 
 An FMU of a model with blocks from the user's own module (``my_blocks:TorsionalSpringDamper``)
 carries that module's source under a private, content-addressed name,
-``phs_user_<hash>_my_blocks`` (a package is carried whole, every ``.py`` file in it), next to the
+``phs_user_<hash>_my_blocks`` (the hash is of the source and of the FMU's copy of phs_blocks it
+imports; a package is carried whole, every ``.py`` file in it), next to the
 FMU's copy of phs_blocks. In the carried copy every import of ``phs_blocks`` (``import
 phs_blocks as pb``, ``from phs_blocks.core import Block``) is rewritten to the FMU's copy, and
 every import of another carried module to its private name; the rewrite changes only the import
 statements (found by the parser, so strings and comments are left alone). Nothing is installed
 in the host's import system: the host's own phs_blocks, if any, is untouched, and two FMUs never
-share a module unless its source is the same.
+share a module unless its source and the phs_blocks copy it imports are the same.
 
 At build time each carried file's imports are checked: the standard library, phs_blocks, the
 carried modules themselves and installed distributions are fine (a distribution other than
@@ -131,9 +132,13 @@ def module_path(name: str) -> Path:
     return path.parent if path.name == "__init__.py" else path
 
 
-def collect(names: dict[str, Path]) -> UserCode:
+def collect(names: dict[str, Path], package: str = "phs_blocks") -> UserCode:
     """The user modules to carry: ``names`` (``{top-level name: file or package folder}``) and
     the modules with source they import, checked (see the module docstring).
+
+    ``package`` is the name of the FMU's copy of phs_blocks the copies will import: it is part
+    of their private names (``phs_user_<hash of package and source>_<name>``), so that a copy
+    is never shared by FMUs carrying different phs_blocks code.
 
     Raises
     ------
@@ -169,7 +174,7 @@ def collect(names: dict[str, Path]) -> UserCode:
     modules = []
     for name in sorted(found):
         path, files = found[name]
-        h = hashlib.sha256()
+        h = hashlib.sha256(package.encode() + b"\0")
         for f in files:
             h.update(f.as_posix().encode() + b"\0" + (path.parent / f).read_bytes() + b"\0")
         modules.append(UserModule(name, f"{PREFIX}{h.hexdigest()[:10]}_{name}", path, files))
