@@ -380,3 +380,33 @@ def test_build_fmu_names_unknown_inputs_and_outputs(folder, monkeypatch):
     with pytest.raises(PhsBlocksError, match="only for an Interconnection"):
         pb.build_fmu(pb.load_scenario(folder / "plain.yaml"), folder / "x.fmu", inputs=["u_H"])
     assert not (folder / "x.fmu").exists()
+
+
+@pytest.mark.parametrize("name", ["scenario", "assembly"])
+def test_validators_report_no_problem(built, name):
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(built[name])) == []
+    fmutool = "import sys; from fmu_manipulation_toolbox.cli.fmutool import fmutool; sys.exit(fmutool())"
+    done = subprocess.run([sys.executable, "-c", fmutool, "-input", str(built[name]), "-check"], capture_output=True,
+                          text=True, timeout=120)
+    text = done.stdout + done.stderr
+    assert done.returncode == 0 and "No semantic error against the FMI-2 standard" in text and "ERROR" not in text, text
+
+
+def test_a_value_the_block_refuses_fails_initialisation_with_its_message(built, tmp_path):
+    """spring.k = -1: refused by the user's block (its __post_init__) when the FMU initialises."""
+    script = """
+import sys
+from fmpy import simulate_fmu
+messages = []
+try:
+    simulate_fmu(sys.argv[1], start_values={"spring.k": -1.0}, debug_logging=True,
+                 logger=lambda *args: messages.append(args[-1].decode() if isinstance(args[-1], bytes) else str(args[-1])))
+except Exception as err:
+    messages.append(f"raised {err}")
+print("\\n".join(messages))
+"""
+    done = run(["-c", script, built["scenario"]], tmp_path, [])
+    assert done.returncode == 0, done.stderr
+    assert "k must be positive" in done.stdout and "blocks.spring" in done.stdout, done.stdout

@@ -30,6 +30,7 @@ class ScenarioSlave3(ScenarioModel, Fmi3Slave):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         used = {fmi_unit(v.unit)[0]: fmi_unit(v.unit)[1] for v in self.interface.variables if fmi_unit(v.unit)[0]}
+        used.setdefault(*fmi_unit("s"))  # the independent variable's
         self.register_units([Unit(name, **base) for name, base in sorted(used.items())])
         self._time_vr = len(self.vars)  # FMI 3.0 wants the independent variable
         self.register_variable(Float64("time", causality=Fmi3Causality.independent,
