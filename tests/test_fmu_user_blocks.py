@@ -410,3 +410,66 @@ print("\\n".join(messages))
     done = run(["-c", script, built["scenario"]], tmp_path, [])
     assert done.returncode == 0, done.stderr
     assert "k must be positive" in done.stdout and "blocks.spring" in done.stdout, done.stdout
+
+
+BASE_SPRING = '''
+from dataclasses import dataclass
+import numpy as np
+import phs_blocks as pb
+
+
+@dataclass(frozen=True)
+class BaseSpring(pb.Block):
+    """A spring k from a beam node to a base whose velocity is an input: delta' = v_node - v_base."""
+    k: float
+
+    def states(self):
+        return (pb.State("delta", "m", description="elongation"),)
+
+    def ports(self):
+        return (pb.Port("node", ("force", "N"), ("velocity", "m/s"), "flow", required=True),
+                pb.Port("base", ("force", "N"), ("velocity", "m/s"), "flow"))
+
+    def stiffness(self):
+        return [[self.k]]
+
+    def port_vector(self, port):
+        return np.array([1.0 if port == "node" else -1.0])
+'''
+
+RUN_EXPOSED = """
+import json, sys
+from fmpy import read_model_description, simulate_fmu
+names = ["tip_deflection", "spring.delta", "y_v_base", "E_supplied"]
+r = simulate_fmu(sys.argv[1], output=names)
+md = {v.name: [v.causality, v.unit, v.description] for v in read_model_description(sys.argv[1]).modelVariables}
+json.dump({"run": {n: r[n].tolist() for n in ["time"] + names}, "variables": md}, open(sys.argv[2], "w"))
+"""
+
+
+def test_an_exposed_port_of_a_user_block_is_an_fmu_input(tmp_path):
+    """``expose: {spring.base: v_base}``: the FMU input v_base (m/s) follows the scenario's pulse,
+    its conjugate output y_v_base (N) and the block's state spring.delta (m) match in-process."""
+    (tmp_path / "issue12_base_spring.py").write_text(BASE_SPRING)
+    text = scenario_text(False).replace("inputs:\n", "inputs:\n  v_base: {kind: pulse, amplitude: 0.01, t_on: 0.1, "
+                                        "t_off: 0.2}\n")
+    text += '''
+blocks:
+  spring: {class: "issue12_base_spring:BaseSpring", k: 0.05}
+connections:
+  - ["spring.node", "beam.force[4]"]
+expose: {spring.base: v_base}
+'''
+    (tmp_path / "base.yaml").write_text(text)
+    done = run(["-m", "phs_blocks.cli", "fmu", "build", "base.yaml", "-o", "base.fmu"], tmp_path, [])
+    assert done.returncode == 0, done.stderr
+    done = run(["-c", RUN_EXPOSED, tmp_path / "base.fmu", tmp_path / "out.json"], tmp_path.parent, [])
+    assert done.returncode == 0, done.stderr
+    out = json.loads((tmp_path / "out.json").read_text())
+    variables = out["variables"]
+    assert variables["v_base"][:2] == ["input", "m/s"] and "spring.base" in variables["v_base"][2]
+    assert variables["y_v_base"][:2] == ["output", "N"] and variables["spring.delta"][:2] == ["output", "m"]
+    assert variables["v_base_nominal"][:2] == ["parameter", "m/s"] and variables["spring.k"][0] == "parameter"
+    reference = pb.load_scenario(tmp_path / "base.yaml").simulate()
+    for name in ("tip_deflection", "spring.delta", "y_v_base", "E_supplied"):
+        assert relative_error(out["run"], reference, name) <= 1e-6, name
