@@ -1,7 +1,9 @@
-"""FMI 2.0 and 3.0 co-simulation FMUs of scenarios (``phs-blocks fmu build``), built with
-pythonfmu / pythonfmu3 and phs_blocks' own FMI binary (:mod:`.binary`, ``native/``).
+"""FMI 2.0 and 3.0 co-simulation FMUs of scenarios (``phs-blocks fmu build``) and of
+interconnections, built with pythonfmu / pythonfmu3 and phs_blocks' own FMI binary
+(:mod:`.binary`, ``native/``).
 
-``build_fmu(scenario, path)`` writes the FMU; :mod:`.interface` defines its variables,
+``build_fmu(scenario_or_interconnection, path)`` writes the FMU (:mod:`.user_code` carries the
+user's block modules, :mod:`.assembly` an interconnection); :mod:`.interface` defines its variables,
 :mod:`.model` is what runs inside it (:mod:`.slave`, :mod:`.slave3` bind it to pythonfmu(3)),
 :mod:`.hosts` runs FMUs in fmpy, OSP libcosim and C hosts, :mod:`.ssp` writes SSP packages.
 Nothing here imports pythonfmu, fmpy or libcosimpy until it is used.

@@ -1,10 +1,13 @@
-"""Build the FMI 2.0 co-simulation FMU of a scenario with pythonfmu.
+"""Build the FMI 2.0 (3.0) co-simulation FMU of a scenario or an interconnection with pythonfmu(3).
 
-The FMU's ``resources/`` holds the scenario (``scenario.yaml``), a copy of this package under a
-name of its own (``phs_blocks_<code hash>``, so that an FMU never runs another version of the
-code, nor the host's phs_blocks), the generated slave module (named after the model identifier
-``phs_<scenario>_<hash>``, unique per scenario and code, so FMUs of different scenarios load side
-by side in one process) and ``requirements.txt``: what the host's Python needs.
+The FMU's ``resources/`` holds the scenario (``scenario.yaml``; for an interconnection built in
+Python, ``assembly.pkl``, :mod:`.assembly`), a copy of this package under a name of its own
+(``phs_blocks_<code hash>``, so that an FMU never runs another version of the code, nor the
+host's phs_blocks), the source of the user's block modules under private names
+(:mod:`.user_code`), the generated slave module (named after the model identifier
+``phs_<scenario>_<hash>``, unique per scenario, code and user code, so FMUs of different
+scenarios load side by side in one process) and ``requirements.txt``: what the host's Python
+needs.
 """
 
 from __future__ import annotations
