@@ -473,3 +473,21 @@ expose: {spring.base: v_base}
     reference = pb.load_scenario(tmp_path / "base.yaml").simulate()
     for name in ("tip_deflection", "spring.delta", "y_v_base", "E_supplied"):
         assert relative_error(out["run"], reference, name) <= 1e-6, name
+
+
+def test_the_fmus_scenario_names_every_module_class_by_the_fmus_own_copy(folder):
+    from phs_blocks.fmu.build import fmu_scenario_dict, scenario_modules
+
+    text = (folder / "spring.yaml").read_text().replace("connections:", "  tip: {class: \"phs_blocks:PointMass\", "
+                                                        "m: 1.0e-4}\nconnections:")
+    text += '  - [tip.p, "beam.p_v[tip]"]\n'
+    (folder / "with_tip.yaml").write_text(text)
+    scenario = pb.load_scenario(folder / "with_tip.yaml")
+    modules = scenario_modules(scenario)
+    assert modules == {MODULE: folder / f"{MODULE}.py"}
+    code = collect(modules, "phs_blocks_0123456789")
+    data = fmu_scenario_dict(scenario, code, "phs_blocks_0123456789")
+    private = code.names[MODULE]
+    assert private.startswith("phs_user_") and private.endswith(f"_{MODULE}") and private != collect(modules).names[MODULE]
+    assert data["blocks"]["spring"]["class"] == f"{private}:TorsionalSpringDamper"
+    assert data["blocks"]["tip"]["class"] == "phs_blocks_0123456789.blocks.attachments:PointMass"

@@ -342,7 +342,7 @@ def build_fmu(model: Scenario | Interconnection, output: str | Path | None = Non
             write_assembly(model_file, data, user.names)
         else:
             model_file = stage / SCENARIO_FILE
-            model_file.write_text(dump_yaml(fmu_scenario_dict(scenario, user)), encoding="utf-8")
+            model_file.write_text(dump_yaml(fmu_scenario_dict(scenario, user, names.package)), encoding="utf-8")
         reqs = sorted(set(requirements(root, files)) | set(user.requirements), key=str.lower)
         (stage / REQUIREMENTS_FILE).write_text(
             f"# Python packages the host's interpreter needs for this FMU (phs_blocks {__version__} is inside it)\n"
@@ -408,13 +408,16 @@ def scenario_modules(scenario: Scenario) -> dict[str, Path]:
     return out
 
 
-def fmu_scenario_dict(scenario: Scenario, user: UserCode) -> dict:
-    """The scenario as the FMU carries it: user block classes named by their private modules."""
+def fmu_scenario_dict(scenario: Scenario, user: UserCode, package: str) -> dict:
+    """The scenario as the FMU carries it: block classes given as ``module:Class`` named by the
+    FMU's private modules (the user's copies; ``package`` for a class of phs_blocks)."""
     data = scenario.to_dict()
     for spec in scenario.blocks:
         if ":" in spec.cls:
             cls = spec.block_class()
-            data["blocks"][spec.name]["class"] = f"{user.private(cls.__module__)}:{cls.__qualname__}"
+            top, dot, rest = cls.__module__.partition(".")
+            module = package + dot + rest if top == PACKAGE else user.private(cls.__module__)
+            data["blocks"][spec.name]["class"] = f"{module}:{cls.__qualname__}"
     return data
 
 
