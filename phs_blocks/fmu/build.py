@@ -319,7 +319,8 @@ def build_fmu(model: Scenario | Interconnection, output: str | Path | None = Non
         carried = {type(b).__module__.split(".")[0] for _, b in assembly.model.blocks()} | user_top_modules(modules)
         carried.discard(PACKAGE)
         own = {m[len(PACKAGE) + 1:] for m in modules if m.startswith(PACKAGE + ".")}
-        files = sorted(set(files).union(*(package_files(root, m) for m in own)))
+        missing = [m for m in own if _module_file(root, m) not in files]  # the pickle's classes' modules
+        files = sorted(set(files).union(*(package_files(root, m) for m in missing)))
         top_modules = {name: module_path(name) for name in sorted(carried)}
         subject = assembly
     else:
