@@ -160,6 +160,7 @@ def built(folder) -> dict[str, Path]:
     """Both FMUs, each built in a process of its own (the CLI; a script calling pb.build_fmu)."""
     done = run(["-m", "phs_blocks.cli", "fmu", "build", "spring.yaml", "-o", "spring.fmu"], folder, [])
     assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().endswith(f"carries your modules {MODULE}")
     done = run(["-c", BUILD_ASSEMBLY, folder / "plain.yaml", folder / "assembly.fmu"], folder, [folder / "lib"])
     assert done.returncode == 0, done.stderr
     other = folder / "v2"  # the same module name, another source: its spring is twice as stiff

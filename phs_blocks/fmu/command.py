@@ -32,5 +32,6 @@ def cmd_build(args: argparse.Namespace) -> int:
     interface = fmu_interface(scenario, scenario.build())
     print(f"wrote {path}: scenario {scenario.name} (sha256 {scenario.digest()[:12]}), "
           f"{len(interface.inputs)} inputs ({', '.join(v.name for v in interface.inputs)}), "
-          f"{len(interface.outputs)} outputs, {len(interface.parameters)} parameters")
+          f"{len(interface.outputs)} outputs, {len(interface.parameters)} parameters"
+          + (f"; carries your modules {', '.join(sorted(scenario.user_modules()))}" if scenario.user_modules() else ""))
     return 0
