@@ -492,3 +492,16 @@ def test_the_fmus_scenario_names_every_module_class_by_the_fmus_own_copy(folder)
     assert private.startswith("phs_user_") and private.endswith(f"_{MODULE}") and private != collect(modules).names[MODULE]
     assert data["blocks"]["spring"]["class"] == f"{private}:TorsionalSpringDamper"
     assert data["blocks"]["tip"]["class"] == "phs_blocks_0123456789.blocks.attachments:PointMass"
+
+
+def test_a_module_that_does_not_load_from_what_the_fmu_carries_is_refused(tmp_path):
+    """A module reading a file next to it imports in the user's process, but not from the FMU."""
+    reads = 'from pathlib import Path\nK0 = float((Path(__file__).parent / "issue12_k.txt").read_text())\n'
+    (tmp_path / "issue12_reads_a_file.py").write_text(reads + SPRINGS)
+    (tmp_path / "issue12_k.txt").write_text("2e-4")
+    (tmp_path / "reads.yaml").write_text(scenario_text(True).replace(MODULE, "issue12_reads_a_file"))
+    assert pb.load_scenario(tmp_path / "reads.yaml").blocks[0].block_class().__name__ == "TorsionalSpringDamper"
+    done = run(["-m", "phs_blocks.cli", "fmu", "build", "reads.yaml", "-o", "reads.fmu"], tmp_path, [])
+    assert done.returncode == 2 and not (tmp_path / "reads.fmu").exists()
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "does not load from what the FMU carries" in lines[0] and "issue12_k.txt" in lines[0]

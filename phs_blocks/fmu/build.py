@@ -357,6 +357,12 @@ def build_fmu(model: Scenario | Interconnection, output: str | Path | None = Non
             built = Path(FmuBuilder.build_FMU(
                 script, dest=built if fmi_version == 2 else built.parent,
                 project_files=[package, model_file, stage / REQUIREMENTS_FILE, *carried_files], **state))
+        except Exception as err:  # pythonfmu instantiates the model from what the FMU carries
+            if not user.modules:
+                raise
+            raise PhsBlocksError(f"the model does not load from what the FMU carries (a block module may use "
+                                 f"what it imports, not files next to it): {type(err).__name__}: "
+                                 f"{' '.join(str(err).split())}", "fmu build") from None
         finally:
             _forget(names, stage, user)
         native = native_binary(Path(tmp), binary, fmi_version)
