@@ -505,3 +505,27 @@ def test_a_module_that_does_not_load_from_what_the_fmu_carries_is_refused(tmp_pa
     assert done.returncode == 2 and not (tmp_path / "reads.fmu").exists()
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and "does not load from what the FMU carries" in lines[0] and "issue12_k.txt" in lines[0]
+
+
+FMI2_AND_3 = """
+import json, sys
+from fmpy import simulate_fmu
+runs = [simulate_fmu(path, start_values={"spring.k": float(sys.argv[4])}, output=["tip_deflection"])
+        for path in sys.argv[1:3]]
+json.dump([r["tip_deflection"].tolist() for r in runs], open(sys.argv[3], "w"))
+"""
+
+
+def test_fmi3_and_fmi2_fmus_of_one_scenario_run_side_by_side(built, folder, tmp_path):
+    """Their copies of phs_blocks differ (slave vs slave3), so must their copies of the module:
+    one process runs both, each with its own, and both match in-process."""
+    pytest.importorskip("pythonfmu3")
+    done = run(["-m", "phs_blocks.cli", "fmu", "build", "spring.yaml", "--fmi-version", "3", "-o", tmp_path / "s3.fmu"],
+               folder, [])
+    assert done.returncode == 0, done.stderr
+    done = run(["-c", FMI2_AND_3, tmp_path / "s3.fmu", built["scenario"], tmp_path / "out.json", K_SET], tmp_path, [])
+    assert done.returncode == 0, done.stderr
+    reference = np.asarray(pb.load_scenario(folder / "spring.yaml").with_values({"spring.k": K_SET}).simulate()[
+        "tip_deflection"])
+    for tip in json.loads((tmp_path / "out.json").read_text()):
+        assert np.max(np.abs(np.array(tip) - reference)) <= 1e-6 * np.max(np.abs(reference))
