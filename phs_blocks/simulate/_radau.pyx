@@ -612,7 +612,7 @@ cdef class RadauCore:
     cdef double gamma
     cdef double[::1] c, err_w, atol
     cdef double complex[::1] mu
-    cdef double[:, ::1] T, TI, Pd
+    cdef double[:, ::1] T, TI, Pd, A
     cdef public double rtol, max_step, newton_tol, faccon
     cdef public long nlu, nstep, nreject
     # state
@@ -646,6 +646,7 @@ cdef class RadauCore:
         self.mu = np.ascontiguousarray(tableau["mu"], dtype=complex)
         self.T, self.TI = _f64(tableau["T"]), _f64(tableau["TI"])
         self.err_w, self.Pd = _f64(tableau["error"]), _f64(tableau["dense"])
+        self.A = _f64(tableau["A"])
         self.rtol = rtol
         self.atol = _f64(np.broadcast_to(np.asarray(atol, float), (self.N,)))
         self.max_step = max_step
@@ -928,6 +929,26 @@ cdef class RadauCore:
             dW_norm_old = max(dW_norm, EPS)
         return 0
 
+    cdef int _quadrature(self, double h) except -1:
+        """The quadratures' stage increments from the converged stages: ``Z_q = h A p(y + Z_x)``
+        (the Newton iterates lag one evaluation behind; nothing else reads ``q``). 1 when the
+        powers could be evaluated."""
+        cdef Py_ssize_t i, j, k
+        cdef int s = self.s, N = self.N, n = self.n
+        cdef double acc
+        for i in range(s):
+            for k in range(N):
+                self.Ys[i + 1, k] = self.y[k] + self.Z[i, k]
+        if self.pb.fun(s, &self.times[1], &self.Ys[1, 0], &self.F[1, 0]) != OK:
+            return 0
+        for i in range(s):
+            for k in range(n, N):
+                acc = 0.0
+                for j in range(s):
+                    acc += self.A[i, j] * self.F[j + 1, k]
+                self.Z[i, k] = h * acc
+        return 1
+
     cdef double _predict_factor(self, double h_abs, double h_abs_old, double error_norm,
                                 double error_norm_old) noexcept:
         cdef double k, multiplier
@@ -988,6 +1009,8 @@ cdef class RadauCore:
                             self.Z[i, k] -= self.y[k]
                 else:
                     memset(&self.Z[0, 0], 0, s * N * sizeof(double))
+            if converged and self.nq and not self._quadrature(h):
+                converged = 0
             if not converged:
                 h_abs *= 0.5
                 self.nreject += 1

@@ -227,7 +227,7 @@ class CompiledRadau:
                  order: np.ndarray | None = None) -> None:
         tab = radau_tableau(stages)
         tableau = dict(s=tab.s, c=tab.c, gamma=tab.gamma, mu=tab.mu, T=tab.T, TI=tab.TI, error=tab.error,
-                       dense=tab.dense)
+                       dense=tab.dense, A=tab.A)
         if order is None:
             jr, jc, mr, mc = problem.pattern()
             order = band_order(problem.n, (jr, jc), (mr, mc))

@@ -134,7 +134,8 @@ class NumpyRadauIntegrator:
         self.aug = AugmentedSystem(system, signals)
         self.aug.segment_end = segment_end
         self.radau = Radau(self.aug.fun, self.aug.jac, self.aug.mass, t0, y0, settings.rtol, atol,
-                           stages=settings.stages, max_step=settings.max_step, first_step=first_step)
+                           stages=settings.stages, max_step=settings.max_step, first_step=first_step,
+                           quadratures=2)
 
     @property
     def t(self) -> float:

@@ -58,6 +58,7 @@ class RadauTableau:
     TI: np.ndarray
     error: np.ndarray
     dense: np.ndarray
+    A: np.ndarray
 
 
 @lru_cache(maxsize=None)
@@ -94,7 +95,7 @@ def radau_tableau(s: int) -> RadauTableau:
     b_hat = np.linalg.solve(V.T, rhs)
     error = np.linalg.solve(A.T, b_hat - A[-1]) * gamma
     dense = np.linalg.inv(c[:, None] ** powers).T  # Z_i = sum_k Q_k c_i^k
-    return RadauTableau(s, c, gamma, np.array(mu), T, np.linalg.inv(T), error, dense)
+    return RadauTableau(s, c, gamma, np.array(mu), T, np.linalg.inv(T), error, dense, A)
 
 
 def rms(x: np.ndarray) -> float:
@@ -147,6 +148,9 @@ class Radau:
         Initial step; chosen from the local dynamics when omitted.
     max_step : float
         Largest step allowed.
+    quadratures : int
+        The last ``quadratures`` components are integrals ``q' = p(y)`` that nothing depends on
+        (identity mass): their stage increments are taken from the converged stages.
     """
 
     def __init__(
@@ -162,8 +166,10 @@ class Radau:
         stages: int = 5,
         first_step: float | None = None,
         max_step: float = np.inf,
+        quadratures: int = 0,
     ) -> None:
         self.fun, self.jac = fun, jac
+        self.quadratures = int(quadratures)
         self.tableau = radau_tableau(stages)
         self.sparse = sp.issparse(mass)
         self.mass = sp.csc_matrix(mass) if self.sparse else np.asarray(mass, float)
@@ -287,6 +293,21 @@ class Radau:
             dW_norm_old = max(dW_norm, EPS)
         return False, NEWTON_MAXITER, Z, rate, f
 
+    def _quadrature(self, t: float, y: np.ndarray, h: float, Z: np.ndarray) -> bool:
+        """The quadratures' stage increments ``h A p(y + Z)`` from the converged stages (in place;
+        the Newton iterates lag one evaluation behind). False when the powers are not finite."""
+        tab = self.tableau
+        try:
+            with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+                F = self._fun(t + h * tab.c, y + Z)
+        except FloatingPointError:
+            return False
+        q = slice(y.size - self.quadratures, y.size)
+        if not np.all(np.isfinite(F[:, q])):
+            return False
+        Z[:, q] = h * (tab.A @ F[:, q])
+        return True
+
     def _predict_factor(self, h_abs, h_abs_old, error_norm, error_norm_old) -> float:
         if error_norm == 0:
             return MAX_FACTOR
@@ -327,6 +348,8 @@ class Radau:
                 if converged or current_jac:
                     break
                 J, current_jac = self._jac(t, y), True
+            if converged and self.quadratures:
+                converged = self._quadrature(t, y, h, Z)
             if not converged:
                 h_abs *= 0.5
                 self.nreject += 1

@@ -98,13 +98,52 @@ def segments(signals: Sequence[Signal], t_end: float) -> list[tuple[float, float
     return list(zip(merged, merged[1:]))
 
 
+def input_energy(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end: float) -> float:
+    """The energy the inputs put into the system, from the linearisation at rest: for each input
+    at its largest magnitude, the energy of the static response ``df/dx dx = -df/du u`` (a
+    capacitor charged to the voltage, a beam deflected by the force). The scale of a run's energy
+    audit, for mechanical and electrical inputs alike; 0 without inputs (or when it cannot be
+    formed)."""
+    m = len(signals)
+    if m == 0:
+        return 0.0
+    x_rest = system.plan.x_rest
+    magnitudes = np.array([float(s.magnitude(t_end)) for s in signals])
+    if not np.all(np.isfinite(magnitudes)) or not np.any(magnitudes > 0):
+        return 0.0
+    scales = state_scales(system, dict(zip(system.input_names, magnitudes)))
+    try:
+        with np.errstate(all="ignore"):
+            ev = system.evaluate(x_rest, np.zeros(m), jacobian=True)
+            df = ev.df.toarray() if hasattr(ev.df, "toarray") else np.asarray(ev.df)
+            U = np.diag(magnitudes)
+            b = np.array([system.evaluate(x_rest, U[j]).f - ev.f for j in range(m)]).T
+            # in the states' natural units, rows equilibrated: free directions (a flux without a
+            # restoring force) get no share of the minimum-norm solution
+            A = df * scales
+            rows = np.abs(A).max(axis=1)
+            rows[rows == 0] = 1.0
+            z = np.linalg.lstsq(A / rows[:, None], -b / rows[:, None], rcond=1e-10)[0]
+            dx = z * scales[:, None]
+            energies = [system.evaluate(x_rest + dx[:, j], np.zeros(m)).H - ev.H for j in range(m)]
+    except (np.linalg.LinAlgError, FloatingPointError, ValueError):
+        return 0.0
+    total = float(np.sum(np.abs(energies)))
+    return total if np.isfinite(total) else 0.0
+
+
 def tolerances(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end: float,
                settings: SolverSettings) -> np.ndarray:
-    """Absolute tolerances of the augmented state from the natural scale of every state."""
+    """Absolute tolerances of the augmented state: each state's from its natural scale, the two
+    energy integrals' from the energy the inputs put in (:func:`input_energy`; the energy at
+    the natural scales only when there is none)."""
     magnitudes = {name: s.magnitude(t_end) for name, s in zip(system.input_names, signals)}
     scales = state_scales(system, magnitudes)
-    _, energy = system.effort_and_energy(system.x0 + scales)
-    energy_scale = max(abs(energy), np.finfo(float).tiny)
+    energy_scale = input_energy(system, signals, t_end)
+    if not energy_scale > 0:
+        _, energy = system.effort_and_energy(system.x0 + scales)
+        energy_scale = abs(energy) if np.isfinite(energy) else 1.0
+    energy_scale = max(energy_scale, np.finfo(float).tiny)
     return settings.atol_factor * settings.rtol * np.concatenate([scales, [energy_scale, energy_scale]])
 
 
