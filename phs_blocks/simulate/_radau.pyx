@@ -198,6 +198,10 @@ cdef class PlanProblem(Problem):
     cdef double[:, ::1] pieces
     # work
     cdef double[::1] e, D, yp, s, u, bu, Re, hessv, dev, dyv, cdyv, vk, mv
+    # the discrete gradient (efforts replacing e in point() while override is set)
+    cdef bint override
+    cdef double[::1] e_dg, xm, dg_weight, dg_f
+    cdef list dg_h0, dg_h1
 
     def __init__(self, d):
         """``d``: the plan as a mapping of arrays (see ``phs_blocks.simulate.compiled.plan_arrays``)."""
@@ -280,6 +284,11 @@ cdef class PlanProblem(Problem):
         self.dyv = np.zeros(self.dy_rows.shape[0])
         self.cdyv = np.zeros(self.n_cdy)
         self.vk, self.mv = np.zeros(self.n_kin), np.zeros(self.n_kin)
+        self.override = False
+        self.e_dg, self.xm, self.dg_f = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.dg_weight = np.ones(n)
+        self.dg_h0 = [np.zeros(ek.nb) for ek in self.energy]
+        self.dg_h1 = [np.zeros(ek.nb) for ek in self.energy]
 
     def set_pieces(self, pieces):
         """Inputs on the coming segment: ``(m, 6)`` rows ``(c0, c1, t0, amp, omega, phase)``."""
@@ -338,6 +347,8 @@ cdef class PlanProblem(Problem):
                 for p in range(ek.hess_at.shape[0]):
                     self.hessv[ek.hess_at[p]] += ek.hess[p]
         H[0] = energy
+        if self.override:
+            memcpy(&self.e[0], &self.e_dg[0], n * sizeof(double))
         # port matrix, port outputs, sources
         memcpy(&self.p_val[0], &self.p_const[0], self.p_val.shape[0] * sizeof(double))
         for j in range(len(port_list)):
@@ -492,6 +503,91 @@ cdef class PlanProblem(Problem):
         if self.point(0.0, &xv[0], &f[0], &H, &ps, &pd, False):
             raise FloatingPointError("state outside the model's domain")
         return np.array(self.e), H, np.array(self.yp)
+
+
+    def set_dg_weight(self, weight):
+        """The metric of the discrete gradient's correction (``1 / scale**2`` per state)."""
+        _copy1(self.dg_weight, _f64(weight))
+
+    cdef int dg_effort(self, const double* x0, const double* x1) noexcept:
+        """The midpoint discrete gradient (Gonzalez) into ``e_dg`` and the midpoint into ``xm``:
+        exact for the quadratic and kinetic energies, per nonlinear block the gradient at the
+        midpoint plus the correction along the step that makes ``e_dg . dx = H(x1) - H(x0)``."""
+        cdef Py_ssize_t i, j, b, l, g
+        cdef int n = self.n
+        cdef double num, den, dw, c, h0, h1
+        cdef EnergyKernel ek
+        cdef double[::1] hb, hb1
+        for i in range(n):
+            self.xm[i] = 0.5 * (x0[i] + x1[i])
+            self.D[i] = self.xm[i] - self.x_rest[i]
+        self.K.matvec(&self.D[0], &self.e_dg[0])
+        for i in range(self.n_kin):
+            self.e_dg[self.kin[i]] = self.xm[self.kin[i]]
+        energy_list = self.energy
+        for j in range(len(energy_list)):
+            ek = <EnergyKernel>energy_list[j]
+            hb, hb1 = self.dg_h0[j], self.dg_h1[j]
+            for b in range(ek.nb):
+                for l in range(ek.nl):
+                    ek.w[b, l] = x0[ek.idx[b, l]]
+            if ek.fn(ek.nb, ek.npar, &ek.par[0, 0], ek.nl, &ek.w[0, 0], &hb[0], &ek.grad[0, 0], NULL):
+                return FAILED
+            for b in range(ek.nb):
+                for l in range(ek.nl):
+                    ek.w[b, l] = x1[ek.idx[b, l]]
+            if ek.fn(ek.nb, ek.npar, &ek.par[0, 0], ek.nl, &ek.w[0, 0], &hb1[0], &ek.grad[0, 0], NULL):
+                return FAILED
+            for b in range(ek.nb):
+                for l in range(ek.nl):
+                    ek.w[b, l] = self.xm[ek.idx[b, l]]
+            if ek.fn(ek.nb, ek.npar, &ek.par[0, 0], ek.nl, &ek.w[0, 0], &ek.h[0], &ek.grad[0, 0], NULL):
+                return FAILED
+            for b in range(ek.nb):
+                num = hb1[b] - hb[b]  # H_b(x1) - H_b(x0) - grad(xm) . dx
+                den = 0.0
+                for l in range(ek.nl):
+                    dw = x1[ek.idx[b, l]] - x0[ek.idx[b, l]]
+                    num -= ek.grad[b, l] * dw
+                    den += self.dg_weight[ek.idx[b, l]] * dw * dw
+                # a mismatch at the rounding level of the energies themselves is no signal
+                if den > 0 and fabs(num) > 8 * EPS * (fabs(hb[b]) + fabs(hb1[b])):
+                    c = num / den
+                else:
+                    c = 0.0
+                for l in range(ek.nl):
+                    i = ek.idx[b, l]
+                    self.e_dg[i] += ek.grad[b, l] + c * self.dg_weight[i] * (x1[i] - x0[i])
+        return OK
+
+    def dg(self, double t, x0, x1):
+        """The discrete-gradient right-hand side of a step from ``x0`` to ``x1`` at its midpoint
+        time ``t``: ``f = (J - R(xm)) e_dg + P(xm) (C P(xm)^T e_dg + B u(t))``, and the powers
+        ``y . u`` and ``e_dg . R(xm) e_dg`` at the discrete efforts. Returns ``(f, p_supplied,
+        p_dissipated)``; raises FloatingPointError outside the model's domain."""
+        cdef double[::1] a = _f64(x0)
+        cdef double[::1] b = _f64(x1)
+        cdef double H, ps, pd
+        cdef int status
+        if self.dg_effort(&a[0], &b[0]) != OK:
+            raise FloatingPointError("state outside the model's domain")
+        self.override = True
+        try:
+            status = self.point(t, &self.xm[0], &self.dg_f[0], &H, &ps, &pd, False)
+        finally:
+            self.override = False
+        self.nfev += 1
+        if status != OK:
+            raise FloatingPointError("state outside the model's domain")
+        return np.array(self.dg_f), ps, pd
+
+    def dg_efforts(self, x0, x1):
+        """The discrete gradient of a step (``e_dg``)."""
+        cdef double[::1] a = _f64(x0)
+        cdef double[::1] b = _f64(x1)
+        if self.dg_effort(&a[0], &b[0]) != OK:
+            raise FloatingPointError("state outside the model's domain")
+        return np.array(self.e_dg)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -234,7 +234,13 @@ class RadauMethod:
         return cls(system, signals, t0, segment_end, y0, settings, atol, first_step)
 
 
-METHODS: dict[str, Method] = {"radau": RadauMethod()}
+def _methods() -> dict[str, Method]:
+    from .discrete_gradient import DiscreteGradientMethod
+
+    return {"radau": RadauMethod(), "discrete_gradient": DiscreteGradientMethod()}
+
+
+METHODS: dict[str, Method] = _methods()
 
 
 def resolve(method: "str | Method") -> Method:
