@@ -100,6 +100,37 @@ def efforts(plan: EvaluationPlan, X: np.ndarray, hessian: bool = False):
     return e, energy, hess
 
 
+_efforts = efforts
+
+
+def discrete_gradient(plan: EvaluationPlan, x0: np.ndarray, x1: np.ndarray, weight: np.ndarray | None = None
+                      ) -> np.ndarray:
+    """The midpoint discrete gradient of Gonzalez for a step from ``x0`` to ``x1``: ``e . (x1 -
+    x0) = H(x1) - H(x0)`` (with ``E`` applied to the kinetic part), the midpoint efforts for the
+    quadratic and kinetic energies and, per nonlinear block, the gradient at the midpoint plus a
+    correction along the step in the metric ``weight`` (one per state)."""
+    x0, x1 = np.asarray(x0, float), np.asarray(x1, float)
+    weight = np.ones(plan.n) if weight is None else np.asarray(weight, float)
+    ops = _ops(plan)
+    xm = 0.5 * (x0 + x1)
+    e = ops["K"]((xm - plan.x_rest)[None])[0]
+    if plan.kinetic.size:
+        e[ops["kinetic"]] = xm[ops["kinetic"]]
+    eps = np.finfo(float).eps
+    for group in plan.energy_groups:
+        idx = group.local_index
+        h = [group.block_class.energy_terms(group.params, x[None][:, idx], False) for x in (x0, x1, xm)]
+        h0, h1, grad = h[0][0][0], h[1][0][0], h[2][1][0]
+        dw = x1[idx] - x0[idx]
+        w = weight[idx]
+        num = h1 - h0 - np.sum(grad * dw, axis=-1)
+        den = np.sum(w * dw * dw, axis=-1)
+        ok = (den > 0) & (np.abs(num) > 8 * eps * (np.abs(h0) + np.abs(h1)))
+        c = np.where(ok, num / np.where(den > 0, den, 1.0), 0.0)
+        np.add.at(e, idx, grad + c[:, None] * w * dw)
+    return e
+
+
 def port_values(plan: EvaluationPlan, X: np.ndarray, derivatives: bool = False) -> list[dict]:
     """``{port: (g, dg)}`` of every port group for states ``X (k, n)``."""
     return [g.block_class.port_terms(g.params, X[:, g.local_index], derivatives) for g in plan.port_groups]
@@ -125,7 +156,8 @@ def observe(plan: EvaluationPlan, xt: np.ndarray) -> tuple[np.ndarray, float, np
     return e[0], float(energy[0]), (y_ports @ _ops(plan)["B"])[0]
 
 
-def evaluate(plan: EvaluationPlan, xt: np.ndarray, u: np.ndarray, jacobian: bool = False) -> Evaluation:
+def evaluate(plan: EvaluationPlan, xt: np.ndarray, u: np.ndarray, jacobian: bool = False,
+             efforts: np.ndarray | None = None) -> Evaluation:
     """Evaluate the descriptor form ``E xt' = f(xt, u)``.
 
     Parameters
@@ -136,6 +168,9 @@ def evaluate(plan: EvaluationPlan, xt: np.ndarray, u: np.ndarray, jacobian: bool
         Inputs.
     jacobian : bool
         Also the Jacobian and the power gradients (one state only).
+    efforts : ndarray (n,), optional
+        Efforts to use in place of the gradient of the energy at ``xt`` (the discrete gradient
+        of a step; the structure matrices are still those at ``xt``; no Jacobian).
     """
     single = np.ndim(xt) == 1
     if jacobian and not single:
@@ -144,7 +179,11 @@ def evaluate(plan: EvaluationPlan, xt: np.ndarray, u: np.ndarray, jacobian: bool
     n = plan.n
     X = np.atleast_2d(xt)
     U = np.broadcast_to(np.asarray(u, float), (X.shape[0], ops["B"].shape[1]))
-    e, energy, hess = efforts(plan, X, hessian=jacobian)
+    e, energy, hess = _efforts(plan, X, hessian=jacobian)
+    if efforts is not None:
+        if jacobian:
+            raise ValueError("no Jacobian with replaced efforts")
+        e = np.broadcast_to(np.asarray(efforts, float), X.shape).copy()
     values = port_values(plan, X, derivatives=jacobian)
     out = ops["out"](e)
     f, Re, y_ports = out[:, :n], out[:, n:2 * n], out[:, 2 * n:]

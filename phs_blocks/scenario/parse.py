@@ -32,6 +32,9 @@ from .spec import (
     SimulationSpec,
 )
 
+#: Values of ``simulation.method``.
+METHOD_NAMES = ("radau", "discrete_gradient")
+
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
@@ -397,7 +400,7 @@ def _sheet(r: Reader, n: int) -> SheetSpec:
 
 
 def _simulation(r: Reader) -> SimulationSpec:
-    r.allow({"t_end", "output_interval", "rtol", "stages", "max_step"})
+    r.allow({"t_end", "output_interval", "rtol", "stages", "max_step", "method"})
     t_end = r.number("t_end", required=True, positive=True)
     interval = r.number("output_interval", required=True, positive=True)
     if interval > t_end:
@@ -411,6 +414,11 @@ def _simulation(r: Reader) -> SimulationSpec:
         if stages not in (3, 5, 7) or isinstance(stages, bool):
             r.fail(f"stages must be 3, 5 or 7 (Radau IIA orders 5, 9, 13), got {stages!r}", "stages")
     max_step = r.number("max_step", float("inf"), positive=True, allow_inf=True)
+    method = r.string("method", "radau")
+    if method not in METHOD_NAMES:
+        hint = suggest(method, METHOD_NAMES)
+        extra = f"; did you mean {hint!r}?" if hint else ""
+        r.fail(f"unknown method {method!r}{extra} (methods: {', '.join(METHOD_NAMES)})", "method")
     outputs = t_end / interval + 1
     if outputs > MAX_OUTPUTS:
         r.fail(f"{outputs:.3g} output instants over t_end {t_end:g} s; a run may write at most {MAX_OUTPUTS} "
@@ -419,7 +427,8 @@ def _simulation(r: Reader) -> SimulationSpec:
         r.fail(f"t_end / max_step = {t_end / max_step:.3g} steps; a run may take at most {MAX_STEPS} "
                "(raise max_step)", "max_step")
     r.finish()
-    return SimulationSpec(t_end=t_end, output_interval=interval, rtol=rtol, stages=stages, max_step=max_step)
+    return SimulationSpec(t_end=t_end, output_interval=interval, rtol=rtol, stages=stages, max_step=max_step,
+                          method=method)
 
 
 def parse_simulation(data: Mapping[str, Any], path: str = "") -> SimulationSpec:

@@ -116,10 +116,11 @@ class SimulationSpec:
     rtol: float = 1e-6
     stages: int | None = None
     max_step: float = float("inf")
+    method: str = "radau"
 
     def solver(self) -> SolverSettings:
         stages = self.stages or (5 if self.rtol >= 1e-5 else 7)
-        return SolverSettings(rtol=self.rtol, stages=stages, max_step=self.max_step)
+        return SolverSettings(rtol=self.rtol, stages=stages, max_step=self.max_step, method=self.method)
 
 
 @dataclass(frozen=True)
@@ -197,6 +198,8 @@ class Scenario:
             sim["stages"] = self.simulation.stages
         if np.isfinite(self.simulation.max_step):
             sim["max_step"] = self.simulation.max_step
+        if self.simulation.method != "radau":
+            sim["method"] = self.simulation.method
         out["simulation"] = sim
         return out
 
