@@ -128,17 +128,33 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
-#: A run whose energy balance is off by more than this fraction of E_supplied is flagged.
+#: A run whose energy balance is off by more than this fraction of max(|E_supplied|, H) is flagged
+#: when it does not say its rtol (otherwise: more than AUDIT_FACTOR x rtol).
 ENERGY_WARNING = 1e-3
 
 
 def _warn_energy_balance(result) -> None:
-    if "H" not in result or result.energy_scale == 0:
+    if "H" not in result or result.audit_scale == 0:
         return
-    error = float(abs(result.energy_residual).max()) / result.energy_scale
-    if error > ENERGY_WARNING:
-        print(f"warning: the energy balance is off by {error:.2g} of E_supplied: do not trust these results "
-              "(parameters at extreme magnitudes? try a smaller rtol)", file=sys.stderr)
+    from .simulate.run import AUDIT_FACTOR
+
+    error = result.relative_energy_residual
+    rtol = result.info.get("rtol")
+    limit = ENERGY_WARNING if rtol is None else AUDIT_FACTOR * rtol
+    if error > limit:
+        print(f"warning: the energy balance is off by {error:.2g} of max(|E_supplied|, H) "
+              f"(more than {limit:.2g}): do not trust these results; {_likely_cause(result, error)}",
+              file=sys.stderr)
+
+
+def _likely_cause(result, error: float) -> str:
+    """What most likely broke the audit of a run."""
+    rtol = result.info.get("rtol")
+    if error >= 0.1 or rtol is None:
+        return ("likely a stiff or ill-scaled model (a parameter at an extreme magnitude?): check the "
+                "parameters, then try a smaller rtol or simulation.method: discrete_gradient")
+    return (f"likely the tolerance is too loose for this drive (rtol {rtol:g}): lower simulation.rtol, or use "
+            "simulation.method: discrete_gradient, whose balance is exact at every step")
 
 
 def _progress(t_end: float, quiet: bool) -> Callable[[float], None] | None:

@@ -77,6 +77,9 @@ INPUT_TOL = 1e-12
 #: The Boolean parameter that lets unset inputs follow the scenario's signals.
 USE_SCENARIO_INPUTS = "use_scenario_inputs"
 
+#: The energy audit is checked every this many communication steps (and warned about once).
+AUDIT_EVERY = 256
+
 def _import_package() -> None:
     """Import every module of this package now.
 
@@ -181,6 +184,7 @@ class ScenarioModel:
         self._scenario: Scenario | None = None
         self._settings: tuple = ()
         self._stepper: Stepper | None = None
+        self._audit: list = [0, 0.0, 0.0, False]
         self._held = [0.0] * n_in
         self._outputs_stale = self._efforts_stale = True
 
@@ -242,6 +246,7 @@ class ScenarioModel:
                          f"using the scenario's rtol {rtol:g}", self._fmi.Status.warning)
         settings = (rtol, tuple(sorted(input_magnitudes(self.interface, values).items())))
         self._stepper = self._new_stepper(scenario, settings)
+        self._audit = [0, self._stepper.observe()[1], 0.0, False]  # steps, H(0), scale, said
         self._held = self._stepper.inputs.tolist()
         self._scenario, self._settings = scenario, settings
         self._apply_scenario_inputs(self._start_time)
@@ -277,6 +282,9 @@ class ScenarioModel:
         if not step_size >= 0:
             self._error(f"communication step size {step_size!r} must not be negative")
             return False
+        if not math.isfinite(step_size):
+            self._error(f"communication step size {step_size!r} is not finite: step discarded")
+            return False
         t_end = t0 + step_size
         following, followed = self._followers()
         values, n_in = self._values, self._n_inputs
@@ -297,7 +305,29 @@ class ScenarioModel:
             self._hold(u)
         stepper.advance(t_end)
         self._outputs_stale = self._efforts_stale = True  # computed when read
+        audit = self._audit
+        audit[0] += 1
+        if audit[0] % AUDIT_EVERY == 0 and not audit[3]:
+            self._check_audit()
         return True
+
+    def _check_audit(self) -> None:
+        """Log a warning (once per instance) when the energy balance no longer closes to within
+        AUDIT_FACTOR x rtol of max(|E_supplied|, H)."""
+        from ..simulate.run import AUDIT_FACTOR
+
+        audit, stepper = self._audit, self._stepper
+        H = stepper.observe()[1]
+        supplied = stepper.E_supplied
+        audit[2] = max(audit[2], abs(supplied), abs(H))
+        residual = abs(H - audit[1] - (supplied - stepper.E_dissipated))
+        rtol = self._settings[0]
+        if audit[2] > 0 and residual > AUDIT_FACTOR * rtol * audit[2]:
+            audit[3] = True
+            self.log(f"the energy balance is off by {residual / audit[2]:.2g} of max(|E_supplied|, H) at "
+                     f"t = {stepper.t:.9g} s (more than {AUDIT_FACTOR:g} x rtol {rtol:g}): the tolerance is "
+                     "likely too loose for this drive (lower it, or use simulation.method: discrete_gradient)",
+                     self._fmi.Status.warning)
 
     def _hold(self, u: list[float]) -> None:
         if u == self._held:

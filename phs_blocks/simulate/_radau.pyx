@@ -30,13 +30,14 @@ cdef enum:
     OK = 0
     FAILED = 1      # evaluation outside the model's domain or not finite
     UNDERFLOW = 2   # step size underflow
+    NONFINITE = 3   # a non-finite step size or bound
 
 cdef int NEWTON_MAXITER = 7
 cdef double MIN_FACTOR = 0.2
 cdef double MAX_FACTOR = 10.0
 cdef double EPS = np.finfo(float).eps
 
-STATUS = {OK: "ok", FAILED: "evaluation failed", UNDERFLOW: "step size underflow"}
+STATUS = {OK: "ok", FAILED: "evaluation failed", UNDERFLOW: "step size underflow", NONFINITE: "non-finite step"}
 
 
 def _intp(a):
@@ -1066,6 +1067,8 @@ cdef class RadauCore:
         cdef double min_step = 10 * fabs(nextafter(t, INFINITY) - t)
         cdef bint rejected = False, recompute_jac
         h_abs, h_abs_old, error_norm_old = self.h_abs, self.h_abs_old, self.error_norm_old
+        if not (h_abs > 0 and isfinite(h_abs)) or isnan(t_bound):
+            return NONFINITE
         if h_abs > self.max_step:
             h_abs, h_abs_old, error_norm_old = self.max_step, NAN, NAN
         elif h_abs < min_step:

@@ -248,6 +248,8 @@ class CompiledRadau:
     def _check(self, status: int) -> None:
         if status == 2:
             raise SolverError(f"step size underflow at t = {self.core.t:.9g} s (the model may be singular there)")
+        if status == 3:
+            raise SolverError(f"the step size at t = {self.core.t:.9g} s is not finite ({self.core.h_abs!r})")
         if status:
             raise SolverError(f"the model left its domain at t = {self.core.t:.9g} s "
                               "(the Jacobian could not be evaluated at an accepted state)")

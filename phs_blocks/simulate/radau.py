@@ -325,6 +325,8 @@ class Radau:
         t, y, f = s.t, s.y, s.f
         min_step = 10 * abs(np.nextafter(t, np.inf) - t)
         h_abs, h_abs_old, error_norm_old = s.h_abs, s.h_abs_old, s.error_norm_old
+        if not (h_abs > 0 and np.isfinite(h_abs)):
+            raise SolverError(f"the step size at t = {t:.9g} s is not finite ({h_abs!r})")
         if h_abs > self.max_step:
             h_abs, h_abs_old, error_norm_old = self.max_step, None, None
         elif h_abs < min_step:

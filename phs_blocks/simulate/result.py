@@ -75,8 +75,34 @@ class Result:
 
     @property
     def energy_scale(self) -> float:
-        """The largest ``|E_supplied|`` of the run (J): the scale of its energy balance."""
+        """The largest ``|E_supplied|`` of the run (J)."""
         return float(np.max(np.abs(self["E_supplied"])))
+
+    @property
+    def audit_scale(self) -> float:
+        """``max(|E_supplied|, |H|)`` over the run (J): the scale its energy balance is judged by
+        (the energy put in, or the energy held when it came from the initial state)."""
+        return max(self.energy_scale, float(np.max(np.abs(self["H"]))))
+
+    @property
+    def relative_energy_residual(self) -> float:
+        """The largest ``|H - H(0) - (E_supplied - E_dissipated)|`` over :attr:`audit_scale`."""
+        residual = float(np.max(np.abs(self.energy_residual)))
+        scale = self.audit_scale
+        if scale > 0:
+            return residual / scale
+        return 0.0 if residual == 0 else float("inf")
+
+    @property
+    def energy_audit_ok(self) -> bool | None:
+        """Whether the audit closes: :attr:`relative_energy_residual` at most ``AUDIT_FACTOR``
+        (100) times the run's rtol (None when the result does not say its rtol)."""
+        from .run import AUDIT_FACTOR
+
+        rtol = self.info.get("rtol")
+        if rtol is None or "H" not in self.columns:
+            return None
+        return bool(self.relative_energy_residual <= AUDIT_FACTOR * rtol)
 
     @property
     def column_units(self) -> dict[str, str]:
@@ -109,8 +135,7 @@ class Result:
             lines.append(f"peak tip deflection: {tip[i] * 1e3:.6g} mm at t = {self.time[i]:.6g} s")
         if "H" in self.columns:
             residual = float(np.max(np.abs(self.energy_residual)))
-            supplied = self.energy_scale
-            rel = f" ({residual / supplied:.2e} of E_supplied)" if supplied > 0 else ""
+            rel = f" ({self.relative_energy_residual:.2e} of max(|E_supplied|, H))" if self.audit_scale > 0 else ""
             lines.append(f"energy-balance residual: {residual:.3e} J{rel}")
         if "wall_time" in self.info:
             lines.append(

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..core.system import PortHamiltonianSystem
 from .integrator import resolve
+from .radau import SolverError
 from .signals import Signal
 from .tolerances import state_scales
 
@@ -183,22 +184,54 @@ def _simulate(system, signals, t_end, output_interval, settings, x0, progress) -
     times = output_times(t_end, output_interval)
     Y = np.empty((times.size, n + 2))
     y = np.concatenate([system.to_descriptor(system.x0 if x0 is None else x0), [0.0, 0.0]])
+    if not np.all(np.isfinite(y)):
+        raise SolverError("the initial state is not finite (NaN or inf)")
+    if not np.all(np.isfinite(atol)):
+        raise SolverError("the absolute tolerances are not finite: a parameter or an input at an extreme "
+                          "magnitude?")
     Y[0] = y
     k = 1
     stats = dict(steps=0, rejected=0, f_evals=0, jacobians=0, factorisations=0, segments=0)
-    for a, b in segments(signals, t_end):
-        solver = method.start(system, signals, a, b, y, settings, atol)
-        k = solver.run(b, b, times, Y, k, TIME_TOL * t_end, progress)
-        y = solver.y
-        stats["segments"] += 1
-        for key, value in solver.stats().items():
-            stats[key] += value
-        stats["engine"] = getattr(solver, "engine", type(solver).__name__)
+    try:
+        for a, b in segments(signals, t_end):
+            solver = method.start(system, signals, a, b, y, settings, atol)
+            k = solver.run(b, b, times, Y, k, TIME_TOL * t_end, progress)
+            y = solver.y
+            if not np.all(np.isfinite(y)):
+                raise SolverError(f"the state became non-finite (NaN or inf) by t = {solver.t:.9g} s")
+            stats["segments"] += 1
+            for key, value in solver.stats().items():
+                stats[key] += value
+            stats["engine"] = getattr(solver, "engine", type(solver).__name__)
+    except FloatingPointError as err:  # an evaluation outside the model's domain at a start
+        raise SolverError(f"the run cannot go on: {err}") from None
     X = Y[:, :n]
     U = np.array([[s.at(t) for s in signals] for t in times]).reshape(times.size, len(signals))
-    ev = system.evaluate(X, U)
+    with np.errstate(all="ignore"):
+        ev = system.evaluate(X, U)
     E, H, Yout = ev.e, ev.H, ev.y
+    if not (np.all(np.isfinite(Y)) and np.all(np.isfinite(E)) and np.all(np.isfinite(H))):
+        raise SolverError("a state, an effort or the energy of the run is not finite (NaN or inf): a parameter "
+                          "or an input at an extreme magnitude?")
     stats["wall_time"] = _time.perf_counter() - start
     traj = Trajectory(times, X, E, H, Y[:, n], Y[:, n + 1], U, Yout, stats)
-    stats["max_energy_residual"] = float(np.max(np.abs(traj.energy_residual)))
+    residual = float(np.max(np.abs(traj.energy_residual)))
+    stats["max_energy_residual"] = residual
+    stats["rtol"] = float(settings.rtol)
+    stats["method"] = getattr(method, "name", type(method).__name__)
+    stats["relative_energy_residual"] = relative_residual(residual, traj.E_supplied, H)
+    stats["energy_audit_ok"] = bool(stats["relative_energy_residual"] <= AUDIT_FACTOR * settings.rtol)
     return traj
+
+
+#: A run's audit is trusted when its relative residual is at most this multiple of rtol.
+AUDIT_FACTOR = 100.0
+
+
+def relative_residual(residual: float, E_supplied: np.ndarray, H: np.ndarray) -> float:
+    """The energy-balance residual over the run's energy scale ``max(|E_supplied|, |H|)`` (0 for a
+    run in which no energy moves)."""
+    scale = max(float(np.max(np.abs(E_supplied), initial=0.0)), float(np.max(np.abs(H), initial=0.0)))
+    if scale > 0:
+        return residual / scale
+    return 0.0 if residual == 0 else float("inf")

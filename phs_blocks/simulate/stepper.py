@@ -9,6 +9,7 @@ step size as hints.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Mapping
 
@@ -16,6 +17,7 @@ import numpy as np
 
 from ..core.system import Evaluation, PortHamiltonianSystem
 from .integrator import Integrator, resolve
+from .radau import SolverError
 from .run import SolverSettings, tolerances
 from .signals import Constant
 
@@ -88,6 +90,8 @@ class Stepper:
 
     def advance(self, t_new: float) -> None:
         """Integrate from :attr:`t` to ``t_new`` with the inputs held."""
+        if not math.isfinite(t_new):
+            raise SolverError(f"cannot integrate to t = {t_new!r} (not finite)")
         if t_new < self._t:
             raise ValueError(f"cannot step back from t = {self._t} to {t_new}")
         if t_new == self._t:
@@ -97,8 +101,13 @@ class Stepper:
             solver = self._restart()
         if solver.t < t_new:  # the integrator writes the state at t_new as it passes it
             self._out[0] = t_new
-            solver.run(t_new, np.inf, self._out, self._y_out, 0)
+            try:
+                solver.run(t_new, np.inf, self._out, self._y_out, 0)
+            except FloatingPointError as err:
+                raise SolverError(f"the step to t = {t_new:.9g} s failed: {err}") from None
             self._y = self._y_out[0].copy() if solver.t > t_new else solver.y
+            if not np.all(np.isfinite(self._y)):
+                raise SolverError(f"the state became non-finite (NaN or inf) by t = {t_new:.9g} s")
         elif hasattr(solver, "state_at"):  # it ran ahead in an earlier step
             self._y = solver.state_at(t_new)
         else:
