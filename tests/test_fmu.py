@@ -586,3 +586,40 @@ def test_fmu_of_a_geometrically_exact_scenario_outputs_the_tip_position(tmp_path
     for name in ("tip_x", "tip_y", "theta_3", "tip_angular_velocity"):
         assert d[name]["max_abs"] <= 1e-4 * d[name]["peak"], name
     assert d["tip_x"]["peak"] > 0.1  # the free end's position, from the clamp
+
+
+INFINITE_STEP = """
+import json, sys, time
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from phs_blocks.fmu.hosts import fmpy_instance
+path, out = sys.argv[1:3]
+md = read_model_description(path)
+messages = []
+fmu = fmpy_instance(extract(path), md, "inf", lambda who, status, text: messages.append(text))
+vr = {v.name: v.valueReference for v in md.modelVariables}
+fmu.setupExperiment(startTime=0.0); fmu.enterInitializationMode(); fmu.exitInitializationMode()
+def status(call):
+    try:
+        call()
+        return 0
+    except FMICallException as err:
+        return int(err.status)
+start = time.perf_counter()
+infinite = status(lambda: fmu.doStep(0.0, float("inf")))
+elapsed = time.perf_counter() - start
+fmu.setReal([vr["u_H"]], [1000.0])
+after = status(lambda: fmu.doStep(0.0, 0.01))
+json.dump(dict(infinite=infinite, elapsed=elapsed, after=after, messages=messages,
+               tip=fmu.getReal([vr["tip_deflection"]])[0]), open(out, "w"))
+"""
+
+
+def test_an_infinite_communication_step_is_discarded_at_once(fmus, tmp_path):
+    script = tmp_path / "infinite.py"
+    script.write_text(INFINITE_STEP)
+    run(script, fmus["paper"], tmp_path / "inf.json")
+    r = json.loads((tmp_path / "inf.json").read_text())
+    assert r["infinite"] == 2 and r["elapsed"] < 1.0  # fmi2Discard, at once
+    assert any("not finite" in m for m in r["messages"])
+    assert r["after"] == 0 and r["tip"] > 0  # a finite step afterwards runs
