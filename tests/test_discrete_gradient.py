@@ -199,3 +199,35 @@ def test_the_stepper_runs_the_method_across_communication_steps_and_rolls_back(p
     ref = pb.simulate(system, {"u_H": 1000.0}, 0.3, method="discrete_gradient", output_interval=0.01)
     tip = system.index("beam.v[12]")
     assert abs(first[tip] - ref["beam.v[12]"][-1]) <= 1e-4 * abs(ref["beam.v[12]"][-1])
+
+
+def test_the_fmu_slave_runs_the_scenarios_method_and_warns_once_about_a_broken_audit(tmp_path):
+    """In this process (not an FMU): the slave of a discrete-gradient scenario."""
+    pytest.importorskip("pythonfmu")
+    from phs_blocks.fmu.model import AUDIT_EVERY
+    from phs_blocks.fmu.slave import ScenarioSlave
+
+    data = pb.load_scenario(PAPER_SCENARIO).to_dict()
+    data["simulation"] = dict(data["simulation"], method="discrete_gradient")
+    (tmp_path / "scenario.yaml").write_text(dump_yaml(data))
+    slave = ScenarioSlave(instance_name="dg", resources=str(tmp_path))
+    vr = {v.name: i for i, v in enumerate(slave.interface.variables)}
+    slave.setup_experiment(0.0, None, None)
+    slave.enter_initialization_mode()
+    slave.exit_initialization_mode()
+    assert type(slave._stepper._solver).__name__ == "NoneType"  # started by the first step
+    slave.set_real([vr["u_H"]], [1000.0])
+    dt = 0.2 / AUDIT_EVERY
+    for k in range(AUDIT_EVERY):
+        assert slave.do_step(k * dt, dt)
+    assert isinstance(slave._stepper._solver, DiscreteGradientIntegrator)
+    H, S, D = slave.get_real([vr["H"], vr["E_supplied"], vr["E_dissipated"]])
+    assert S > 0 and abs(H - (S - D)) <= 1e-10 * S  # exact at every communication point
+    assert not [m for m in slave.log_queue if "energy balance" in m.msg]
+    slave._audit[1] -= 1e-3 * S  # a wrong H(0): the audit must notice, and say it once
+    for k in range(AUDIT_EVERY, 3 * AUDIT_EVERY):
+        assert slave.do_step(k * dt, dt)
+    said = [m.msg for m in slave.log_queue if "energy balance" in m.msg]
+    assert len(said) == 1
+    off = float(said[0].split("off by ")[1].split()[0])
+    assert 1e-4 < off <= 1e-3  # the 1e-3 of E_supplied(0.2 s) over the larger scale at the check
