@@ -11,7 +11,9 @@ chambers, the geometrically exact beam, and a cold start.
 2. 6, 12, 24 and 60 chambers at the paper's pitch and mesh rule: wall time and growth factor.
 3. The same pulse with the geometrically exact beam, against the linear beam on the same mesh,
    and 6 against 60 chambers.
-4. Cold start: a fresh Python process (empty bytecode and matplotlib caches) that imports
+4. The discrete-gradient method against Radau on the paper scenario (rtol 1e-6): wall time
+   ratio, steps, tip difference and the energy-balance residual of each.
+5. Cold start: a fresh Python process (empty bytecode and matplotlib caches) that imports
    phs_blocks, loads the shipped paper scenario and runs it.
 
 Machines are noisy: every figure is the minimum over --repeat runs, and the script prints
@@ -73,9 +75,9 @@ def build(nodes, chambers, beam_class=pb.EulerBernoulliBeam) -> pb.PortHamiltoni
     return pb.curling_actuator(beam, [pb.Chamber(**c) for c in chambers]).assemble()
 
 
-def engine(system, engine_name="compiled"):
+def engine(system, engine_name="compiled", method="radau"):
     traj = simulate_system(system, SIGNALS, T_END, INTERVAL, SolverSettings(rtol=RTOL, stages=STAGES,
-                                                                            engine=engine_name))
+                                                                            engine=engine_name, method=method))
     return traj
 
 
@@ -151,7 +153,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--chambers", default="6,12,24,60")
-    parser.add_argument("--skip", default="", help="comma list of sections to skip: growth,exact,cold")
+    parser.add_argument("--skip", default="", help="comma list of sections to skip: growth,exact,dg,cold")
     args = parser.parse_args()
     skip = set(filter(None, args.skip.split(",")))
 
@@ -197,6 +199,20 @@ def main() -> None:
         t_ge60, traj_ge60 = timed(max(1, args.repeat - 1), lambda: engine(system_ge60))
         print(f"  60 chambers ({system_ge60.n_states} states): {t_ge60:.3f} s ({traj_ge60.stats['steps']} steps): "
               f"x{t_ge60 / t_ge:.1f} of 6 chambers")
+
+    if "dg" not in skip:
+        print()
+        print(f"discrete gradient against Radau, the paper scenario, rtol {RTOL:g} (compiled evaluation)")
+        t_dg, traj_dg = timed(args.repeat, lambda: engine(system, method="discrete_gradient"))
+        tip_dg = traj_dg.x[:, system.index(f"beam.v[{len(nodes) - 1}]")]
+
+        def relative(tr):
+            return np.max(np.abs(tr.energy_residual)) / max(np.max(np.abs(tr.E_supplied)), np.max(np.abs(tr.H)))
+
+        print(f"  radau:             {t_compiled:7.3f} s  {s['steps']:5d} steps  residual {relative(traj):.1e}")
+        print(f"  discrete_gradient: {t_dg:7.3f} s  {traj_dg.stats['steps']:5d} steps  residual {relative(traj_dg):.1e}")
+        print(f"  discrete_gradient / radau wall time: x{t_dg / t_compiled:.1f}; tip difference "
+              f"{np.max(np.abs(tip_dg - tip)) / peak:.1e} of the peak")
 
     if "cold" not in skip:
         print()

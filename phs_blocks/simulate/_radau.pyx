@@ -1267,3 +1267,137 @@ cdef class RadauCore:
     def band(self):
         """``(kl, ku)`` of the Newton matrices in the chosen ordering."""
         return self.kl, self.ku
+
+
+# ---------------------------------------------------------------------------------------------
+# The discrete-gradient step (phs_blocks.simulate.discrete_gradient drives it)
+# ---------------------------------------------------------------------------------------------
+cdef class DGCore:
+    """Simplified Newton for one midpoint discrete-gradient step of a :class:`PlanProblem`,
+
+        E (x1 - x0) - h f_dg(t + h/2, x0, x1) = 0,
+
+    on ``E - (h/2) df/dx`` (the Jacobian at the step's start) in band LU after the ordering
+    ``perm``, two factorisations kept (slots 0 and 1: a step and its halves). The update is
+    measured against ``natural`` (each state's natural magnitude)."""
+
+    cdef PlanProblem pb
+    cdef int n, kl, ku, ldab
+    cdef Py_ssize_t[::1] perm, iperm, jpos, epos
+    cdef double[::1] Jv, natural, r, tmp, f
+    cdef double[:, ::1] lu, inv
+    cdef int[:, ::1] piv
+    cdef double[::1] lu_h
+    cdef public long nlu, njev, nfev
+
+    def __init__(self, PlanProblem problem, perm, natural):
+        cdef int n = problem.n
+        self.pb, self.n = problem, n
+        self.perm = _intp(perm)
+        ip = np.empty(n, dtype=np.intp)
+        ip[np.asarray(self.perm)] = np.arange(n)
+        self.iperm = ip
+        jr, jc, mr, mc = problem.pattern()
+        rows = np.concatenate([ip[jr], ip[mr]])
+        cols = np.concatenate([ip[jc], ip[mc]])
+        self.kl = int(max(0, (rows - cols).max(initial=0)))
+        self.ku = int(max(0, (cols - rows).max(initial=0)))
+        self.ldab = 2 * self.kl + self.ku + 1
+        self.jpos = _intp(self.kl + self.ku + ip[jr] - ip[jc] + ip[jc] * self.ldab)
+        self.epos = _intp(self.kl + self.ku + ip[mr] - ip[mc] + ip[mc] * self.ldab)
+        self.Jv = np.zeros(problem.jac_rows.shape[0])
+        self.natural = _f64(natural)
+        self.r, self.tmp, self.f = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.lu, self.inv = np.zeros((2, self.ldab * n)), np.zeros((2, n))
+        self.piv = np.zeros((2, n), dtype=np.intc)
+        self.lu_h = np.full(2, NAN)
+        self.nlu = self.njev = self.nfev = 0
+
+    def jacobian(self, double t, x):
+        """Evaluate ``df/dx`` at ``x`` (inputs at ``t``); False outside the model's domain or when
+        not finite. The factorisations are then stale."""
+        cdef double[::1] xv = _f64(x)
+        cdef Py_ssize_t p
+        self.njev += 1
+        if self.pb.jac(t, &xv[0]) != OK:
+            return False
+        for p in range(self.Jv.shape[0]):
+            if not isfinite(self.pb.jval[p]):
+                return False
+            self.Jv[p] = self.pb.jval[p]
+        self.lu_h[0] = self.lu_h[1] = NAN
+        return True
+
+    def factor(self, int slot, double h):
+        """Band LU of ``E - (h/2) J`` into ``slot``; False when singular."""
+        cdef Py_ssize_t p
+        cdef int info
+        if self.lu_h[slot] == h:
+            return True
+        memset(&self.lu[slot, 0], 0, self.lu.shape[1] * sizeof(double))
+        for p in range(self.jpos.shape[0]):
+            self.lu[slot, self.jpos[p]] -= 0.5 * h * self.Jv[p]
+        for p in range(self.epos.shape[0]):
+            self.lu[slot, self.epos[p]] += self.pb.mass_vals[p]
+        info = band_factor(&self.lu[slot, 0], self.n, self.kl, self.ku, self.ldab, &self.piv[slot, 0],
+                           &self.inv[slot, 0])
+        self.nlu += 1
+        self.lu_h[slot] = h if info == 0 else NAN
+        return info == 0
+
+    cdef int _rhs(self, double tm, const double* x0, const double* x1, double* ps, double* pd) noexcept:
+        cdef double H
+        cdef int status
+        if self.pb.dg_effort(x0, x1) != OK:
+            return FAILED
+        self.pb.override = True
+        status = self.pb.point(tm, &self.pb.xm[0], &self.f[0], &H, ps, pd, False)
+        self.pb.override = False
+        self.nfev += 1
+        return status
+
+    def solve(self, int slot, double t, double h, x0, double[::1] x1, double tol, int maxiter):
+        """Newton from the guess ``x1`` (updated in place) with the factorisation in ``slot``.
+        Returns ``(converged, supplied, dissipated)``: the step's ``h y.u`` and ``h e.R e`` at
+        the discrete efforts of the final iterate."""
+        cdef double[::1] a = _f64(x0)
+        cdef Py_ssize_t i, p
+        cdef int n = self.n, it
+        cdef double tm = t + 0.5 * h, ps = 0.0, pd = 0.0, norm = INFINITY, norm_old = -1.0, v
+        cdef bint done = False
+        for it in range(maxiter):
+            if self._rhs(tm, &a[0], &x1[0], &ps, &pd) != OK:
+                return False, 0.0, 0.0
+            for i in range(n):
+                self.tmp[i] = x1[i] - a[i]
+            for i in range(n):
+                self.r[i] = -h * self.f[i]
+            for p in range(self.epos.shape[0]):
+                self.r[self.pb.mass_rows[p]] += self.pb.mass_vals[p] * self.tmp[self.pb.mass_cols[p]]
+            for i in range(n):
+                self.tmp[self.iperm[i]] = self.r[i]
+            band_solve(&self.lu[slot, 0], n, self.kl, self.ku, self.ldab, &self.piv[slot, 0], &self.inv[slot, 0],
+                       &self.tmp[0])
+            norm = 0.0
+            for i in range(n):
+                v = self.tmp[self.iperm[i]]
+                x1[i] -= v
+                v = v / (self.natural[i] + fabs(a[i]))
+                norm += v * v
+            norm = sqrt(norm / n)
+            if not isfinite(norm):
+                return False, 0.0, 0.0
+            if norm <= tol:
+                done = True
+                break
+            if norm_old >= 0 and norm >= norm_old:
+                if norm <= 1e3 * tol:  # stagnating at the rounding level
+                    done = True
+                    break
+                return False, 0.0, 0.0
+            norm_old = norm
+        if not done and norm > 1e3 * tol:
+            return False, 0.0, 0.0
+        if self._rhs(tm, &a[0], &x1[0], &ps, &pd) != OK or not (isfinite(ps) and isfinite(pd)):
+            return False, 0.0, 0.0
+        return True, h * ps, h * pd

@@ -61,71 +61,147 @@ def _rms(x: np.ndarray) -> float:
 
 
 class _Compiled:
-    """The discrete-gradient right-hand side and the Jacobian on the compiled plan evaluator."""
+    """The step on the compiled plan evaluator: discrete gradient, band LU and Newton in C
+    (``_radau.DGCore``)."""
 
     engine = "compiled"
 
-    def __init__(self, system: PortHamiltonianSystem, signals, t0, segment_end) -> None:
+    def __init__(self, system: PortHamiltonianSystem, signals, t0, segment_end, natural: np.ndarray) -> None:
         self.problem = compiled.plan_problem(system.plan)
         self.problem.set_pieces(compiled.pieces(signals, t0, segment_end))
-        arrays = compiled.plan_arrays(system.plan)
-        self.rows, self.cols = np.asarray(arrays["df_rows"]), np.asarray(arrays["df_cols"])
+        self.problem.set_dg_weight(1.0 / natural**2)
+        order = compiled.plan_arrays(system.plan)["order"]
+        self.core = compiled._radau.DGCore(self.problem, order, natural)
 
     def set_inputs(self, signals, t0, segment_end) -> None:
         self.problem.set_pieces(compiled.pieces(signals, t0, segment_end))
 
-    def set_weight(self, weight: np.ndarray) -> None:
-        self.problem.set_dg_weight(weight)
+    def f(self, t: float, x: np.ndarray) -> np.ndarray:
+        return self.problem.evaluate(t, x)[0]
 
-    def rhs(self, t: float, x0: np.ndarray, x1: np.ndarray):
-        return self.problem.dg(t, x0, x1)
+    def jacobian(self, t: float, x: np.ndarray) -> bool:
+        return self.core.jacobian(t, x)
 
-    def efforts(self, x0: np.ndarray, x1: np.ndarray) -> np.ndarray:
-        return self.problem.dg_efforts(x0, x1)
+    def factor(self, slot: int, h: float) -> bool:
+        return self.core.factor(slot, h)
 
-    def jacobian(self, t: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(f, df/dx values on (rows, cols))``."""
-        out = self.problem.evaluate(t, x, True)
-        return out[0], out[5]
+    def solve(self, slot: int, t: float, h: float, x0: np.ndarray, guess: np.ndarray):
+        x1 = np.array(guess, float)
+        ok, supplied, dissipated = self.core.solve(slot, t, h, x0, x1, NEWTON_TOL, NEWTON_MAXITER)
+        return (x1, supplied, dissipated) if ok else None
+
+    def stats(self) -> tuple[int, int, int]:
+        return self.core.nfev, self.core.njev, self.core.nlu
 
 
 class _Numpy:
     """The same on the numpy evaluator (blocks without compiled kernels, inputs without a
-    compiled form)."""
+    compiled form): dense LU (SuperLU for large systems) and Newton in Python."""
 
     engine = "numpy"
 
-    def __init__(self, system: PortHamiltonianSystem, signals, t0, segment_end) -> None:
+    def __init__(self, system: PortHamiltonianSystem, signals, t0, segment_end, natural: np.ndarray) -> None:
         self.system = system
         self.signals = list(signals)
         self.segment_end = segment_end
-        self.weight = np.ones(system.n_states)
+        self.natural = natural
+        self.weight = 1.0 / natural**2
+        n = system.n_states
+        self.dense = n <= DENSE_LIMIT
+        self.E = system.E.toarray() if self.dense else sp.csc_matrix(system.E)
+        self.J = None
+        self.lu: list = [None, None]
+        self.nfev = self.njev = self.nlu = 0
 
     def set_inputs(self, signals, t0, segment_end) -> None:
         self.signals, self.segment_end = list(signals), segment_end
-
-    def set_weight(self, weight: np.ndarray) -> None:
-        self.weight = np.asarray(weight, float)
 
     def _u(self, t: float) -> np.ndarray:
         left = t >= self.segment_end
         return np.array([s.at(t, left) for s in self.signals])
 
-    def efforts(self, x0: np.ndarray, x1: np.ndarray) -> np.ndarray:
-        from ..core.evaluate import discrete_gradient
+    def f(self, t: float, x: np.ndarray) -> np.ndarray:
+        return self.system.evaluate(x, self._u(t)).f
 
-        return discrete_gradient(self.system.plan, x0, x1, self.weight)
+    def jacobian(self, t: float, x: np.ndarray) -> bool:
+        self.njev += 1
+        self.lu = [None, None]
+        try:
+            with np.errstate(all="ignore"):
+                J = self.system.evaluate(x, self._u(t), jacobian=True).df
+        except FloatingPointError:
+            return False
+        if sp.issparse(J):
+            J = J.toarray() if self.dense else sp.csc_matrix(J)
+        elif not self.dense:
+            J = sp.csc_matrix(J)
+        if not np.all(np.isfinite(J.data if sp.issparse(J) else J)):
+            return False
+        self.J = J
+        return True
 
-    def rhs(self, t: float, x0: np.ndarray, x1: np.ndarray):
-        from ..core.evaluate import evaluate
+    def factor(self, slot: int, h: float) -> bool:
+        if self.lu[slot] is not None and self.lu[slot][0] == h:
+            return True
+        self.nlu += 1
+        A = self.E - (0.5 * h) * self.J
+        if self.dense:
+            lu, piv, info = lapack.dgetrf(A)
+            if info != 0:
+                return False
+            self.lu[slot] = (h, lambda b: lapack.dgetrs(lu, piv, b)[0])
+        else:
+            try:
+                self.lu[slot] = (h, spla.splu(sp.csc_matrix(A)).solve)
+            except RuntimeError:
+                return False
+        return True
 
-        with np.errstate(all="raise"):
-            ev = evaluate(self.system.plan, 0.5 * (x0 + x1), self._u(t), efforts=self.efforts(x0, x1))
+    def _rhs(self, t: float, x0: np.ndarray, x1: np.ndarray):
+        from ..core.evaluate import discrete_gradient, evaluate
+
+        self.nfev += 1
+        plan = self.system.plan
+        ev = evaluate(plan, 0.5 * (x0 + x1), self._u(t), efforts=discrete_gradient(plan, x0, x1, self.weight))
         return ev.f, ev.p_supplied, ev.p_dissipated
 
-    def jacobian(self, t: float, x: np.ndarray):
-        ev = self.system.evaluate(x, self._u(t), jacobian=True)
-        return ev.f, ev.df
+    def solve(self, slot: int, t: float, h: float, x0: np.ndarray, guess: np.ndarray):
+        solve = self.lu[slot][1]
+        x1 = np.array(guess, float)
+        tm = t + 0.5 * h
+        natural = self.natural + np.abs(x0)
+        norm = norm_old = np.inf
+        with np.errstate(all="ignore"):
+            for _ in range(NEWTON_MAXITER):
+                try:
+                    f, _, _ = self._rhs(tm, x0, x1)
+                except FloatingPointError:
+                    return None
+                dx = solve(self.E @ (x1 - x0) - h * f)
+                norm = _rms(dx / natural)
+                if not np.isfinite(norm):
+                    return None
+                x1 -= dx
+                if norm <= NEWTON_TOL:
+                    break
+                if norm >= norm_old:
+                    if norm <= 1e3 * NEWTON_TOL:  # stagnating at the rounding level
+                        break
+                    return None
+                norm_old = norm
+            else:
+                if norm > 1e3 * NEWTON_TOL:
+                    return None
+            try:
+                _, ps, pd = self._rhs(tm, x0, x1)
+            except FloatingPointError:
+                return None
+        if not (np.isfinite(ps) and np.isfinite(pd)):
+            return None
+        return x1, h * ps, h * pd
+
+    def stats(self) -> tuple[int, int, int]:
+        return self.nfev, self.njev, self.nlu
 
 
 class DiscreteGradientIntegrator:
@@ -137,19 +213,16 @@ class DiscreteGradientIntegrator:
                  engine: str = "compiled") -> None:
         self.system = system
         n = self.n = system.n_states
-        self.rhs_impl = (_Compiled if engine == "compiled" else _Numpy)(system, signals, t0, segment_end)
-        self.engine = self.rhs_impl.engine
         self.rtol = float(settings.rtol)
         self.atol = np.asarray(atol, float)
         self.max_step = float(settings.max_step)
-        self.segment_end = float(segment_end)
         # the natural magnitude of every state: the metric of the discrete gradient's
         # correction and the scale of the Newton tolerance
-        self.natural = self.atol[:n] / self.rtol
-        self.rhs_impl.set_weight(1.0 / self.natural**2)
-        self.E = system.E.toarray() if n <= DENSE_LIMIT else sp.csc_matrix(system.E)
-        self.dense_lu = n <= DENSE_LIMIT
-        self.nstep = self.nreject = self.nfev = self.njev = self.nlu = 0
+        natural = self.atol[:n] / self.rtol
+        backend = _Compiled if engine == "compiled" else _Numpy
+        self.impl = backend(system, signals, t0, segment_end, natural)
+        self.engine = self.impl.engine
+        self.nstep = self.nreject = 0
         y0 = np.array(y0, float)
         self._check_finite(float(t0), y0, "the initial state")
         h0 = first_step if first_step is not None and np.isfinite(first_step) else self._initial_step(t0, y0)
@@ -161,104 +234,35 @@ class DiscreteGradientIntegrator:
             raise SolverError(f"{what} at t = {t:.9g} s is not finite (NaN or inf): a parameter or an "
                               "input out of range?")
 
-    def _jac_matrix(self, t: float, x: np.ndarray):
-        self.njev += 1
-        try:
-            with np.errstate(all="ignore"):
-                f, J = self.rhs_impl.jacobian(t, x)
-        except FloatingPointError:
-            raise SolverError(f"the model left its domain at t = {t:.9g} s") from None
-        if self.engine == "compiled":
-            n = self.n
-            rows, cols = self.rhs_impl.rows, self.rhs_impl.cols
-            if self.dense_lu:
-                J = np.bincount(rows * n + cols, weights=J, minlength=n * n).reshape(n, n)
-            else:
-                J = sp.csc_matrix((J, (rows, cols)), shape=(n, n))
-        elif sp.issparse(J) and self.dense_lu:
-            J = J.toarray()
-        elif not sp.issparse(J) and not self.dense_lu:
-            J = sp.csc_matrix(J)
-        if not np.all(np.isfinite(f)) or not np.all(np.isfinite(J.data if sp.issparse(J) else J)):
-            raise SolverError(f"the right-hand side or its Jacobian is not finite at t = {t:.9g} s "
-                              "(NaN or inf): a parameter or an input out of range?")
-        return f, J
-
-    def _factor(self, h: float, J):
-        self.nlu += 1
-        A = self.E - (0.5 * h) * J
-        if self.dense_lu:
-            lu, piv, info = lapack.dgetrf(A)
-            if info != 0:
-                return None
-            return lambda b: lapack.dgetrs(lu, piv, b)[0]
-        try:
-            return spla.splu(sp.csc_matrix(A)).solve
-        except RuntimeError:
-            return None
-
     def _initial_step(self, t0: float, y0: np.ndarray) -> float:
         """Hairer, Norsett & Wanner's starting step for a second-order method."""
         x = y0[: self.n]
-        f, J = self._jac_matrix(t0, x)
-        solve = self._factor(0.0, J)  # E itself
-        if solve is None:
-            return 1e-6
-        xp = solve(f)
-        scale = self.atol[: self.n] + np.abs(x) * self.rtol
-        d0, d1 = _rms(x / scale), _rms(xp / scale)
-        h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
-        h0 = min(h0, self.max_step)
-        # curvature from the linearisation: |E^-1 J E^-1 f|
-        d2 = _rms(solve(J @ xp) / scale)
-        h1 = max(1e-6, h0 * 1e-3) if max(d1, d2) <= 1e-15 else (0.01 / max(d1, d2)) ** (1 / 3)
-        h = min(100 * h0, h1, self.max_step)
-        return h if np.isfinite(h) and h > 0 else 1e-6
-
-    def _solve(self, t: float, x0: np.ndarray, h: float, guess: np.ndarray, solve):
-        """One discrete-gradient step; ``(x1, supplied, dissipated)`` or None (no convergence)."""
-        x1 = guess.copy()
-        E = self.E
-        tm = t + 0.5 * h
-        norm_old = None
-        natural = self.natural + np.abs(x0)
-        for it in range(NEWTON_MAXITER):
-            try:
-                with np.errstate(all="ignore"):
-                    f, ps, pd = self.rhs_impl.rhs(tm, x0, x1)
-            except FloatingPointError:
-                return None
-            self.nfev += 1
-            if not np.all(np.isfinite(f)):
-                return None
-            r = E @ (x1 - x0) - h * f
-            dx = solve(r)
-            norm = _rms(dx / natural)
-            if not np.isfinite(norm):
-                return None
-            x1 -= dx
-            if norm <= NEWTON_TOL:
-                break
-            if norm_old is not None:
-                rate = norm / norm_old
-                if rate >= 1.0:
-                    if norm <= 1e3 * NEWTON_TOL:  # stagnating at the rounding level
-                        break
-                    return None
-            norm_old = norm
-        else:
-            if norm > 1e3 * NEWTON_TOL:
-                return None
-        # the powers at the final iterate: the balance then holds to the last (rounding-level) residual
+        E = sp.csc_matrix(self.system.E)
         try:
             with np.errstate(all="ignore"):
-                f, ps, pd = self.rhs_impl.rhs(tm, x0, x1)
-        except FloatingPointError:
-            return None
-        self.nfev += 1
-        if not (np.isfinite(ps) and np.isfinite(pd)):
-            return None
-        return x1, h * ps, h * pd
+                solve = spla.splu(E).solve
+                xp = solve(self.impl.f(t0, x))
+        except (FloatingPointError, RuntimeError):
+            return 1e-6
+        scale = self.atol[: self.n] + np.abs(x) * self.rtol
+        d0, d1 = _rms(x / scale), _rms(xp / scale)
+        if not np.isfinite(d1):
+            return 1e-6
+        h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
+        h0 = min(h0, self.max_step)
+        try:
+            with np.errstate(all="ignore"):
+                d2 = _rms((solve(self.impl.f(t0 + h0, x + h0 * xp)) - xp) / scale) / h0
+        except (FloatingPointError, RuntimeError):
+            d2 = np.inf
+        if max(d1, d2) <= 1e-15:
+            h1 = max(1e-6, h0 * 1e-3)
+        elif np.isfinite(d2):
+            h1 = (0.01 / max(d1, d2)) ** (1 / 3)
+        else:
+            h1 = h0
+        h = min(100 * h0, h1, self.max_step)
+        return h if np.isfinite(h) and h > 0 else 1e-6
 
     # -- the integrator protocol -------------------------------------------------------------
     @property
@@ -278,7 +282,10 @@ class DiscreteGradientIntegrator:
         h_abs = min(s.h_abs, self.max_step)
         if not (np.isfinite(h_abs) and h_abs > 0):
             raise SolverError(f"the step size at t = {t:.9g} s is not finite ({h_abs!r})")
-        _, J = self._jac_matrix(t, x0)
+        impl = self.impl
+        if not impl.jacobian(t, x0):
+            raise SolverError(f"the Jacobian is not finite or not defined at t = {t:.9g} s: a parameter or an "
+                              "input out of range?")
         velocity = None
         if s.y_old is not None and s.t > s.t_old:
             velocity = (y[:n] - s.y_old[:n]) / (s.t - s.t_old)
@@ -290,15 +297,14 @@ class DiscreteGradientIntegrator:
             h = t_new - t
             clipped = h < h_abs
             guess = x0 if velocity is None else x0 + h * velocity
-            solve_full, solve_half = self._factor(h, J), self._factor(0.5 * h, J)
             full = a = b = None
-            if solve_full is not None and solve_half is not None:
-                full = self._solve(t, x0, h, guess, solve_full)
+            if impl.factor(0, h) and impl.factor(1, 0.5 * h):
+                full = impl.solve(0, t, h, x0, guess)
                 if full is not None:
-                    a = self._solve(t, x0, 0.5 * h, 0.5 * (x0 + full[0]), solve_half)
+                    mid = 0.5 * (x0 + full[0])
+                    a = impl.solve(1, t, 0.5 * h, x0, mid)
                     if a is not None:
-                        b = self._solve(t + 0.5 * h, a[0], 0.5 * h, full[0] + (a[0] - 0.5 * (x0 + full[0])),
-                                        solve_half)
+                        b = impl.solve(1, t + 0.5 * h, 0.5 * h, a[0], full[0] + (a[0] - mid))
             if b is None:
                 h_abs = 0.25 * h
                 self.nreject += 1
@@ -370,8 +376,7 @@ class DiscreteGradientIntegrator:
         return self.dense(np.array([t]))[:, 0]
 
     def set_inputs(self, signals: Sequence[Signal], segment_end: float) -> None:
-        self.rhs_impl.set_inputs(signals, self.state.t, segment_end)
-        self.segment_end = float(segment_end)
+        self.impl.set_inputs(signals, self.state.t, segment_end)
 
     def restart_at(self, t: float, y: np.ndarray) -> None:
         y = np.array(y, float)
@@ -388,8 +393,8 @@ class DiscreteGradientIntegrator:
         self.state = state
 
     def stats(self) -> dict[str, int]:
-        return dict(steps=self.nstep, rejected=self.nreject, f_evals=self.nfev, jacobians=self.njev,
-                    factorisations=self.nlu)
+        nfev, njev, nlu = self.impl.stats()
+        return dict(steps=self.nstep, rejected=self.nreject, f_evals=nfev, jacobians=njev, factorisations=nlu)
 
 
 class DiscreteGradientMethod:
