@@ -115,6 +115,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from .reporting import check_output_folder, write_run
 
     sc = _scenario(args.scenario)
+    if args.method:
+        from dataclasses import replace
+
+        sc = sc.replace(simulation=replace(sc.simulation, method=args.method))
     out = check_output_folder(args.out)
     result = sc.simulate(progress=_progress(sc.simulation.t_end, args.quiet))
     written = write_run(sc, result, out, plots=not args.no_plots, animate=args.animate)
@@ -231,6 +235,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-plots", action="store_true", help="write only results.csv and results.units.json")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--animate", action="store_true", help="also write shape.gif, the strip's shape over the run")
+    p.add_argument("--method", choices=("radau", "discrete_gradient"),
+                   help="integrator, in place of the scenario's simulation.method (docs/integrators.md)")
     p.set_defaults(func=cmd_simulate)
     for module in EXTENSIONS:
         try:

@@ -172,6 +172,15 @@ def test_the_method_through_yaml_and_the_cli(tmp_path, capsys):
     assert pb.Scenario.from_dict(sc.to_dict()).simulation == sc.simulation  # round trip
     assert main(["simulate", str(path), "--out", str(tmp_path / "out"), "--no-plots", "--quiet"]) == 0
     assert "energy-balance residual" in capsys.readouterr().out
+    dg = np.loadtxt(tmp_path / "out" / "results.csv", delimiter=",", skiprows=1)
+    # the flag replaces the file's method
+    assert main(["simulate", str(path), "--out", str(tmp_path / "radau"), "--no-plots", "--quiet",
+                 "--method", "radau"]) == 0
+    capsys.readouterr()
+    radau = np.loadtxt(tmp_path / "radau" / "results.csv", delimiter=",", skiprows=1)
+    header = (tmp_path / "out" / "results.csv").read_text().splitlines()[0].split(",")
+    tip = header.index("tip_deflection")
+    assert 0 < np.max(np.abs(dg[:, tip] - radau[:, tip])) <= 1e-3 * np.max(np.abs(radau[:, tip]))
     data["simulation"]["method"] = "discrete_gradiant"
     path.write_text(dump_yaml(data))
     assert main(["check", str(path)]) == 2

@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
 import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 from ..core.system import PortHamiltonianSystem
 from .integrator import resolve
@@ -104,7 +106,11 @@ def input_energy(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end
     at its largest magnitude, the energy of the static response ``df/dx dx = -df/du u`` (a
     capacitor charged to the voltage, a beam deflected by the force). The scale of a run's energy
     audit, for mechanical and electrical inputs alike; 0 without inputs (or when it cannot be
-    formed)."""
+    formed).
+
+    The response is the least-squares one in the states' natural units, regularised (Tikhonov,
+    sparse normal equations): directions without a restoring force at rest (a chamber's free
+    film length) take no share, and the cost stays that of one sparse factorisation."""
     m = len(signals)
     if m == 0:
         return 0.0
@@ -116,18 +122,27 @@ def input_energy(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end
     try:
         with np.errstate(all="ignore"):
             ev = system.evaluate(x_rest, np.zeros(m), jacobian=True)
-            df = ev.df.toarray() if hasattr(ev.df, "toarray") else np.asarray(ev.df)
             U = np.diag(magnitudes)
             b = np.array([system.evaluate(x_rest, U[j]).f - ev.f for j in range(m)]).T
-            # in the states' natural units, rows equilibrated: free directions (a flux without a
-            # restoring force) get no share of the minimum-norm solution
-            A = df * scales
-            rows = np.abs(A).max(axis=1)
+            A = sp.csr_matrix(ev.df) @ sp.diags(scales)
+            rows = np.asarray(abs(A).max(axis=1).todense()).ravel()
             rows[rows == 0] = 1.0
-            z = np.linalg.lstsq(A / rows[:, None], -b / rows[:, None], rcond=1e-10)[0]
-            dx = z * scales[:, None]
-            energies = [system.evaluate(x_rest + dx[:, j], np.zeros(m)).H - ev.H for j in range(m)]
-    except (np.linalg.LinAlgError, FloatingPointError, ValueError):
+            A = sp.diags(1.0 / rows) @ A
+            b = b / rows[:, None]
+            normal = (A.T @ A).tocsc()
+            delta = 1e-14 * max(float(normal.diagonal().max(initial=0.0)), np.finfo(float).tiny)
+            lu = spla.splu((normal + delta * sp.identity(system.n_states)).tocsc())
+            dx = lu.solve(np.asarray(-(A.T @ b))) * scales[:, None]
+            # the quadratic energy of the response, evaluated close to rest (inside the domain)
+            energies = []
+            for j in range(m):
+                reach = float(np.max(np.abs(dx[:, j]) / scales, initial=0.0))
+                if not reach > 0:
+                    energies.append(0.0)
+                    continue
+                eps = min(1.0, 1e-3 / reach)
+                energies.append((system.evaluate(x_rest + eps * dx[:, j], np.zeros(m)).H - ev.H) / eps**2)
+    except (RuntimeError, FloatingPointError, ValueError):
         return 0.0
     total = float(np.sum(np.abs(energies)))
     return total if np.isfinite(total) else 0.0
