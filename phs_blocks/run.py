@@ -58,8 +58,9 @@ def simulate(
     t_end : float
         End time in s (a scenario's own by default).
     **settings
-        ``output_interval`` (s, default ``t_end / 1000``), ``rtol``, ``stages``, ``max_step``
-        and the other keys of a scenario's ``simulation`` section; ``engine`` (``"auto"``,
+        ``output_interval`` (s, default ``t_end / 1000``), ``rtol``, ``stages``, ``max_step``,
+        ``method`` (``"radau"`` or ``"discrete_gradient"``) and the other keys of a scenario's
+        ``simulation`` section; ``engine`` (``"auto"``,
         ``"compiled"`` or ``"numpy"``); ``x0`` (initial state, momentum form, default the rest
         state); ``progress`` (called with the simulated time after every step).
 

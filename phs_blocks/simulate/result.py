@@ -38,7 +38,8 @@ class Result:
     """Trajectories of a run, in SI units.
 
     ``result.time`` and ``result["tip_deflection"]`` (any name in :attr:`names`);
-    ``info`` holds the run's statistics (``wall_time``, ``steps``, ``max_energy_residual``...);
+    ``info`` holds the run's statistics (``wall_time``, ``steps``, ``max_energy_residual``,
+    ``relative_energy_residual``, ``energy_audit_ok``, ``rtol``, ``method``...);
     ``beam`` the mesh nodes (m) and the nodal ``(v, psi)`` of the free nodes over time
     ``(n_t, 2 N)``, for the linear beam's Hermite deflection profiles (None without a linear
     beam); ``centreline`` the positions ``(x, y)`` of every node, the clamp first, over time

@@ -2,8 +2,10 @@
 audit integrated along the trajectory.
 
 The integrated state is the descriptor state ``xt`` plus two quadratures,
-``E_supplied' = y . u`` and ``E_dissipated' = e . R e``, under the same error control, so
-``H(t) - H(0) - (E_supplied - E_dissipated)`` measures how well the run kept the energy balance.
+``E_supplied' = y . u`` and ``E_dissipated' = e . R e`` (their tolerance from the energy the
+inputs put in, :func:`input_energy`), so ``H(t) - H(0) - (E_supplied - E_dissipated)`` measures
+how well the run kept the energy balance; the run judges it (``relative_energy_residual``,
+``energy_audit_ok`` in its statistics) and ends with :class:`SolverError` on a non-finite state.
 The integrator is any :class:`~phs_blocks.simulate.integrator.Method` (Radau IIA by default).
 """
 
@@ -42,7 +44,8 @@ class SolverSettings:
     stages : {3, 5, 7}
         Radau IIA stages (orders 5, 9, 13).
     method : str or Method
-        ``"radau"``, or any object following the integrator protocol
+        ``"radau"``, ``"discrete_gradient"`` (energy-exact, second order; docs/integrators.md),
+        or any object following the integrator protocol
         (:class:`phs_blocks.simulate.integrator.Method`).
     engine : {"auto", "compiled", "numpy"}
         Radau's implementation: compiled where the system and inputs allow (``"auto"``), or forced.
