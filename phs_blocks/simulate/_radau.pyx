@@ -30,13 +30,14 @@ cdef enum:
     OK = 0
     FAILED = 1      # evaluation outside the model's domain or not finite
     UNDERFLOW = 2   # step size underflow
+    NONFINITE = 3   # a non-finite step size or bound
 
 cdef int NEWTON_MAXITER = 7
 cdef double MIN_FACTOR = 0.2
 cdef double MAX_FACTOR = 10.0
 cdef double EPS = np.finfo(float).eps
 
-STATUS = {OK: "ok", FAILED: "evaluation failed", UNDERFLOW: "step size underflow"}
+STATUS = {OK: "ok", FAILED: "evaluation failed", UNDERFLOW: "step size underflow", NONFINITE: "non-finite step"}
 
 
 def _intp(a):
@@ -198,6 +199,10 @@ cdef class PlanProblem(Problem):
     cdef double[:, ::1] pieces
     # work
     cdef double[::1] e, D, yp, s, u, bu, Re, hessv, dev, dyv, cdyv, vk, mv
+    # the discrete gradient (efforts replacing e in point() while override is set)
+    cdef bint override
+    cdef double[::1] e_dg, xm, dg_weight, dg_f
+    cdef list dg_h0, dg_h1
 
     def __init__(self, d):
         """``d``: the plan as a mapping of arrays (see ``phs_blocks.simulate.compiled.plan_arrays``)."""
@@ -280,6 +285,11 @@ cdef class PlanProblem(Problem):
         self.dyv = np.zeros(self.dy_rows.shape[0])
         self.cdyv = np.zeros(self.n_cdy)
         self.vk, self.mv = np.zeros(self.n_kin), np.zeros(self.n_kin)
+        self.override = False
+        self.e_dg, self.xm, self.dg_f = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.dg_weight = np.ones(n)
+        self.dg_h0 = [np.zeros(ek.nb) for ek in self.energy]
+        self.dg_h1 = [np.zeros(ek.nb) for ek in self.energy]
 
     def set_pieces(self, pieces):
         """Inputs on the coming segment: ``(m, 6)`` rows ``(c0, c1, t0, amp, omega, phase)``."""
@@ -338,6 +348,8 @@ cdef class PlanProblem(Problem):
                 for p in range(ek.hess_at.shape[0]):
                     self.hessv[ek.hess_at[p]] += ek.hess[p]
         H[0] = energy
+        if self.override:
+            memcpy(&self.e[0], &self.e_dg[0], n * sizeof(double))
         # port matrix, port outputs, sources
         memcpy(&self.p_val[0], &self.p_const[0], self.p_val.shape[0] * sizeof(double))
         for j in range(len(port_list)):
@@ -494,6 +506,91 @@ cdef class PlanProblem(Problem):
         return np.array(self.e), H, np.array(self.yp)
 
 
+    def set_dg_weight(self, weight):
+        """The metric of the discrete gradient's correction (``1 / scale**2`` per state)."""
+        _copy1(self.dg_weight, _f64(weight))
+
+    cdef int dg_effort(self, const double* x0, const double* x1) noexcept:
+        """The midpoint discrete gradient (Gonzalez) into ``e_dg`` and the midpoint into ``xm``:
+        exact for the quadratic and kinetic energies, per nonlinear block the gradient at the
+        midpoint plus the correction along the step that makes ``e_dg . dx = H(x1) - H(x0)``."""
+        cdef Py_ssize_t i, j, b, l, g
+        cdef int n = self.n
+        cdef double num, den, dw, c, h0, h1
+        cdef EnergyKernel ek
+        cdef double[::1] hb, hb1
+        for i in range(n):
+            self.xm[i] = 0.5 * (x0[i] + x1[i])
+            self.D[i] = self.xm[i] - self.x_rest[i]
+        self.K.matvec(&self.D[0], &self.e_dg[0])
+        for i in range(self.n_kin):
+            self.e_dg[self.kin[i]] = self.xm[self.kin[i]]
+        energy_list = self.energy
+        for j in range(len(energy_list)):
+            ek = <EnergyKernel>energy_list[j]
+            hb, hb1 = self.dg_h0[j], self.dg_h1[j]
+            for b in range(ek.nb):
+                for l in range(ek.nl):
+                    ek.w[b, l] = x0[ek.idx[b, l]]
+            if ek.fn(ek.nb, ek.npar, &ek.par[0, 0], ek.nl, &ek.w[0, 0], &hb[0], &ek.grad[0, 0], NULL):
+                return FAILED
+            for b in range(ek.nb):
+                for l in range(ek.nl):
+                    ek.w[b, l] = x1[ek.idx[b, l]]
+            if ek.fn(ek.nb, ek.npar, &ek.par[0, 0], ek.nl, &ek.w[0, 0], &hb1[0], &ek.grad[0, 0], NULL):
+                return FAILED
+            for b in range(ek.nb):
+                for l in range(ek.nl):
+                    ek.w[b, l] = self.xm[ek.idx[b, l]]
+            if ek.fn(ek.nb, ek.npar, &ek.par[0, 0], ek.nl, &ek.w[0, 0], &ek.h[0], &ek.grad[0, 0], NULL):
+                return FAILED
+            for b in range(ek.nb):
+                num = hb1[b] - hb[b]  # H_b(x1) - H_b(x0) - grad(xm) . dx
+                den = 0.0
+                for l in range(ek.nl):
+                    dw = x1[ek.idx[b, l]] - x0[ek.idx[b, l]]
+                    num -= ek.grad[b, l] * dw
+                    den += self.dg_weight[ek.idx[b, l]] * dw * dw
+                # a mismatch at the rounding level of the energies themselves is no signal
+                if den > 0 and fabs(num) > 8 * EPS * (fabs(hb[b]) + fabs(hb1[b])):
+                    c = num / den
+                else:
+                    c = 0.0
+                for l in range(ek.nl):
+                    i = ek.idx[b, l]
+                    self.e_dg[i] += ek.grad[b, l] + c * self.dg_weight[i] * (x1[i] - x0[i])
+        return OK
+
+    def dg(self, double t, x0, x1):
+        """The discrete-gradient right-hand side of a step from ``x0`` to ``x1`` at its midpoint
+        time ``t``: ``f = (J - R(xm)) e_dg + P(xm) (C P(xm)^T e_dg + B u(t))``, and the powers
+        ``y . u`` and ``e_dg . R(xm) e_dg`` at the discrete efforts. Returns ``(f, p_supplied,
+        p_dissipated)``; raises FloatingPointError outside the model's domain."""
+        cdef double[::1] a = _f64(x0)
+        cdef double[::1] b = _f64(x1)
+        cdef double H, ps, pd
+        cdef int status
+        if self.dg_effort(&a[0], &b[0]) != OK:
+            raise FloatingPointError("state outside the model's domain")
+        self.override = True
+        try:
+            status = self.point(t, &self.xm[0], &self.dg_f[0], &H, &ps, &pd, False)
+        finally:
+            self.override = False
+        self.nfev += 1
+        if status != OK:
+            raise FloatingPointError("state outside the model's domain")
+        return np.array(self.dg_f), ps, pd
+
+    def dg_efforts(self, x0, x1):
+        """The discrete gradient of a step (``e_dg``)."""
+        cdef double[::1] a = _f64(x0)
+        cdef double[::1] b = _f64(x1)
+        if self.dg_effort(&a[0], &b[0]) != OK:
+            raise FloatingPointError("state outside the model's domain")
+        return np.array(self.e_dg)
+
+
 # ---------------------------------------------------------------------------------------------
 # Banded LU with partial pivoting (the unblocked LAPACK xGBTF2 / xGBTRS algorithm in plain loops:
 # for the narrow bands here, LAPACK's per-column BLAS-2 calls cost more than the arithmetic).
@@ -612,7 +709,7 @@ cdef class RadauCore:
     cdef double gamma
     cdef double[::1] c, err_w, atol
     cdef double complex[::1] mu
-    cdef double[:, ::1] T, TI, Pd
+    cdef double[:, ::1] T, TI, Pd, A
     cdef public double rtol, max_step, newton_tol, faccon
     cdef public long nlu, nstep, nreject
     # state
@@ -646,6 +743,7 @@ cdef class RadauCore:
         self.mu = np.ascontiguousarray(tableau["mu"], dtype=complex)
         self.T, self.TI = _f64(tableau["T"]), _f64(tableau["TI"])
         self.err_w, self.Pd = _f64(tableau["error"]), _f64(tableau["dense"])
+        self.A = _f64(tableau["A"])
         self.rtol = rtol
         self.atol = _f64(np.broadcast_to(np.asarray(atol, float), (self.N,)))
         self.max_step = max_step
@@ -928,6 +1026,26 @@ cdef class RadauCore:
             dW_norm_old = max(dW_norm, EPS)
         return 0
 
+    cdef int _quadrature(self, double h) except -1:
+        """The quadratures' stage increments from the converged stages: ``Z_q = h A p(y + Z_x)``
+        (the Newton iterates lag one evaluation behind; nothing else reads ``q``). 1 when the
+        powers could be evaluated."""
+        cdef Py_ssize_t i, j, k
+        cdef int s = self.s, N = self.N, n = self.n
+        cdef double acc
+        for i in range(s):
+            for k in range(N):
+                self.Ys[i + 1, k] = self.y[k] + self.Z[i, k]
+        if self.pb.fun(s, &self.times[1], &self.Ys[1, 0], &self.F[1, 0]) != OK:
+            return 0
+        for i in range(s):
+            for k in range(n, N):
+                acc = 0.0
+                for j in range(s):
+                    acc += self.A[i, j] * self.F[j + 1, k]
+                self.Z[i, k] = h * acc
+        return 1
+
     cdef double _predict_factor(self, double h_abs, double h_abs_old, double error_norm,
                                 double error_norm_old) noexcept:
         cdef double k, multiplier
@@ -949,6 +1067,8 @@ cdef class RadauCore:
         cdef double min_step = 10 * fabs(nextafter(t, INFINITY) - t)
         cdef bint rejected = False, recompute_jac
         h_abs, h_abs_old, error_norm_old = self.h_abs, self.h_abs_old, self.error_norm_old
+        if not (h_abs > 0 and isfinite(h_abs)) or isnan(t_bound):
+            return NONFINITE
         if h_abs > self.max_step:
             h_abs, h_abs_old, error_norm_old = self.max_step, NAN, NAN
         elif h_abs < min_step:
@@ -988,6 +1108,8 @@ cdef class RadauCore:
                             self.Z[i, k] -= self.y[k]
                 else:
                     memset(&self.Z[0, 0], 0, s * N * sizeof(double))
+            if converged and self.nq and not self._quadrature(h):
+                converged = 0
             if not converged:
                 h_abs *= 0.5
                 self.nreject += 1
@@ -1145,3 +1267,137 @@ cdef class RadauCore:
     def band(self):
         """``(kl, ku)`` of the Newton matrices in the chosen ordering."""
         return self.kl, self.ku
+
+
+# ---------------------------------------------------------------------------------------------
+# The discrete-gradient step (phs_blocks.simulate.discrete_gradient drives it)
+# ---------------------------------------------------------------------------------------------
+cdef class DGCore:
+    """Simplified Newton for one midpoint discrete-gradient step of a :class:`PlanProblem`,
+
+        E (x1 - x0) - h f_dg(t + h/2, x0, x1) = 0,
+
+    on ``E - (h/2) df/dx`` (the Jacobian at the step's start) in band LU after the ordering
+    ``perm``, two factorisations kept (slots 0 and 1: a step and its halves). The update is
+    measured against ``natural`` (each state's natural magnitude)."""
+
+    cdef PlanProblem pb
+    cdef int n, kl, ku, ldab
+    cdef Py_ssize_t[::1] perm, iperm, jpos, epos
+    cdef double[::1] Jv, natural, r, tmp, f
+    cdef double[:, ::1] lu, inv
+    cdef int[:, ::1] piv
+    cdef double[::1] lu_h
+    cdef public long nlu, njev, nfev
+
+    def __init__(self, PlanProblem problem, perm, natural):
+        cdef int n = problem.n
+        self.pb, self.n = problem, n
+        self.perm = _intp(perm)
+        ip = np.empty(n, dtype=np.intp)
+        ip[np.asarray(self.perm)] = np.arange(n)
+        self.iperm = ip
+        jr, jc, mr, mc = problem.pattern()
+        rows = np.concatenate([ip[jr], ip[mr]])
+        cols = np.concatenate([ip[jc], ip[mc]])
+        self.kl = int(max(0, (rows - cols).max(initial=0)))
+        self.ku = int(max(0, (cols - rows).max(initial=0)))
+        self.ldab = 2 * self.kl + self.ku + 1
+        self.jpos = _intp(self.kl + self.ku + ip[jr] - ip[jc] + ip[jc] * self.ldab)
+        self.epos = _intp(self.kl + self.ku + ip[mr] - ip[mc] + ip[mc] * self.ldab)
+        self.Jv = np.zeros(problem.jac_rows.shape[0])
+        self.natural = _f64(natural)
+        self.r, self.tmp, self.f = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.lu, self.inv = np.zeros((2, self.ldab * n)), np.zeros((2, n))
+        self.piv = np.zeros((2, n), dtype=np.intc)
+        self.lu_h = np.full(2, NAN)
+        self.nlu = self.njev = self.nfev = 0
+
+    def jacobian(self, double t, x):
+        """Evaluate ``df/dx`` at ``x`` (inputs at ``t``); False outside the model's domain or when
+        not finite. The factorisations are then stale."""
+        cdef double[::1] xv = _f64(x)
+        cdef Py_ssize_t p
+        self.njev += 1
+        if self.pb.jac(t, &xv[0]) != OK:
+            return False
+        for p in range(self.Jv.shape[0]):
+            if not isfinite(self.pb.jval[p]):
+                return False
+            self.Jv[p] = self.pb.jval[p]
+        self.lu_h[0] = self.lu_h[1] = NAN
+        return True
+
+    def factor(self, int slot, double h):
+        """Band LU of ``E - (h/2) J`` into ``slot``; False when singular."""
+        cdef Py_ssize_t p
+        cdef int info
+        if self.lu_h[slot] == h:
+            return True
+        memset(&self.lu[slot, 0], 0, self.lu.shape[1] * sizeof(double))
+        for p in range(self.jpos.shape[0]):
+            self.lu[slot, self.jpos[p]] -= 0.5 * h * self.Jv[p]
+        for p in range(self.epos.shape[0]):
+            self.lu[slot, self.epos[p]] += self.pb.mass_vals[p]
+        info = band_factor(&self.lu[slot, 0], self.n, self.kl, self.ku, self.ldab, &self.piv[slot, 0],
+                           &self.inv[slot, 0])
+        self.nlu += 1
+        self.lu_h[slot] = h if info == 0 else NAN
+        return info == 0
+
+    cdef int _rhs(self, double tm, const double* x0, const double* x1, double* ps, double* pd) noexcept:
+        cdef double H
+        cdef int status
+        if self.pb.dg_effort(x0, x1) != OK:
+            return FAILED
+        self.pb.override = True
+        status = self.pb.point(tm, &self.pb.xm[0], &self.f[0], &H, ps, pd, False)
+        self.pb.override = False
+        self.nfev += 1
+        return status
+
+    def solve(self, int slot, double t, double h, x0, double[::1] x1, double tol, int maxiter):
+        """Newton from the guess ``x1`` (updated in place) with the factorisation in ``slot``.
+        Returns ``(converged, supplied, dissipated)``: the step's ``h y.u`` and ``h e.R e`` at
+        the discrete efforts of the final iterate."""
+        cdef double[::1] a = _f64(x0)
+        cdef Py_ssize_t i, p
+        cdef int n = self.n, it
+        cdef double tm = t + 0.5 * h, ps = 0.0, pd = 0.0, norm = INFINITY, norm_old = -1.0, v
+        cdef bint done = False
+        for it in range(maxiter):
+            if self._rhs(tm, &a[0], &x1[0], &ps, &pd) != OK:
+                return False, 0.0, 0.0
+            for i in range(n):
+                self.tmp[i] = x1[i] - a[i]
+            for i in range(n):
+                self.r[i] = -h * self.f[i]
+            for p in range(self.epos.shape[0]):
+                self.r[self.pb.mass_rows[p]] += self.pb.mass_vals[p] * self.tmp[self.pb.mass_cols[p]]
+            for i in range(n):
+                self.tmp[self.iperm[i]] = self.r[i]
+            band_solve(&self.lu[slot, 0], n, self.kl, self.ku, self.ldab, &self.piv[slot, 0], &self.inv[slot, 0],
+                       &self.tmp[0])
+            norm = 0.0
+            for i in range(n):
+                v = self.tmp[self.iperm[i]]
+                x1[i] -= v
+                v = v / (self.natural[i] + fabs(a[i]))
+                norm += v * v
+            norm = sqrt(norm / n)
+            if not isfinite(norm):
+                return False, 0.0, 0.0
+            if norm <= tol:
+                done = True
+                break
+            if norm_old >= 0 and norm >= norm_old:
+                if norm <= 1e3 * tol:  # stagnating at the rounding level
+                    done = True
+                    break
+                return False, 0.0, 0.0
+            norm_old = norm
+        if not done and norm > 1e3 * tol:
+            return False, 0.0, 0.0
+        if self._rhs(tm, &a[0], &x1[0], &ps, &pd) != OK or not (isfinite(ps) and isfinite(pd)):
+            return False, 0.0, 0.0
+        return True, h * ps, h * pd

@@ -283,7 +283,7 @@ class CompiledRadau:
                  order: np.ndarray | None = None) -> None:
         tab = radau_tableau(stages)
         tableau = dict(s=tab.s, c=tab.c, gamma=tab.gamma, mu=tab.mu, T=tab.T, TI=tab.TI, error=tab.error,
-                       dense=tab.dense)
+                       dense=tab.dense, A=tab.A)
         if order is None:
             jr, jc, mr, mc = problem.pattern()
             order = band_order(problem.n, (jr, jc), (mr, mc))
@@ -304,6 +304,8 @@ class CompiledRadau:
     def _check(self, status: int) -> None:
         if status == 2:
             raise SolverError(f"step size underflow at t = {self.core.t:.9g} s (the model may be singular there)")
+        if status == 3:
+            raise SolverError(f"the step size at t = {self.core.t:.9g} s is not finite ({self.core.h_abs!r})")
         if status:
             raise SolverError(f"the model left its domain at t = {self.core.t:.9g} s "
                               "(the Jacobian could not be evaluated at an accepted state)")

@@ -134,7 +134,8 @@ class NumpyRadauIntegrator:
         self.aug = AugmentedSystem(system, signals)
         self.aug.segment_end = segment_end
         self.radau = Radau(self.aug.fun, self.aug.jac, self.aug.mass, t0, y0, settings.rtol, atol,
-                           stages=settings.stages, max_step=settings.max_step, first_step=first_step)
+                           stages=settings.stages, max_step=settings.max_step, first_step=first_step,
+                           quadratures=2)
 
     @property
     def t(self) -> float:
@@ -233,7 +234,13 @@ class RadauMethod:
         return cls(system, signals, t0, segment_end, y0, settings, atol, first_step)
 
 
-METHODS: dict[str, Method] = {"radau": RadauMethod()}
+def _methods() -> dict[str, Method]:
+    from .discrete_gradient import DiscreteGradientMethod
+
+    return {"radau": RadauMethod(), "discrete_gradient": DiscreteGradientMethod()}
+
+
+METHODS: dict[str, Method] = _methods()
 
 
 def resolve(method: "str | Method") -> Method:

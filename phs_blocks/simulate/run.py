@@ -2,8 +2,10 @@
 audit integrated along the trajectory.
 
 The integrated state is the descriptor state ``xt`` plus two quadratures,
-``E_supplied' = y . u`` and ``E_dissipated' = e . R e``, under the same error control, so
-``H(t) - H(0) - (E_supplied - E_dissipated)`` measures how well the run kept the energy balance.
+``E_supplied' = y . u`` and ``E_dissipated' = e . R e`` (their tolerance from the energy the
+inputs put in, :func:`input_energy`), so ``H(t) - H(0) - (E_supplied - E_dissipated)`` measures
+how well the run kept the energy balance; the run judges it (``relative_energy_residual``,
+``energy_audit_ok`` in its statistics) and ends with :class:`SolverError` on a non-finite state.
 The integrator is any :class:`~phs_blocks.simulate.integrator.Method` (Radau IIA by default).
 """
 
@@ -14,9 +16,12 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
 import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 from ..core.system import PortHamiltonianSystem
 from .integrator import resolve
+from .radau import SolverError
 from .signals import Signal
 from .tolerances import state_scales
 
@@ -39,7 +44,8 @@ class SolverSettings:
     stages : {3, 5, 7}
         Radau IIA stages (orders 5, 9, 13).
     method : str or Method
-        ``"radau"``, or any object following the integrator protocol
+        ``"radau"``, ``"discrete_gradient"`` (energy-exact, second order; docs/integrators.md),
+        or any object following the integrator protocol
         (:class:`phs_blocks.simulate.integrator.Method`).
     engine : {"auto", "compiled", "numpy"}
         Radau's implementation: compiled where the system and inputs allow (``"auto"``), or forced.
@@ -98,13 +104,65 @@ def segments(signals: Sequence[Signal], t_end: float) -> list[tuple[float, float
     return list(zip(merged, merged[1:]))
 
 
+def input_energy(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end: float) -> float:
+    """The energy the inputs put into the system, from the linearisation at rest: for each input
+    at its largest magnitude, the energy of the static response ``df/dx dx = -df/du u`` (a
+    capacitor charged to the voltage, a beam deflected by the force). The scale of a run's energy
+    audit, for mechanical and electrical inputs alike; 0 without inputs (or when it cannot be
+    formed).
+
+    The response is the least-squares one in the states' natural units, regularised (Tikhonov,
+    sparse normal equations): directions without a restoring force at rest (a chamber's free
+    film length) take no share, and the cost stays that of one sparse factorisation."""
+    m = len(signals)
+    if m == 0:
+        return 0.0
+    x_rest = system.plan.x_rest
+    magnitudes = np.array([float(s.magnitude(t_end)) for s in signals])
+    if not np.all(np.isfinite(magnitudes)) or not np.any(magnitudes > 0):
+        return 0.0
+    scales = state_scales(system, dict(zip(system.input_names, magnitudes)))
+    try:
+        with np.errstate(all="ignore"):
+            ev = system.evaluate(x_rest, np.zeros(m), jacobian=True)
+            U = np.diag(magnitudes)
+            b = np.array([system.evaluate(x_rest, U[j]).f - ev.f for j in range(m)]).T
+            A = sp.csr_matrix(ev.df) @ sp.diags(scales)
+            rows = np.asarray(abs(A).max(axis=1).todense()).ravel()
+            rows[rows == 0] = 1.0
+            A = sp.diags(1.0 / rows) @ A
+            b = b / rows[:, None]
+            normal = (A.T @ A).tocsc()
+            delta = 1e-14 * max(float(normal.diagonal().max(initial=0.0)), np.finfo(float).tiny)
+            lu = spla.splu((normal + delta * sp.identity(system.n_states)).tocsc())
+            dx = lu.solve(np.asarray(-(A.T @ b))) * scales[:, None]
+            # the quadratic energy of the response, evaluated close to rest (inside the domain)
+            energies = []
+            for j in range(m):
+                reach = float(np.max(np.abs(dx[:, j]) / scales, initial=0.0))
+                if not reach > 0:
+                    energies.append(0.0)
+                    continue
+                eps = min(1.0, 1e-3 / reach)
+                energies.append((system.evaluate(x_rest + eps * dx[:, j], np.zeros(m)).H - ev.H) / eps**2)
+    except (RuntimeError, FloatingPointError, ValueError):
+        return 0.0
+    total = float(np.sum(np.abs(energies)))
+    return total if np.isfinite(total) else 0.0
+
+
 def tolerances(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end: float,
                settings: SolverSettings) -> np.ndarray:
-    """Absolute tolerances of the augmented state from the natural scale of every state."""
+    """Absolute tolerances of the augmented state: each state's from its natural scale, the two
+    energy integrals' from the energy the inputs put in (:func:`input_energy`; the energy at
+    the natural scales only when there is none)."""
     magnitudes = {name: s.magnitude(t_end) for name, s in zip(system.input_names, signals)}
     scales = state_scales(system, magnitudes)
-    _, energy = system.effort_and_energy(system.x0 + scales)
-    energy_scale = max(abs(energy), np.finfo(float).tiny)
+    energy_scale = input_energy(system, signals, t_end)
+    if not energy_scale > 0:
+        _, energy = system.effort_and_energy(system.x0 + scales)
+        energy_scale = abs(energy) if np.isfinite(energy) else 1.0
+    energy_scale = max(energy_scale, np.finfo(float).tiny)
     return settings.atol_factor * settings.rtol * np.concatenate([scales, [energy_scale, energy_scale]])
 
 
@@ -144,21 +202,53 @@ def _simulate(system, signals, t_end, output_interval, settings, x0, progress) -
     times = output_times(t_end, output_interval)
     Y = np.empty((times.size, n + 2))
     y = np.concatenate([system.to_descriptor(system.x0 if x0 is None else x0), [0.0, 0.0]])
+    if not np.all(np.isfinite(y)):
+        raise SolverError("the initial state is not finite (NaN or inf)")
+    if not np.all(np.isfinite(atol)):
+        raise SolverError("the absolute tolerances are not finite: a parameter or an input at an extreme "
+                          "magnitude?")
     Y[0] = y
     k = 1
     stats = dict(steps=0, rejected=0, f_evals=0, jacobians=0, factorisations=0, segments=0)
-    for a, b in segments(signals, t_end):
-        solver = method.start(system, signals, a, b, y, settings, atol)
-        k = solver.run(b, b, times, Y, k, TIME_TOL * t_end, progress)
-        y = solver.y
-        stats["segments"] += 1
-        for key, value in solver.stats().items():
-            stats[key] += value
-        stats["engine"] = getattr(solver, "engine", type(solver).__name__)
+    try:
+        for a, b in segments(signals, t_end):
+            solver = method.start(system, signals, a, b, y, settings, atol)
+            k = solver.run(b, b, times, Y, k, TIME_TOL * t_end, progress)
+            y = solver.y
+            if not np.all(np.isfinite(y)):
+                raise SolverError(f"the state became non-finite (NaN or inf) by t = {solver.t:.9g} s")
+            stats["segments"] += 1
+            for key, value in solver.stats().items():
+                stats[key] += value
+            stats["engine"] = getattr(solver, "engine", type(solver).__name__)
+    except FloatingPointError as err:  # an evaluation outside the model's domain at a start
+        raise SolverError(f"the run cannot go on: {err}") from None
     X = Y[:, :n]
     U = np.array([[s.at(t) for s in signals] for t in times]).reshape(times.size, len(signals))
-    E, H, Yout = system.observe(X)
+    with np.errstate(all="ignore"):
+        E, H, Yout = system.observe(X)
+    if not (np.all(np.isfinite(Y)) and np.all(np.isfinite(E)) and np.all(np.isfinite(H))):
+        raise SolverError("a state, an effort or the energy of the run is not finite (NaN or inf): a parameter "
+                          "or an input at an extreme magnitude?")
     stats["wall_time"] = _time.perf_counter() - start
     traj = Trajectory(times, X, E, H, Y[:, n], Y[:, n + 1], U, Yout, stats)
-    stats["max_energy_residual"] = float(np.max(np.abs(traj.energy_residual)))
+    residual = float(np.max(np.abs(traj.energy_residual)))
+    stats["max_energy_residual"] = residual
+    stats["rtol"] = float(settings.rtol)
+    stats["method"] = getattr(method, "name", type(method).__name__)
+    stats["relative_energy_residual"] = relative_residual(residual, traj.E_supplied, H)
+    stats["energy_audit_ok"] = bool(stats["relative_energy_residual"] <= AUDIT_FACTOR * settings.rtol)
     return traj
+
+
+#: A run's audit is trusted when its relative residual is at most this multiple of rtol.
+AUDIT_FACTOR = 100.0
+
+
+def relative_residual(residual: float, E_supplied: np.ndarray, H: np.ndarray) -> float:
+    """The energy-balance residual over the run's energy scale ``max(|E_supplied|, |H|)`` (0 for a
+    run in which no energy moves)."""
+    scale = max(float(np.max(np.abs(E_supplied), initial=0.0)), float(np.max(np.abs(H), initial=0.0)))
+    if scale > 0:
+        return residual / scale
+    return 0.0 if residual == 0 else float("inf")
