@@ -233,6 +233,7 @@ def test_interconnection_fmu_runs_without_phs_blocks_or_the_package_and_matches(
     assert [n for n, sv in variables.items() if sv.get("causality") == "output"] == OUTPUTS
     assert variables["beam.p_psi[4]"][0].get("unit") == "kg.m^2/s"  # a momentum: kg m^2/s
     assert {"spring.k", "spring.c", "beam.E"} <= set(variables)
+    assert root.get("description").startswith("Port-Hamiltonian interconnection")
 
 
 TWO_IN_ONE = """

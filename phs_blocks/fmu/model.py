@@ -131,8 +131,10 @@ class ScenarioModel:
         sc = self._base
         self.author = "phs_blocks"
         self.version = __version__
-        self.description = f"Port-Hamiltonian HASEL actuator, scenario '{sc.name}'" + (
-            f": {sc.description}" if sc.description else "")
+        what = ("Port-Hamiltonian HASEL actuator, scenario" if isinstance(sc, Scenario)
+                else "Port-Hamiltonian interconnection")
+        self.description = f"{what} '{sc.name}'" + (
+            f": {sc.description}" if getattr(sc, "description", "") else "")
         self.default_experiment = self._fmi.DefaultExperiment(start_time=0.0, stop_time=sc.simulation.t_end,
                                                     step_size=sc.simulation.output_interval,
                                                     tolerance=sc.simulation.rtol)
