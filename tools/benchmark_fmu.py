@@ -10,6 +10,9 @@ times, in this process, each the best of ``--repeat`` runs:
 * the FMU in fmpy's ``simulate_fmu`` at that communication step, recording ``tip_deflection``
   (what a controller reads), and recording every output (37 of them; the voltages, currents and
   energies need a system evaluation at each step);
+* the same, the master setting no input: the FMU follows its scenario's own signals
+  (``use_scenario_inputs``, as ``fmpy simulate actuator.fmu`` runs it), so fmpy's input
+  interpolation (about a third of the time above) drops out;
 * the bare loop: fmpy's ``FMU2Slave`` instantiated once, then ``doStep`` and one ``getReal`` of
   the tip per communication step, nothing recorded (what a master's own loop costs at least).
 
@@ -52,6 +55,8 @@ def main(argv: list[str] | None = None) -> int:
 
     import phs_blocks as pb
     from phs_blocks.cli import shipped_scenario
+    from fmpy import simulate_fmu
+
     from phs_blocks.fmu.hosts import build_in_subprocess, run_fmpy
 
     scenario = pb.load_scenario(shipped_scenario())
@@ -66,6 +71,8 @@ def main(argv: list[str] | None = None) -> int:
             "fmpy_tip_deflection": best_of(args.repeat, lambda: run_fmpy(
                 fmu, scenario, step=args.step, outputs=["tip_deflection"])),
             "fmpy_all_outputs": best_of(args.repeat, lambda: run_fmpy(fmu, scenario, step=args.step)),
+            "fmpy_own_inputs": best_of(args.repeat, lambda: simulate_fmu(
+                str(fmu), start_time=0.0, stop_time=t_end, output_interval=args.step, output=["tip_deflection"])),
             "bare_loop": bare_loop(fmu, t_end, args.step, args.repeat),
         }
     load_after = os.getloadavg()
@@ -77,6 +84,7 @@ def main(argv: list[str] | None = None) -> int:
     labels = {"in_process": "in-process Scenario.simulate",
               "fmpy_tip_deflection": "FMU in fmpy, tip_deflection",
               "fmpy_all_outputs": "FMU in fmpy, all 37 outputs",
+              "fmpy_own_inputs": "FMU in fmpy, tip, its own inputs",
               "bare_loop": "FMU2Slave doStep loop, tip only"}
     figures = {}
     for name, wall in cases.items():
