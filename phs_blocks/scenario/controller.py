@@ -1,0 +1,364 @@
+"""Closed-loop tip control of a scenario's actuator: the IDA-PBC shape controller and, for
+comparison, the PI law of the shipped controller FMU, both sampled with a zero-order hold.
+
+The IDA-PBC law (docs/control.md derives it) at each sample, per controlled chamber ``i``:
+
+    r_v   = clip(r + xi, y(0), y(u_max))                 reference shifted by the integrator
+    tau_i = tau*_i(r_v) - k_P (theta_i - theta*_i(r_v)) - k_c delta_i
+    V_i   = sqrt(2 max(tau_i, 0) / kappa_i(theta_i, l_p_i))          quasi-static inversion
+    u_i   = (V_i + R_i i_L_i) / gamma(theta_i)                       drift compensation
+
+``(theta*, tau*)(r)`` is the family of equilibria of the actuator with every driven input at one
+voltage (no load), solved once per run; ``kappa = dC/dtheta + eta d dC/dl_p`` turns the
+capacitor voltage into chamber torque (``tau = kappa V^2/2``). Chambers sharing an input get the
+mean of their voltages; each input is limited to ``[u_min, u_max]``, and the integrator stops
+while the limit (or the family's end) holds it against the error (conditional integration).
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+from types import SimpleNamespace
+from typing import Any, Mapping
+
+import numpy as np
+
+from ..blocks import ChamberElectrics
+from ..blocks.chamber_geometry import coupling, passive_area
+from ..blocks.controller import IdaPbcController
+from ..core.errors import PhsBlocksError
+from ..core.system import PortHamiltonianSystem
+from ..simulate.closed_loop import SampledTrajectory, simulate_sampled
+from ..simulate.result import Result
+from ..simulate.signals import Constant, Signal
+from .columns import probes, result_columns
+
+KINDS = ("ida_pbc", "pi")
+#: Default gains of each controller kind (SI units: N m/rad, N m s/rad, 1/s, 1/s; V/m, V/(m s), 1/s).
+DEFAULT_GAINS: dict[str, dict[str, float]] = {
+    "ida_pbc": {"k_P": 0.5, "k_D": 0.01, "k_I": 5.0, "velocity_filter": 100.0},
+    "pi": {"Kp": 1.0e5, "Ki": 6.0e5, "Kt": 6.0},  # fmus/tip_controller.py
+}
+
+
+class ControlError(PhsBlocksError):
+    """The closed loop cannot be set up (no controllable chamber, a family that does not rise)."""
+
+
+class ControlWarning(UserWarning):
+    """The closed loop ran, but the reference left what the actuator can hold at equilibrium."""
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """A scenario's ``controller`` section.
+
+    Parameters
+    ----------
+    kind : {"ida_pbc", "pi"}
+    reference : Signal
+        Tip deflection to follow, m.
+    gains : tuple of (name, value)
+        Gains of the kind (missing ones take :data:`DEFAULT_GAINS`).
+    period : float
+        Sampling period, s.
+    u_min, u_max : float
+        Amplifier limits, V.
+    inputs : tuple of str
+        Inputs the controller drives (empty: every chamber's).
+    family_points : int
+        Equilibria solved for the feedforward family.
+    """
+
+    kind: str = "ida_pbc"
+    reference: Signal = Constant(0.0)
+    gains: tuple[tuple[str, float], ...] = ()
+    period: float = 0.005
+    u_min: float = 0.0
+    u_max: float = 1000.0
+    inputs: tuple[str, ...] = ()
+    family_points: int = 13
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ControlError(f"kind must be one of {', '.join(KINDS)}, got {self.kind!r}", "controller.kind")
+        unknown = [k for k, _ in self.gains if k not in DEFAULT_GAINS[self.kind]]
+        if unknown:
+            raise ControlError(f"{self.kind} has no gain {unknown[0]!r} (gains: {', '.join(DEFAULT_GAINS[self.kind])})",
+                               f"controller.gains.{unknown[0]}")
+        if not (np.isfinite(self.period) and self.period > 0):
+            raise ControlError(f"the period must be positive, got {self.period!r}", "controller.period")
+        if not (0.0 <= self.u_min < self.u_max < np.inf):
+            raise ControlError(f"need 0 <= u_min < u_max, got [{self.u_min:g}, {self.u_max:g}] V (HASELs are "
+                               "driven by one polarity)", "controller.u_max")
+        if self.family_points < 3:
+            raise ControlError("family_points must be at least 3", "controller.family_points")
+
+    @property
+    def gain_values(self) -> dict[str, float]:
+        return {**DEFAULT_GAINS[self.kind], **dict(self.gains)}
+
+    def block(self, n_angles: int) -> IdaPbcController:
+        """The controller's port-Hamiltonian states (``ida_pbc`` only)."""
+        g = self.gain_values
+        return IdaPbcController(n_angles=n_angles, k_P=g["k_P"], k_D=g["k_D"], k_I=g["k_I"],
+                                velocity_filter=g["velocity_filter"])
+
+    def to_dict(self) -> dict[str, Any]:
+        from .spec import signal_to_dict
+
+        out: dict[str, Any] = {"kind": self.kind, "reference": signal_to_dict(self.reference),
+                               "gains": dict(self.gain_values), "period": self.period,
+                               "limits": {"u_min": self.u_min, "u_max": self.u_max}}
+        if self.inputs:
+            out["inputs"] = list(self.inputs)
+        if self.family_points != 13:
+            out["family_points"] = self.family_points
+        return out
+
+
+# -- the plant as the controller sees it --------------------------------------------------------
+@dataclass(frozen=True)
+class Plant:
+    """Indices and chamber data of the controlled actuator."""
+
+    system: PortHamiltonianSystem
+    driven: tuple[int, ...]             # system input indices
+    chambers: tuple[int, ...]           # controlled chambers (0-based)
+    group: np.ndarray                   # controlled chamber -> position in ``driven``
+    theta: list                         # ("x", i) or ("x-x", (i, j)) per controlled chamber
+    l_p: np.ndarray
+    phi: np.ndarray
+    tip: int
+    tip_force: int | None
+    params: SimpleNamespace             # ChamberElectrics.stack of the controlled chambers
+    eta: np.ndarray
+
+    def angles(self, xt: np.ndarray) -> np.ndarray:
+        return np.array([xt[i] if kind == "x" else xt[i[0]] - xt[i[1]] for kind, i in self.theta])
+
+    def kappa(self, theta: np.ndarray, l_p: np.ndarray) -> np.ndarray:
+        """``dC/dtheta + eta d dC/dl_p``, F/rad: chamber torque per ``V^2/2``."""
+        p = self.params
+        A = passive_area(theta, l_p, p.L_v, order=1)
+        d = coupling(theta, l_p, p.L_v, order=0).value
+        return p.slope * (A.t + self.eta * d * A.l)
+
+
+def plant_of(scenario, system: PortHamiltonianSystem, inputs: tuple[str, ...]) -> Plant:
+    if scenario.beam is None:
+        raise ControlError("tip control needs a beam (the low-scale model has no tip)", "controller")
+    chamber_inputs = [c.input for c in scenario.chambers]
+    names = tuple(dict.fromkeys(inputs or chamber_inputs))
+    for name in names:
+        if name not in chamber_inputs:
+            raise ControlError(f"input {name!r} drives no chamber (chamber inputs: {', '.join(dict.fromkeys(chamber_inputs))})",
+                               "controller.inputs")
+    chambers = tuple(i for i, c in enumerate(scenario.chambers) if c.input in names)
+    pr = probes(scenario, system)
+    theta = [pr[f"theta_{i + 1}"][:2] for i in chambers]
+    el = [scenario.chambers[i].electrics() for i in chambers]
+    return Plant(
+        system=system,
+        driven=tuple(system.input_names.index(n) for n in names),
+        chambers=chambers,
+        group=np.array([names.index(scenario.chambers[i].input) for i in chambers]),
+        theta=theta,
+        l_p=np.array([system.index(f"chamber{i + 1}.hydraulics.l_p") for i in chambers]),
+        phi=np.array([system.index(f"chamber{i + 1}.electrics.phi") for i in chambers]),
+        tip=pr["tip_deflection"][1],
+        tip_force=system.input_names.index("tip_force") if "tip_force" in system.input_names else None,
+        params=ChamberElectrics.stack(el),
+        eta=np.array([scenario.chambers[i].eta for i in chambers]),
+    )
+
+
+@dataclass(frozen=True)
+class Family:
+    """Equilibria with every driven input at one voltage ``u`` (no load): tip, angles, torques."""
+
+    u: np.ndarray
+    tip: np.ndarray
+    theta: np.ndarray
+    torque: np.ndarray
+
+    @property
+    def y_min(self) -> float:
+        return float(self.tip[0])
+
+    @property
+    def y_max(self) -> float:
+        return float(self.tip[-1])
+
+    def at(self, r: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(theta*, tau*)`` of the equilibrium with tip ``r`` (clipped to the family)."""
+        from scipy.interpolate import PchipInterpolator
+
+        if not hasattr(self, "_interp"):
+            object.__setattr__(self, "_interp", PchipInterpolator(self.tip, np.hstack([self.theta, self.torque])))
+        value = self._interp(min(max(r, self.y_min), self.y_max))
+        n = self.theta.shape[1]
+        return value[:n], value[n:]
+
+    def voltage(self, r: float) -> float:
+        """The voltage holding tip ``r`` at equilibrium (clipped to the family)."""
+        return float(np.interp(min(max(r, self.y_min), self.y_max), self.tip, self.u))
+
+
+def equilibrium_family(scenario, plant: Plant, u_max: float, points: int) -> Family:
+    """Solve the family on ``u = u_max sqrt(k/(points-1))`` (even steps in ``u^2``, nearly even in tip)."""
+    from ..simulate.equilibrium import solve_equilibrium
+
+    system = plant.system
+    us = u_max * np.sqrt(np.linspace(0.0, 1.0, points))
+    tips, thetas, torques = [], [], []
+    for u in us:
+        vec = np.zeros(len(system.input_names))
+        vec[list(plant.driven)] = u
+        eq = solve_equilibrium(system, vec)
+        theta, l_p = plant.angles(eq.xt), eq.xt[plant.l_p]
+        V = np.array([eq.e[system.index(f"chamber{i + 1}.electrics.Q")] for i in plant.chambers])
+        tips.append(eq.xt[plant.tip])
+        thetas.append(theta)
+        torques.append(plant.kappa(theta, l_p) * V**2 / 2)
+    tip = np.array(tips)
+    if not np.all(np.diff(tip) > 0):
+        raise ControlError("the tip deflection at equilibrium does not rise with the voltage: tip control by "
+                           "this family is not possible", "controller")
+    return Family(us, tip, np.array(thetas), np.array(torques))
+
+
+# -- the laws ---------------------------------------------------------------------------------
+class IdaPbcLaw:
+    """The IDA-PBC law of the module docstring, with the controller block's states."""
+
+    def __init__(self, spec: ControllerSpec, plant: Plant, family: Family) -> None:
+        self.spec, self.plant, self.family = spec, plant, family
+        self.driven = plant.driven
+        self.block = spec.block(len(plant.chambers))
+        self.k_P = self.block.k_P
+        self.x = np.zeros(len(plant.chambers) + 1)
+        self.theta_prev: np.ndarray | None = None
+        self.flow = 0.0
+        self.supplied = self.dissipated = 0.0
+        self.counts = np.bincount(plant.group, minlength=len(self.driven))
+
+    def update(self, t: float, xt: np.ndarray) -> tuple[np.ndarray, dict[str, float]]:
+        p, block, h = self.plant, self.block, self.spec.period
+        theta = p.angles(xt)
+        if self.theta_prev is not None:
+            step = block.step(self.x, theta - self.theta_prev, self.flow, h)
+            self.x, self.supplied, self.dissipated = step.x, self.supplied + step.supplied, \
+                self.dissipated + step.dissipated
+        self.theta_prev = theta
+        xi = self.x[-1]
+        r = float(self.spec.reference.at(t))
+        fam = self.family
+        shifted = r + xi
+        r_v = min(max(shifted, fam.y_min), fam.y_max)
+        theta_d, tau_d = fam.at(r_v)
+        tau = tau_d - self.k_P * (theta - theta_d) + block.damping_torque(self.x)
+        l_p = xt[p.l_p]
+        pr = p.params
+        V = np.sqrt(2 * np.maximum(tau, 0.0) / p.kappa(theta, l_p))
+        i_L = xt[p.phi] / pr.L_ind
+        gamma = pr.alpha * np.cos(pr.beta * theta)
+        per_chamber = (V + pr.R * i_L) / gamma
+        u = np.bincount(p.group, per_chamber, minlength=len(self.driven)) / self.counts
+        u = np.clip(u, self.spec.u_min, self.spec.u_max)
+        e = r - float(xt[p.tip])
+        held = (e > 0 and (np.all(u >= self.spec.u_max) or shifted >= fam.y_max)) or \
+               (e < 0 and (np.all(u <= self.spec.u_min) or shifted <= fam.y_min))
+        self.flow = 0.0 if held else block.k_I * e
+        rec = {"reference": r, "reference_shifted": r_v, "xi": xi, "H_c": block.energy(self.x),
+               "E_c_supplied": self.supplied, "E_c_dissipated": self.dissipated,
+               "reachable": float(fam.y_min - 1e-12 <= r <= fam.y_max + 1e-12), "integrator_held": float(held)}
+        return u, rec
+
+
+class PiLaw:
+    """The PI law with back-calculation anti-windup of ``fmus/tip_controller.py``, one voltage
+    for every driven input."""
+
+    def __init__(self, spec: ControllerSpec, plant: Plant, family: Family) -> None:
+        self.spec, self.plant, self.family = spec, plant, family
+        self.driven = plant.driven
+        g = spec.gain_values
+        self.Kp, self.Ki, self.Kt = g["Kp"], g["Ki"], g["Kt"]
+        self.integral = 0.0
+
+    def update(self, t: float, xt: np.ndarray) -> tuple[np.ndarray, dict[str, float]]:
+        r = float(self.spec.reference.at(t))
+        e = r - float(xt[self.plant.tip])
+        command = self.Kp * e + self.integral
+        u = min(max(command, self.spec.u_min), self.spec.u_max)
+        integral = self.integral
+        self.integral += self.spec.period * (self.Ki * e + self.Kt * (u - command))
+        fam = self.family
+        rec = {"reference": r, "integral": integral, "H_c": 0.0, "E_c_supplied": 0.0, "E_c_dissipated": 0.0,
+               "reachable": float(fam.y_min - 1e-12 <= r <= fam.y_max + 1e-12)}
+        return np.full(len(self.driven), u), rec
+
+
+LAWS = {"ida_pbc": IdaPbcLaw, "pi": PiLaw}
+
+
+# -- running it ------------------------------------------------------------------------------
+def simulate_closed_loop(scenario, controller: ControllerSpec | None = None, *, t_end: float | None = None,
+                         system: PortHamiltonianSystem | None = None, family: Family | None = None) -> Result:
+    """Run ``scenario`` under ``controller`` (default: the scenario's ``controller`` section).
+
+    The driven inputs' signals in ``inputs`` are replaced by the controller; the others (a
+    ``tip_force``) follow their signals. Columns: the scenario's, then ``reference``, the
+    controller's records (``xi``, ``H_c``, ``reachable``...) and the closed-loop audit
+    ``H_closed_loop``, ``closed_loop_residual`` (J) and ``E_electric`` (J, the amplifiers').
+    ``info["unreachable"]`` lists ``(t, reference)`` where the reference first leaves
+    ``[y(u_min..), y(u_max)]``; a :class:`ControlWarning` says so too.
+    """
+    spec = controller or getattr(scenario, "controller", None)
+    if spec is None:
+        raise ControlError("the scenario has no controller section", "controller")
+    system = system or scenario.build()
+    plant = plant_of(scenario, system, spec.inputs)
+    family = family or equilibrium_family(scenario, plant, spec.u_max, spec.family_points)
+    law = LAWS[spec.kind](spec, plant, family)
+    t_end = scenario.simulation.t_end if t_end is None else t_end
+    magnitudes = {name: spec.u_max for name in (system.input_names[i] for i in plant.driven)}
+    for name, s in zip(system.input_names, scenario.input_signals(system)):
+        magnitudes.setdefault(name, s.magnitude(t_end))
+    traj = simulate_sampled(system, law, scenario.input_signals(system), t_end, spec.period,
+                            scenario.simulation.solver(), magnitudes)
+    columns, units = result_columns(scenario, system, traj)
+    rec = traj.records
+    for key, values in rec.items():
+        columns[key] = values
+        units[key] = {"reference": "m", "reference_shifted": "m", "xi": "m", "integral": "V"}.get(
+            key, "J" if key.startswith(("H", "E")) else "1")
+    H_cl = traj.H + rec["H_c"]
+    residual = H_cl - H_cl[0] - (traj.E_supplied + rec["E_c_supplied"] - traj.E_dissipated - rec["E_c_dissipated"])
+    load = np.zeros(traj.time.size)
+    if plant.tip_force is not None:
+        y = traj.x[:, plant.tip]
+        load[1:] = np.cumsum(traj.u[:-1, plant.tip_force] * np.diff(y))
+    columns.update(H_closed_loop=H_cl, closed_loop_residual=residual, E_electric=traj.E_supplied - load)
+    units.update(H_closed_loop="J", closed_loop_residual="J", E_electric="J")
+    unreachable = _unreachable(traj.time, rec["reference"], rec["reachable"])
+    info = dict(traj.stats, scenario=scenario.name, states=system.n_states, controller=spec.kind,
+                y_max=family.y_max, y_min=family.y_min, u_at_y_max=float(family.u[-1]), unreachable=unreachable,
+                max_closed_loop_residual=float(np.max(np.abs(residual))),
+                max_energy_residual=float(np.max(np.abs(traj.energy_residual))))
+    if unreachable:
+        t0, r0 = unreachable[0]
+        warnings.warn(
+            f"reference {r0 * 1e3:.4g} mm from t = {t0:g} s is outside what the actuator holds at equilibrium "
+            f"(tip {family.y_min * 1e3:.4g} to {family.y_max * 1e3:.4g} mm for {spec.u_min:g} to {spec.u_max:g} V): "
+            "the controller saturates there", ControlWarning, stacklevel=2)
+    return Result(traj.time, columns, units, info, *scenario._shapes(system, traj.x))
+
+
+def _unreachable(time: np.ndarray, reference: np.ndarray, reachable: np.ndarray) -> list[tuple[float, float]]:
+    """``(t, r)`` at the start of every stretch where the reference is unreachable."""
+    bad = reachable < 0.5
+    starts = np.nonzero(bad & ~np.concatenate([[False], bad[:-1]]))[0]
+    return [(float(time[k]), float(reference[k])) for k in starts]
