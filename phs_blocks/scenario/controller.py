@@ -27,7 +27,7 @@ import numpy as np
 from ..blocks import ChamberElectrics
 from ..blocks.chamber_geometry import coupling, passive_area
 from ..blocks.controller import IdaPbcController
-from ..core.errors import PhsBlocksError
+from ..core.errors import ParameterError, PhsBlocksError
 from ..core.system import PortHamiltonianSystem
 from ..simulate.closed_loop import SampledTrajectory, simulate_sampled
 from ..simulate.result import Result
@@ -37,7 +37,8 @@ from .columns import probes, result_columns
 KINDS = ("ida_pbc", "pi")
 #: Default gains of each controller kind (SI units: N m/rad, N m s/rad, 1/s, 1/s; V/m, V/(m s), 1/s).
 DEFAULT_GAINS: dict[str, dict[str, float]] = {
-    "ida_pbc": {"k_P": 0.5, "k_D": 0.01, "k_I": 5.0, "velocity_filter": 100.0},
+    "ida_pbc": {"k_P": 0.5, "k_D": 0.3, "k_I": 5.0, "velocity_filter": 5.0, "reference_filter": 15.0,
+                "model_lag": 0.08},
     "pi": {"Kp": 1.0e5, "Ki": 6.0e5, "Kt": 6.0},  # fmus/tip_controller.py
 }
 
@@ -94,6 +95,11 @@ class ControllerSpec:
                                "driven by one polarity)", "controller.u_max")
         if self.family_points < 3:
             raise ControlError("family_points must be at least 3", "controller.family_points")
+        if self.kind == "ida_pbc":
+            try:
+                self.block(1)
+            except ParameterError as err:
+                raise ControlError(f"gains: {err.message}", "controller.gains") from None
 
     @property
     def gain_values(self) -> dict[str, float]:
@@ -109,7 +115,7 @@ class ControllerSpec:
         from .spec import signal_to_dict
 
         out: dict[str, Any] = {"kind": self.kind, "reference": signal_to_dict(self.reference),
-                               "gains": dict(self.gain_values), "period": self.period,
+                               "gains": dict(self.gains), "period": self.period,
                                "limits": {"u_min": self.u_min, "u_max": self.u_max}}
         if self.inputs:
             out["inputs"] = list(self.inputs)
@@ -131,6 +137,7 @@ class Plant:
     l_p: np.ndarray
     phi: np.ndarray
     tip: int
+    tip_velocity: int
     tip_force: int | None
     params: SimpleNamespace             # ChamberElectrics.stack of the controlled chambers
     eta: np.ndarray
@@ -168,6 +175,7 @@ def plant_of(scenario, system: PortHamiltonianSystem, inputs: tuple[str, ...]) -
         l_p=np.array([system.index(f"chamber{i + 1}.hydraulics.l_p") for i in chambers]),
         phi=np.array([system.index(f"chamber{i + 1}.electrics.phi") for i in chambers]),
         tip=pr["tip_deflection"][1],
+        tip_velocity=pr["tip_velocity"][1],
         tip_force=system.input_names.index("tip_force") if "tip_force" in system.input_names else None,
         params=ChamberElectrics.stack(el),
         eta=np.array([scenario.chambers[i].eta for i in chambers]),
@@ -243,6 +251,25 @@ class IdaPbcLaw:
         self.flow = 0.0
         self.supplied = self.dissipated = 0.0
         self.counts = np.bincount(plant.group, minlength=len(self.driven))
+        self.w_r = spec.gain_values["reference_filter"]
+        self.r_f: np.ndarray | None = None
+        self.lag = spec.gain_values["model_lag"]
+        self.r_m: float | None = None
+        if self.w_r > 0:  # critically damped second-order reference filter, exact under the hold
+            from scipy.linalg import expm
+
+            A = np.array([[0.0, 1.0, 0.0], [-self.w_r**2, -2 * self.w_r, self.w_r**2], [0.0, 0.0, 0.0]])
+            self.Phi = expm(A * spec.period)
+
+    def filtered(self, r: float) -> float:
+        """The reference through the filter (``w_r = 0``: unfiltered)."""
+        if self.w_r <= 0:
+            return r
+        if self.r_f is None:
+            self.r_f = np.array([r, 0.0])
+        out = float(self.r_f[0])
+        self.r_f = (self.Phi @ np.array([self.r_f[0], self.r_f[1], r]))[:2]
+        return out
 
     def update(self, t: float, xt: np.ndarray) -> tuple[np.ndarray, dict[str, float]]:
         p, block, h = self.plant, self.block, self.spec.period
@@ -254,8 +281,9 @@ class IdaPbcLaw:
         self.theta_prev = theta
         xi = self.x[-1]
         r = float(self.spec.reference.at(t))
+        r_f = self.filtered(r)
         fam = self.family
-        shifted = r + xi
+        shifted = r_f + xi
         r_v = min(max(shifted, fam.y_min), fam.y_max)
         theta_d, tau_d = fam.at(r_v)
         tau = tau_d - self.k_P * (theta - theta_d) + block.damping_torque(self.x)
@@ -267,11 +295,14 @@ class IdaPbcLaw:
         per_chamber = (V + pr.R * i_L) / gamma
         u = np.bincount(p.group, per_chamber, minlength=len(self.driven)) / self.counts
         u = np.clip(u, self.spec.u_min, self.spec.u_max)
-        e = r - float(xt[p.tip])
+        if self.r_m is None:
+            self.r_m = r_f
+        e = self.r_m - float(xt[p.tip])
+        self.r_m += (r_f - self.r_m) * (1 - np.exp(-h / self.lag)) if self.lag > 0 else r_f - self.r_m
         held = (e > 0 and (np.all(u >= self.spec.u_max) or shifted >= fam.y_max)) or \
                (e < 0 and (np.all(u <= self.spec.u_min) or shifted <= fam.y_min))
         self.flow = 0.0 if held else block.k_I * e
-        rec = {"reference": r, "reference_shifted": r_v, "xi": xi, "H_c": block.energy(self.x),
+        rec = {"reference": r, "reference_filtered": r_f, "reference_shifted": r_v, "xi": xi, "H_c": block.energy(self.x),
                "E_c_supplied": self.supplied, "E_c_dissipated": self.dissipated,
                "reachable": float(fam.y_min - 1e-12 <= r <= fam.y_max + 1e-12), "integrator_held": float(held)}
         return u, rec
@@ -333,7 +364,7 @@ def simulate_closed_loop(scenario, controller: ControllerSpec | None = None, *, 
     rec = traj.records
     for key, values in rec.items():
         columns[key] = values
-        units[key] = {"reference": "m", "reference_shifted": "m", "xi": "m", "integral": "V"}.get(
+        units[key] = {"reference": "m", "reference_filtered": "m", "reference_shifted": "m", "xi": "m", "integral": "V"}.get(
             key, "J" if key.startswith(("H", "E")) else "1")
     H_cl = traj.H + rec["H_c"]
     residual = H_cl - H_cl[0] - (traj.E_supplied + rec["E_c_supplied"] - traj.E_dissipated - rec["E_c_dissipated"])
@@ -362,3 +393,59 @@ def _unreachable(time: np.ndarray, reference: np.ndarray, reachable: np.ndarray)
     bad = reachable < 0.5
     starts = np.nonzero(bad & ~np.concatenate([[False], bad[:-1]]))[0]
     return [(float(time[k]), float(reference[k])) for k in starts]
+
+
+# -- the scenario file's section ------------------------------------------------------------
+_KEYS = {"kind", "reference", "gains", "limits", "period", "inputs", "family_points"}
+
+
+def parse_controller(r, chambers, has_beam: bool, source: str | None) -> ControllerSpec:
+    """The ``controller`` section (a :class:`~phs_blocks.scenario.schema.Reader`), errors with
+    the key path and line."""
+    from .parse import _signal
+
+    r.allow(_KEYS)
+    if not has_beam:
+        r.fail("tip control needs a beam (the low-scale model has no tip)")
+    kind = r.string("kind", "ida_pbc")
+    if kind not in KINDS:
+        r.fail(f"unknown controller kind {kind!r} (kinds: {', '.join(KINDS)})", "kind")
+    reference = _signal(r.mapping("reference", required=True), source)
+    gains = []
+    section = r.mapping("gains")
+    if section is not None:
+        known = DEFAULT_GAINS[kind]
+        for key in section.data:
+            if key not in known:
+                section.fail(f"{kind} has no gain {key!r} (gains: {', '.join(known)})", key)
+            gains.append((key, section.number(key, nonnegative=True)))
+    limits = r.mapping("limits")
+    u_min, u_max = 0.0, 1000.0
+    if limits is not None:
+        limits.allow({"u_min", "u_max"})
+        u_min = limits.number("u_min", 0.0, nonnegative=True)
+        u_max = limits.number("u_max", 1000.0, positive=True)
+        if not u_max > u_min:
+            limits.fail(f"u_max ({u_max:g} V) must exceed u_min ({u_min:g} V)", "u_max")
+        limits.finish()
+    period = r.number("period", 0.005, positive=True)
+    inputs: tuple[str, ...] = ()
+    if r.has("inputs"):
+        value = r.raw("inputs")
+        if not (isinstance(value, (list, tuple)) and value and all(isinstance(v, str) for v in value)):
+            r.fail("expected a list of input names, e.g. [u_H]", "inputs")
+        chamber_inputs = {c.input for c in chambers}
+        for name in value:
+            if name not in chamber_inputs:
+                r.fail(f"input {name!r} drives no chamber (chamber inputs: {', '.join(sorted(chamber_inputs))})",
+                       "inputs")
+        inputs = tuple(value)
+    points = r.raw("family_points", 13)
+    if isinstance(points, bool) or not isinstance(points, int) or points < 3:
+        r.fail(f"family_points must be an integer of at least 3, got {points!r}", "family_points")
+    r.finish()
+    try:
+        return ControllerSpec(kind=kind, reference=reference, gains=tuple(gains), period=period, u_min=u_min,
+                              u_max=u_max, inputs=inputs, family_points=points)
+    except ControlError as err:
+        r.fail(err.message)

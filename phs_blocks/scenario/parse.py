@@ -36,7 +36,7 @@ _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
 _TOP_KEYS = {"name", "description", "beam", "sheet", "chamber_defaults", "chambers", "blocks", "connections",
-             "expose", "inputs", "simulation"}
+             "expose", "inputs", "simulation", "controller"}
 
 
 def parse_scenario(data: Mapping[str, Any], source: str | None = None, folder: str | None = None) -> Scenario:
@@ -76,6 +76,11 @@ def parse_scenario(data: Mapping[str, Any], source: str | None = None, folder: s
                                        input_name)
     simulation = _simulation(top.mapping("simulation", required=True))
     _check_run_size(top, inputs, simulation)
+    controller = None
+    if top.has("controller"):
+        from .controller import parse_controller
+
+        controller = parse_controller(top.mapping("controller"), chambers, beam is not None, source)
     top.finish()
     scenario = Scenario(
         name=name,
@@ -89,6 +94,7 @@ def parse_scenario(data: Mapping[str, Any], source: str | None = None, folder: s
         blocks=blocks,
         connections=connections,
         expose=expose,
+        controller=controller,
     )
     if blocks or connections or expose:
         _check_graph(top, scenario)

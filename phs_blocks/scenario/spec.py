@@ -137,6 +137,7 @@ class Scenario:
     blocks: tuple[BlockSpec, ...] = ()
     connections: tuple[tuple[str, str], ...] = ()
     expose: tuple[tuple[str, str], ...] = ()
+    controller: Any = None  # a ControllerSpec (phs_blocks.scenario.controller) or None
 
     # -- construction ----------------------------------------------------------------------
     @classmethod
@@ -198,6 +199,8 @@ class Scenario:
         if np.isfinite(self.simulation.max_step):
             sim["max_step"] = self.simulation.max_step
         out["simulation"] = sim
+        if self.controller is not None:
+            out["controller"] = self.controller.to_dict()
         return out
 
     def digest(self) -> str:
@@ -311,7 +314,9 @@ class Scenario:
         settings: SolverSettings | None = None,
         x0: np.ndarray | None = None,
     ) -> Result:
-        """Run the scenario's inputs over its time span; columns as interfaces.md lists.
+        """Run the scenario's inputs over its time span; columns as interfaces.md lists. With a
+        ``controller`` section (and neither ``settings`` nor ``x0``), the closed loop
+        (:func:`phs_blocks.scenario.controller.simulate_closed_loop`).
 
         ``system`` may be passed to reuse an assembled system of this scenario; ``settings``
         replace the solver settings of ``simulation``; ``x0`` is the initial state (momentum
@@ -319,6 +324,10 @@ class Scenario:
         """
         from .columns import result_columns
 
+        if self.controller is not None and settings is None and x0 is None:
+            from .controller import simulate_closed_loop
+
+            return simulate_closed_loop(self, system=system)
         system = system or self.build()
         sim = self.simulation
         traj = simulate_system(

@@ -1,0 +1,175 @@
+"""IDA-PBC tip control (issue 16): the controller block is port-Hamiltonian, its discrete energy
+balance is exact, the closed loop reaches reachable references, reports unreachable ones, and
+its integral action removes a tip load's offset; on the linear and the geometrically exact beam;
+the closed loop's energy audit (plant + controller) closes."""
+
+import copy
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import phs_blocks as pb
+from phs_blocks.blocks.controller import IdaPbcController
+from phs_blocks.core.validation import check_block
+from phs_blocks.scenario.controller import (ControlError, ControllerSpec, ControlWarning, equilibrium_family,
+                                            plant_of, simulate_closed_loop)
+from phs_blocks.scenario.yaml_io import load_yaml
+from phs_blocks.simulate.signals import Constant, Step
+
+SCENARIOS = Path(pb.__file__).parent / "scenarios"
+
+
+def paper(theory="linear", tip_force=None) -> pb.Scenario:
+    data = copy.deepcopy(dict(load_yaml(SCENARIOS / "paper-6-chambers-tip-load.yaml")))
+    data["beam"] = dict(data["beam"], theory=theory)
+    data["inputs"] = {"u_H": {"kind": "constant", "value": 0.0},
+                      "tip_force": tip_force or {"kind": "constant", "value": 0.0}}
+    return pb.Scenario.from_dict(data)
+
+
+@pytest.fixture(scope="module")
+def linear():
+    sc = paper()
+    system = sc.build()
+    family = equilibrium_family(sc, plant_of(sc, system, ()), 1000.0, 13)
+    return sc, system, family
+
+
+def run(setup, reference, t_end, **gains):
+    sc, system, family = setup
+    spec = ControllerSpec(reference=reference, gains=tuple(gains.items()))
+    return simulate_closed_loop(sc, spec, t_end=t_end, system=system, family=family)
+
+
+# -- the block ---------------------------------------------------------------------------------
+def test_controller_block_is_port_hamiltonian():
+    block = IdaPbcController(n_angles=6, k_P=0.5, k_D=0.3, k_I=2.0, velocity_filter=5.0)
+    check_block(block, "controller")  # J skew, R symmetric PSD, shapes, units, power ports
+    J, R = block.structure()
+    assert np.allclose(J, -J.T)
+    assert np.linalg.eigvalsh(R).min() >= 0
+    assert np.allclose(np.diag(R)[:6], 1 / 0.3) and R[6, 6] == 0
+    assert np.allclose(np.diag(block.stiffness()), [0.3 * 5.0] * 6 + [1.0])
+    with pytest.raises(pb.ParameterError, match="k_D"):
+        IdaPbcController(n_angles=2, k_P=0.5, k_D=0.0, k_I=1.0)
+
+
+def test_controller_step_keeps_its_energy_balance_and_filters_the_angle():
+    block = IdaPbcController(n_angles=2, k_P=0.5, k_D=0.3, k_I=2.0, velocity_filter=5.0)
+    rng = np.random.default_rng(1)
+    x = np.zeros(3)
+    h, a = 0.005, 5.0
+    theta = np.cumsum(rng.normal(0, 1e-3, (400, 2)), axis=0)
+    supplied = dissipated = 0.0
+    filt = theta[0].copy()              # delta = 0: the filter starts at the angle
+    for k in range(1, 400):
+        step = block.step(x, theta[k] - theta[k - 1], 1e-3, h)
+        supplied += step.supplied
+        dissipated += step.dissipated
+        x = step.x
+        # independent: delta = theta - theta_f, theta_f' = a (theta - theta_f) by the trapezoidal rule
+        filt = ((1 - h * a / 2) * filt + h * a / 2 * (theta[k] + theta[k - 1])) / (1 + h * a / 2)
+    assert np.allclose(x[:2], theta[-1] - filt, rtol=1e-10, atol=1e-15)
+    assert x[2] == pytest.approx(399 * h * 1e-3, rel=1e-12)
+    assert block.energy(x) == pytest.approx(supplied - dissipated, rel=1e-10, abs=1e-18)
+    assert dissipated > 0
+
+
+# -- the closed loop ------------------------------------------------------------------------------
+def test_reachable_step_is_reached_within_one_percent_and_the_audit_closes(linear):
+    r = 2e-3
+    res = run(linear, Step(r, 0.1), 3.0)
+    y = res["tip_deflection"]
+    assert abs(y[-1] - r) < 0.01 * r
+    assert y.max() < 1.1 * r                       # no large overshoot
+    assert np.all(res["u_H"] >= 0) and np.all(res["u_H"] <= 1000)
+    assert res.info["unreachable"] == []
+    flow = max(np.max(np.abs(res["E_supplied"])), np.max(np.abs(res["E_dissipated"])))
+    assert np.max(np.abs(res["closed_loop_residual"])) < 1e-7 * flow
+    # the controller's own balance holds to rounding
+    c = res["H_c"] - res["H_c"][0] - (res["E_c_supplied"] - res["E_c_dissipated"])
+    assert np.max(np.abs(c)) < 1e-12 + 1e-9 * np.max(res["E_c_supplied"])
+
+
+def test_unreachable_reference_is_reported_and_does_not_wind_up(linear):
+    sc, system, family = linear
+    r = 1.5 * family.y_max
+    with pytest.warns(ControlWarning, match="outside what the actuator holds"):
+        res = run(linear, Step(r, 0.1), 2.0)
+    assert res.info["unreachable"] and res.info["unreachable"][0][1] == pytest.approx(r)
+    after = res.time > 0.1
+    assert np.all(res["reachable"][after] == 0)
+    assert np.all(res["reference_shifted"] <= family.y_max + 1e-15)
+    late = res.time > 0.5                                  # the integrator is held, not winding up
+    assert np.all(res["integrator_held"][late] == 1)
+    assert np.ptp(res["xi"][late]) == 0 and np.max(np.abs(res["xi"])) < 0.2 * family.y_max
+    # it holds the reachable end of the family instead: the tip goes there, the voltage stays in range
+    assert res["tip_deflection"][-1] == pytest.approx(family.y_max, rel=0.02)
+    assert res["u_H"].max() <= 1000.0
+
+
+def test_integral_action_removes_a_tip_load_offset(linear):
+    sc, system, family = linear
+    loaded = sc.replace(inputs=(("u_H", Constant(0.0)), ("tip_force", Step(-2e-4, 0.3))))
+    r = 1.5e-3
+    out = {}
+    for k_I in (2.0, 0.0):
+        spec = ControllerSpec(reference=Constant(r), gains=(("k_I", k_I),))
+        out[k_I] = simulate_closed_loop(loaded, spec, t_end=3.0, system=system, family=family)
+    offset = out[0.0]["tip_deflection"][-1] - r
+    assert offset < -0.05 * r                                       # the load pushes the tip down
+    assert abs(out[2.0]["tip_deflection"][-1] - r) < 0.01 * r
+    assert out[2.0]["xi"][-1] > 0.05 * r                            # the integrator shifted the target up
+
+
+def test_geometrically_exact_beam_is_controlled_too():
+    sc = paper("geometrically_exact")
+    r = 2e-3
+    res = simulate_closed_loop(sc, ControllerSpec(reference=Step(r, 0.1)), t_end=3.0)
+    assert abs(res["tip_deflection"][-1] - r) < 0.01 * r
+    flow = np.max(np.abs(res["E_supplied"]))
+    assert np.max(np.abs(res["closed_loop_residual"])) < 1e-7 * flow
+
+
+# -- the scenario file ------------------------------------------------------------------------------
+def test_controller_section_in_yaml_round_trips_and_runs(tmp_path):
+    data = copy.deepcopy(dict(load_yaml(SCENARIOS / "paper-6-chambers-tip-load.yaml")))
+    data["inputs"] = {"u_H": {"kind": "constant", "value": 0.0}}
+    data["simulation"] = {"t_end": 0.3, "output_interval": 0.01}
+    data["controller"] = {"kind": "ida_pbc", "reference": {"kind": "step", "amplitude": 1e-3, "t_on": 0.05},
+                          "gains": {"k_P": 0.5, "k_I": 1.0}, "limits": {"u_max": 800}, "period": 0.01}
+    sc = pb.Scenario.from_dict(data)
+    assert sc.controller.u_max == 800 and sc.controller.gain_values["k_I"] == 1.0
+    assert pb.Scenario.from_dict(sc.to_dict()) == sc
+    res = sc.simulate()
+    assert res.time[1] == pytest.approx(0.01)
+    assert res["u_H"].max() <= 800 and res["tip_deflection"][-1] > 0.3e-3
+
+
+@pytest.mark.parametrize("controller, path, message", [
+    ({"reference": {"kind": "constant", "value": 1e-3}, "gains": {"k_Q": 1}}, "controller.gains.k_Q",
+     "no gain 'k_Q'"),
+    ({"reference": {"kind": "constant", "value": 1e-3}, "kind": "lqr"}, "controller.kind", "unknown controller"),
+    ({"gains": {}}, "controller.reference", "missing"),
+    ({"reference": {"kind": "constant", "value": 1e-3}, "limits": {"u_min": 500, "u_max": 100}},
+     "controller.limits.u_max", "must exceed"),
+    ({"reference": {"kind": "constant", "value": 1e-3}, "inputs": ["u_X"]}, "controller.inputs", "drives no chamber"),
+    ({"reference": {"kind": "constant", "value": 1e-3}, "gains": {"k_D": 0}}, "controller", "k_D"),
+])
+def test_bad_controller_sections_name_the_key(controller, path, message):
+    data = copy.deepcopy(dict(load_yaml(SCENARIOS / "paper-6-chambers-tip-load.yaml")))
+    data["controller"] = controller
+    with pytest.raises(pb.ScenarioError, match=message) as err:
+        pb.Scenario.from_dict(data)
+    assert str(err.value).startswith(path)
+
+
+def test_low_scale_model_cannot_be_tip_controlled():
+    data = dict(load_yaml(SCENARIOS / "low-scale-4-chambers.yaml"))
+    data["controller"] = {"reference": {"kind": "constant", "value": 1e-3}}
+    with pytest.raises(pb.ScenarioError, match="needs a beam"):
+        pb.Scenario.from_dict(data)
+    with pytest.raises(ControlError):
+        ControllerSpec(kind="pi", gains=(("k_P", 1.0),))
