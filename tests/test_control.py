@@ -156,7 +156,7 @@ def test_controller_section_in_yaml_round_trips_and_runs(tmp_path):
     ({"reference": {"kind": "constant", "value": 1e-3}, "limits": {"u_min": 500, "u_max": 100}},
      "controller.limits.u_max", "must exceed"),
     ({"reference": {"kind": "constant", "value": 1e-3}, "inputs": ["u_X"]}, "controller.inputs", "drives no chamber"),
-    ({"reference": {"kind": "constant", "value": 1e-3}, "gains": {"k_D": 0}}, "controller", "k_D"),
+    ({"reference": {"kind": "constant", "value": 1e-3}, "gains": {"k_D": 0}}, "controller.gains", "gain k_D"),
 ])
 def test_bad_controller_sections_name_the_key(controller, path, message):
     data = copy.deepcopy(dict(load_yaml(SCENARIOS / "paper-6-chambers-tip-load.yaml")))

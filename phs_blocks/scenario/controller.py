@@ -99,7 +99,8 @@ class ControllerSpec:
             try:
                 self.block(1)
             except ParameterError as err:
-                raise ControlError(f"gains: {err.message}", "controller.gains") from None
+                gain = (err.path or "").rsplit(".", 1)[-1]
+                raise ControlError(f"gain {gain}: {err.message}", f"controller.gains.{gain}") from None
 
     @property
     def gain_values(self) -> dict[str, float]:
@@ -448,4 +449,4 @@ def parse_controller(r, chambers, has_beam: bool, source: str | None) -> Control
         return ControllerSpec(kind=kind, reference=reference, gains=tuple(gains), period=period, u_min=u_min,
                               u_max=u_max, inputs=inputs, family_points=points)
     except ControlError as err:
-        r.fail(err.message)
+        r.fail(err.message, "gains" if "gain" in err.message else None)
