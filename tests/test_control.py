@@ -33,7 +33,7 @@ def paper(theory="linear", tip_force=None) -> pb.Scenario:
 def linear():
     sc = paper()
     system = sc.build()
-    family = equilibrium_family(sc, plant_of(sc, system, ()), 1000.0, 13)
+    family = equilibrium_family(sc, plant_of(sc, system, ()), 1000.0, 17)
     return sc, system, family
 
 
@@ -50,29 +50,38 @@ def test_controller_block_is_port_hamiltonian():
     J, R = block.structure()
     assert np.allclose(J, -J.T)
     assert np.linalg.eigvalsh(R).min() >= 0
-    assert np.allclose(np.diag(R)[:6], 1 / 0.3) and R[6, 6] == 0
-    assert np.allclose(np.diag(block.stiffness()), [0.3 * 5.0] * 6 + [1.0])
+    assert np.allclose(np.diag(R)[:6], 1 / 0.3) and R[6, 6] == pytest.approx(30.0) and R[7, 7] == 0
+    assert np.allclose(np.diag(block.stiffness()), [0.3 * 5.0] * 6 + [1.0, 1.0])
+    assert [s.name for s in block.states()][-2:] == ["delta_tip", "xi"]
     with pytest.raises(pb.ParameterError, match="k_D"):
         IdaPbcController(n_angles=2, k_P=0.5, k_D=0.0, k_I=1.0)
 
 
-def test_controller_step_keeps_its_energy_balance_and_filters_the_angle():
-    block = IdaPbcController(n_angles=2, k_P=0.5, k_D=0.3, k_I=2.0, velocity_filter=5.0)
+def test_controller_step_keeps_its_energy_balance_and_filters_the_measurements():
+    block = IdaPbcController(n_angles=2, k_P=0.5, k_D=0.3, k_I=2.0, velocity_filter=5.0, tip_filter=30.0,
+                             tip_stiffness=2.0)
     rng = np.random.default_rng(1)
-    x = np.zeros(3)
-    h, a = 0.005, 5.0
+    x = np.zeros(4)
+    h = 0.005
     theta = np.cumsum(rng.normal(0, 1e-3, (400, 2)), axis=0)
+    tip = np.cumsum(rng.normal(0, 1e-4, 400))
     supplied = dissipated = 0.0
-    filt = theta[0].copy()              # delta = 0: the filter starts at the angle
+
+    def trapezoid(f, new, old, a):  # independent: x_f' = a (x - x_f), trapezoidal rule
+        return ((1 - h * a / 2) * f + h * a / 2 * (new + old)) / (1 + h * a / 2)
+
+    filt, tip_f = theta[0].copy(), tip[0]   # delta = 0: the filters start at the measurement
     for k in range(1, 400):
-        step = block.step(x, theta[k] - theta[k - 1], 1e-3, h)
+        step = block.step(x, theta[k] - theta[k - 1], tip[k] - tip[k - 1], 1e-3, h)
         supplied += step.supplied
         dissipated += step.dissipated
         x = step.x
-        # independent: delta = theta - theta_f, theta_f' = a (theta - theta_f) by the trapezoidal rule
-        filt = ((1 - h * a / 2) * filt + h * a / 2 * (theta[k] + theta[k - 1])) / (1 + h * a / 2)
+        filt = trapezoid(filt, theta[k], theta[k - 1], 5.0)
+        tip_f = trapezoid(tip_f, tip[k], tip[k - 1], 30.0)
     assert np.allclose(x[:2], theta[-1] - filt, rtol=1e-10, atol=1e-15)
-    assert x[2] == pytest.approx(399 * h * 1e-3, rel=1e-12)
+    assert x[2] == pytest.approx(tip[-1] - tip_f, rel=1e-10, abs=1e-16)
+    assert block.tip_velocity(x) == pytest.approx(30.0 * (tip[-1] - tip_f), rel=1e-10, abs=1e-14)
+    assert x[3] == pytest.approx(399 * h * 1e-3, rel=1e-12)
     assert block.energy(x) == pytest.approx(supplied - dissipated, rel=1e-10, abs=1e-18)
     assert dissipated > 0
 
@@ -101,13 +110,29 @@ def test_unreachable_reference_is_reported_and_does_not_wind_up(linear):
     assert res.info["unreachable"] and res.info["unreachable"][0][1] == pytest.approx(r)
     after = res.time > 0.1
     assert np.all(res["reachable"][after] == 0)
-    assert np.all(res["reference_shifted"] <= family.y_max + 1e-15)
-    late = res.time > 0.5                                  # the integrator is held, not winding up
-    assert np.all(res["integrator_held"][late] == 1)
-    assert np.ptp(res["xi"][late]) == 0 and np.max(np.abs(res["xi"])) < 0.2 * family.y_max
-    # it holds the reachable end of the family instead: the tip goes there, the voltage stays in range
+    assert np.all(res["reference_filtered"] <= family.y_max * (1 + 1e-12))   # the target: its reachable part
+    # it holds the reachable end of the family instead, the integrator idle, the voltage in range
     assert res["tip_deflection"][-1] == pytest.approx(family.y_max, rel=0.02)
+    assert abs(res["xi"][-1]) < 1e-3 * family.y_max
     assert res["u_H"].max() <= 1000.0
+
+
+def test_saturated_voltage_holds_the_integrator(linear):
+    """A 3 mN load pushes the tip down further than 1 kV can hold against: the voltage saturates,
+    the integrator stops (conditional integration) instead of winding up, and once the load is
+    gone the tip comes back onto the reference."""
+    sc, system, family = linear
+    loaded = sc.replace(inputs=(("u_H", Constant(0.0)), ("tip_force", pb.Pulse(-3e-3, 0.5, 1.5))))
+    r = 2.5e-3
+    res = simulate_closed_loop(loaded, ControllerSpec(reference=Constant(r)), t_end=3.0, system=system,
+                               family=family)
+    t, u, xi = res.time, res["u_H"], res["xi"]
+    saturated = (t > 0.85) & (t < 1.5)
+    assert np.all(u[saturated] == 1000.0)
+    assert np.all(res["integrator_held"][saturated] == 1)
+    assert np.ptp(xi[saturated]) == 0                      # frozen while saturated
+    assert np.all(res["tip_deflection"][saturated] < 0)    # the load wins meanwhile
+    assert abs(res["tip_deflection"][-1] - r) < 0.01 * r   # back on the reference 1.5 s after
 
 
 def test_integral_action_removes_a_tip_load_offset(linear):

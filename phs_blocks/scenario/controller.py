@@ -37,8 +37,8 @@ from .columns import probes, result_columns
 KINDS = ("ida_pbc", "pi")
 #: Default gains of each controller kind (SI units: N m/rad, N m s/rad, 1/s, 1/s; V/m, V/(m s), 1/s).
 DEFAULT_GAINS: dict[str, dict[str, float]] = {
-    "ida_pbc": {"k_P": 0.5, "k_D": 0.3, "k_I": 5.0, "velocity_filter": 5.0, "reference_filter": 15.0,
-                "model_lag": 0.08},
+    "ida_pbc": {"k_P": 0.5, "k_D": 0.02, "velocity_filter": 50.0, "k_v": 0.04, "tip_filter": 30.0,
+                "k_I": 5.0, "model_lag": 0.05, "reference_filter": 15.0},
     "pi": {"Kp": 1.0e5, "Ki": 6.0e5, "Kt": 6.0},  # fmus/tip_controller.py
 }
 
@@ -79,7 +79,7 @@ class ControllerSpec:
     u_min: float = 0.0
     u_max: float = 1000.0
     inputs: tuple[str, ...] = ()
-    family_points: int = 13
+    family_points: int = 17
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -110,7 +110,7 @@ class ControllerSpec:
         """The controller's port-Hamiltonian states (``ida_pbc`` only)."""
         g = self.gain_values
         return IdaPbcController(n_angles=n_angles, k_P=g["k_P"], k_D=g["k_D"], k_I=g["k_I"],
-                                velocity_filter=g["velocity_filter"])
+                                velocity_filter=g["velocity_filter"], k_v=g["k_v"], tip_filter=g["tip_filter"])
 
     def to_dict(self) -> dict[str, Any]:
         from .spec import signal_to_dict
@@ -120,7 +120,7 @@ class ControllerSpec:
                                "limits": {"u_min": self.u_min, "u_max": self.u_max}}
         if self.inputs:
             out["inputs"] = list(self.inputs)
-        if self.family_points != 13:
+        if self.family_points != 17:
             out["family_points"] = self.family_points
         return out
 
@@ -185,20 +185,24 @@ def plant_of(scenario, system: PortHamiltonianSystem, inputs: tuple[str, ...]) -
 
 @dataclass(frozen=True)
 class Family:
-    """Equilibria with every driven input at one voltage ``u`` (no load): tip, angles, torques."""
+    """Equilibria with every driven input at one voltage ``u`` (no load): tip, angles, torques,
+    solved up to ``EXTEND * u_max`` (room for the integrator on a weaker plant); the reachable
+    tips are those of ``[u_min, u_max]``."""
 
     u: np.ndarray
     tip: np.ndarray
     theta: np.ndarray
     torque: np.ndarray
+    u_min: float
+    u_max: float
 
     @property
     def y_min(self) -> float:
-        return float(self.tip[0])
+        return float(np.interp(self.u_min, self.u, self.tip))
 
     @property
     def y_max(self) -> float:
-        return float(self.tip[-1])
+        return float(np.interp(self.u_max, self.u, self.tip))
 
     def at(self, r: float) -> tuple[np.ndarray, np.ndarray]:
         """``(theta*, tau*)`` of the equilibrium with tip ``r`` (clipped to the family)."""
@@ -206,21 +210,26 @@ class Family:
 
         if not hasattr(self, "_interp"):
             object.__setattr__(self, "_interp", PchipInterpolator(self.tip, np.hstack([self.theta, self.torque])))
-        value = self._interp(min(max(r, self.y_min), self.y_max))
+        value = self._interp(min(max(r, self.tip[0]), self.tip[-1]))
         n = self.theta.shape[1]
         return value[:n], value[n:]
 
     def voltage(self, r: float) -> float:
         """The voltage holding tip ``r`` at equilibrium (clipped to the family)."""
-        return float(np.interp(min(max(r, self.y_min), self.y_max), self.tip, self.u))
+        return float(np.interp(r, self.tip, self.u))
 
 
-def equilibrium_family(scenario, plant: Plant, u_max: float, points: int) -> Family:
-    """Solve the family on ``u = u_max sqrt(k/(points-1))`` (even steps in ``u^2``, nearly even in tip)."""
+#: The family of equilibria reaches this multiple of ``u_max``.
+EXTEND = 2.0
+
+
+def equilibrium_family(scenario, plant: Plant, u_max: float, points: int, u_min: float = 0.0) -> Family:
+    """Solve the family on ``u = EXTEND u_max sqrt(k/(points-1))`` (even steps in ``u^2``,
+    nearly even in tip)."""
     from ..simulate.equilibrium import solve_equilibrium
 
     system = plant.system
-    us = u_max * np.sqrt(np.linspace(0.0, 1.0, points))
+    us = EXTEND * u_max * np.sqrt(np.linspace(0.0, 1.0, points))
     tips, thetas, torques = [], [], []
     for u in us:
         vec = np.zeros(len(system.input_names))
@@ -235,7 +244,7 @@ def equilibrium_family(scenario, plant: Plant, u_max: float, points: int) -> Fam
     if not np.all(np.diff(tip) > 0):
         raise ControlError("the tip deflection at equilibrium does not rise with the voltage: tip control by "
                            "this family is not possible", "controller")
-    return Family(us, tip, np.array(thetas), np.array(torques))
+    return Family(us, tip, np.array(thetas), np.array(torques), u_min, u_max)
 
 
 # -- the laws ---------------------------------------------------------------------------------
@@ -247,7 +256,7 @@ class IdaPbcLaw:
         self.driven = plant.driven
         self.block = spec.block(len(plant.chambers))
         self.k_P = self.block.k_P
-        self.x = np.zeros(len(plant.chambers) + 1)
+        self.x = np.zeros(len(plant.chambers) + 2)
         self.theta_prev: np.ndarray | None = None
         self.flow = 0.0
         self.supplied = self.dissipated = 0.0
@@ -255,6 +264,7 @@ class IdaPbcLaw:
         self.w_r = spec.gain_values["reference_filter"]
         self.r_f: np.ndarray | None = None
         self.lag = spec.gain_values["model_lag"]
+        self.y_prev: float | None = None
         self.r_m: float | None = None
         if self.w_r > 0:  # critically damped second-order reference filter, exact under the hold
             from scipy.linalg import expm
@@ -262,30 +272,31 @@ class IdaPbcLaw:
             A = np.array([[0.0, 1.0, 0.0], [-self.w_r**2, -2 * self.w_r, self.w_r**2], [0.0, 0.0, 0.0]])
             self.Phi = expm(A * spec.period)
 
-    def filtered(self, r: float) -> float:
-        """The reference through the filter (``w_r = 0``: unfiltered)."""
+    def filtered(self, r: float, y: float) -> float:
+        """The reference through the filter (``w_r = 0``: unfiltered), which starts at rest at
+        the tip's first measurement ``y``."""
         if self.w_r <= 0:
             return r
         if self.r_f is None:
-            self.r_f = np.array([r, 0.0])
+            self.r_f = np.array([y, 0.0])
         out = float(self.r_f[0])
         self.r_f = (self.Phi @ np.array([self.r_f[0], self.r_f[1], r]))[:2]
         return out
 
     def update(self, t: float, xt: np.ndarray) -> tuple[np.ndarray, dict[str, float]]:
         p, block, h = self.plant, self.block, self.spec.period
-        theta = p.angles(xt)
+        theta, y = p.angles(xt), float(xt[p.tip])
         if self.theta_prev is not None:
-            step = block.step(self.x, theta - self.theta_prev, self.flow, h)
+            step = block.step(self.x, theta - self.theta_prev, y - self.y_prev, self.flow, h)
             self.x, self.supplied, self.dissipated = step.x, self.supplied + step.supplied, \
                 self.dissipated + step.dissipated
-        self.theta_prev = theta
+        self.theta_prev, self.y_prev = theta, y
         xi = self.x[-1]
         r = float(self.spec.reference.at(t))
-        r_f = self.filtered(r)
         fam = self.family
-        shifted = r_f + xi
-        r_v = min(max(shifted, fam.y_min), fam.y_max)
+        r_f = self.filtered(min(max(r, fam.y_min), fam.y_max), y)  # the target: the reachable part of r
+        shifted = r_f + xi - block.k_v * block.tip_velocity(self.x)
+        r_v = min(max(shifted, fam.tip[0]), fam.tip[-1])
         theta_d, tau_d = fam.at(r_v)
         tau = tau_d - self.k_P * (theta - theta_d) + block.damping_torque(self.x)
         l_p = xt[p.l_p]
@@ -297,11 +308,11 @@ class IdaPbcLaw:
         u = np.bincount(p.group, per_chamber, minlength=len(self.driven)) / self.counts
         u = np.clip(u, self.spec.u_min, self.spec.u_max)
         if self.r_m is None:
-            self.r_m = r_f
-        e = self.r_m - float(xt[p.tip])
+            self.r_m = y
+        e = self.r_m - y
         self.r_m += (r_f - self.r_m) * (1 - np.exp(-h / self.lag)) if self.lag > 0 else r_f - self.r_m
-        held = (e > 0 and (np.all(u >= self.spec.u_max) or shifted >= fam.y_max)) or \
-               (e < 0 and (np.all(u <= self.spec.u_min) or shifted <= fam.y_min))
+        held = (e > 0 and (np.all(u >= self.spec.u_max) or shifted >= fam.tip[-1])) or \
+               (e < 0 and (np.all(u <= self.spec.u_min) or shifted <= fam.tip[0]))
         self.flow = 0.0 if held else block.k_I * e
         rec = {"reference": r, "reference_filtered": r_f, "reference_shifted": r_v, "xi": xi, "H_c": block.energy(self.x),
                "E_c_supplied": self.supplied, "E_c_dissipated": self.dissipated,
@@ -338,13 +349,16 @@ LAWS = {"ida_pbc": IdaPbcLaw, "pi": PiLaw}
 
 # -- running it ------------------------------------------------------------------------------
 def simulate_closed_loop(scenario, controller: ControllerSpec | None = None, *, t_end: float | None = None,
-                         system: PortHamiltonianSystem | None = None, family: Family | None = None) -> Result:
+                         system: PortHamiltonianSystem | None = None, family: Family | None = None,
+                         model=None) -> Result:
     """Run ``scenario`` under ``controller`` (default: the scenario's ``controller`` section).
 
     The driven inputs' signals in ``inputs`` are replaced by the controller; the others (a
     ``tip_force``) follow their signals. Columns: the scenario's, then ``reference``, the
     controller's records (``xi``, ``H_c``, ``reachable``...) and the closed-loop audit
     ``H_closed_loop``, ``closed_loop_residual`` (J) and ``E_electric`` (J, the amplifiers').
+    ``model`` is the scenario the controller is designed on (default ``scenario``: a different
+    one, e.g. ``scenario.with_values(K_f=2.1)``, tests robustness to model error).
     ``info["unreachable"]`` lists ``(t, reference)`` where the reference first leaves
     ``[y(u_min..), y(u_max)]``; a :class:`ControlWarning` says so too.
     """
@@ -352,8 +366,12 @@ def simulate_closed_loop(scenario, controller: ControllerSpec | None = None, *, 
     if spec is None:
         raise ControlError("the scenario has no controller section", "controller")
     system = system or scenario.build()
-    plant = plant_of(scenario, system, spec.inputs)
-    family = family or equilibrium_family(scenario, plant, spec.u_max, spec.family_points)
+    model = model or scenario
+    plant = plant_of(model, system, spec.inputs)
+    if family is None:
+        model_system = system if model is scenario else model.build()
+        family = equilibrium_family(model, plant_of(model, model_system, spec.inputs), spec.u_max,
+                                    spec.family_points, spec.u_min)
     law = LAWS[spec.kind](spec, plant, family)
     t_end = scenario.simulation.t_end if t_end is None else t_end
     magnitudes = {name: spec.u_max for name in (system.input_names[i] for i in plant.driven)}
@@ -377,7 +395,7 @@ def simulate_closed_loop(scenario, controller: ControllerSpec | None = None, *, 
     units.update(H_closed_loop="J", closed_loop_residual="J", E_electric="J")
     unreachable = _unreachable(traj.time, rec["reference"], rec["reachable"])
     info = dict(traj.stats, scenario=scenario.name, states=system.n_states, controller=spec.kind,
-                y_max=family.y_max, y_min=family.y_min, u_at_y_max=float(family.u[-1]), unreachable=unreachable,
+                y_max=family.y_max, y_min=family.y_min, unreachable=unreachable,
                 max_closed_loop_residual=float(np.max(np.abs(residual))),
                 max_energy_residual=float(np.max(np.abs(traj.energy_residual))))
     if unreachable:
@@ -441,7 +459,7 @@ def parse_controller(r, chambers, has_beam: bool, source: str | None) -> Control
                 r.fail(f"input {name!r} drives no chamber (chamber inputs: {', '.join(sorted(chamber_inputs))})",
                        "inputs")
         inputs = tuple(value)
-    points = r.raw("family_points", 13)
+    points = r.raw("family_points", 17)
     if isinstance(points, bool) or not isinstance(points, int) or points < 3:
         r.fail(f"family_points must be an integer of at least 3, got {points!r}", "family_points")
     r.finish()
