@@ -4,7 +4,9 @@
 * ``profile.png``: the beam's deflection along its length at several instants, reconstructed
   from the Hermite shape functions, with the chambers drawn (Fig. 9);
 * ``energy.png``: H, E_supplied, E_dissipated and the energy-balance residual (in J and relative
-  to the run's largest E_supplied).
+  to the run's largest E_supplied);
+* ``control.png`` (a closed loop): tip against the reference, the voltages, and the closed loop's
+  energies and audit residual.
 
 Each ``*_figure`` function returns the figure and the data it plots, so tests can check them.
 """
@@ -207,6 +209,43 @@ def angles_figure(scenario, result: Result):
     return fig, {"time": result.time}
 
 
+def control_figure(scenario, result: Result):
+    """A closed loop: tip and reference (mm), the driven voltages (V), the energies (J) with the
+    closed-loop audit residual. Returns the figure and ``{"time", "error"}`` (tip - reference, m)."""
+    plt = _pyplot()
+    fig, (top, mid, bottom) = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
+    t = result.time
+    top.plot(t, result["reference"] * 1e3, color="k", lw=1, label="reference")
+    if "reference_filtered" in result:
+        top.plot(t, result["reference_filtered"] * 1e3, color="0.5", lw=1, ls=":", label="target (filtered)")
+    top.plot(t, result["tip_deflection"] * 1e3, color="C0", label="tip deflection")
+    top.set_ylabel("tip [mm]")
+    top.legend(fontsize=8)
+    top.grid(alpha=0.3)
+    kind = (getattr(scenario, "controller", None) and scenario.controller.kind) or "closed loop"
+    _title(top, f"{scenario.name}: {kind} tip control")
+    driven = [c.input for c in scenario.chambers]
+    for k, name in enumerate(dict.fromkeys(driven)):
+        mid.plot(t, result[name], color=f"C{k + 1}", lw=1, label=name)
+    mid.set_ylabel("voltage [V]")
+    mid.legend(fontsize=8)
+    mid.grid(alpha=0.3)
+    for name, label in (("H_closed_loop", "H + H_c"), ("E_electric", "E_electric (amplifier)"),
+                        ("E_dissipated", "E_dissipated (plant)")):
+        bottom.plot(t, result[name], label=label)
+    bottom.set_ylabel("energy [J]")
+    bottom.set_yscale("symlog", linthresh=1e-3)
+    bottom.grid(alpha=0.3)
+    twin = bottom.twinx()
+    twin.plot(t, result["closed_loop_residual"], color="C3", lw=0.8, label="audit residual")
+    twin.set_ylabel("residual [J]", color="C3")
+    lines = bottom.get_lines() + twin.get_lines()
+    bottom.legend(lines, [line.get_label() for line in lines], fontsize=8, loc="upper left")
+    bottom.set_xlabel("time [s]")
+    fig.tight_layout()
+    return fig, {"time": t, "error": result["tip_deflection"] - result["reference"]}
+
+
 def run_figures(scenario, result: Result) -> list[tuple[str, object]]:
     """``[(file name, figure), ...]`` for a run."""
     figures = []
@@ -222,4 +261,6 @@ def run_figures(scenario, result: Result) -> list[tuple[str, object]]:
         figures.append(("profile.png", shape_figure(scenario, nodes, result.centreline[instants],
                                                     result.time[instants])))
     figures.append(("energy.png", energy_figure(scenario, result)[0]))
+    if "closed_loop_residual" in result:
+        figures.append(("control.png", control_figure(scenario, result)[0]))
     return figures

@@ -25,7 +25,8 @@ from .simulate.result import Result
 
 #: Every file a run may write; a run replaces the whole set (an earlier plot it does not
 #: redraw is removed, so the folder never mixes two runs).
-RUN_FILES = ("results.csv", "results.units.json", "tip.png", "angles.png", "profile.png", "energy.png", "shape.gif")
+RUN_FILES = ("results.csv", "results.units.json", "tip.png", "angles.png", "profile.png", "energy.png", "control.png",
+             "shape.gif")
 
 
 @dataclass(frozen=True)

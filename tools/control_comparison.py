@@ -10,8 +10,9 @@ Kp 1e5 V/m, Ki 6e5 V/(m s), Kt 6 1/s) on the paper's actuator (one voltage, 0-10
 * ``K_f +-30 %``, ``alpha +-30 %``: the step, on a plant whose K_f or alpha differs from the
   controller's model (the IDA-PBC's family and inversion use the nominal values).
 
-Prints a markdown table: rise time (10-90 %), overshoot, settling time (2 %), steady-state error
-(mean over the last 0.5 s), electrical energy drawn from the amplifier.
+Prints a markdown table: rise time (10-90 %), overshoot (for the load task: the largest
+deviation after the load), settling time (into the 2 % band, after the step or the load),
+steady-state error (mean over the last 0.5 s), electrical energy drawn from the amplifier.
 """
 
 from __future__ import annotations
@@ -54,7 +55,12 @@ def metrics(res, r: float, t_on: float, t_load: float | None = None) -> dict:
     if out.any() and out[-1]:
         settle = None
     last = t >= t[-1] - 0.5
-    return {"rise_s": rise, "overshoot_pct": float(max(0.0, (y[t >= start].max() - r) / r * 100)),
+    if t_load is not None:  # the load task: the deviation the load causes, not an overshoot
+        rise = None
+        peak = float(np.max(np.abs(y[t >= start] - r)) / r * 100)
+    else:
+        peak = float(max(0.0, (y[t >= start].max() - r) / r * 100))
+    return {"rise_s": rise, "overshoot_pct": peak,
             "settling_s": settle, "steady_error_pct": float(np.mean(y[last] - r) / r * 100),
             "energy_J": float(res["E_electric"][-1]), "u_max_V": float(res["u_H"].max())}
 
@@ -90,7 +96,7 @@ def main(argv=None) -> int:
             runs[(task, kind)] = res
             print(task, kind, m, flush=True)
     fmt = lambda v, f: "-" if v is None else format(v, f)  # noqa: E731
-    print("\n| task | controller | rise (s) | overshoot (%) | settling 2 % (s) | steady error (%) | energy (MJ) |")
+    print("\n| task | controller | rise (s) | overshoot (%) (load: peak deviation) | settling 2 % (s) | steady error (%) | energy (MJ) |")
     print("|---|---|---|---|---|---|---|")
     for row in rows:
         print(f"| {row['task']} | {'IDA-PBC' if row['controller'] == 'ida_pbc' else 'PI'} | {fmt(row['rise_s'], '.3f')} "

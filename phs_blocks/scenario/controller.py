@@ -37,7 +37,7 @@ from .columns import probes, result_columns
 KINDS = ("ida_pbc", "pi")
 #: Default gains of each controller kind (SI units: N m/rad, N m s/rad, 1/s, 1/s; V/m, V/(m s), 1/s).
 DEFAULT_GAINS: dict[str, dict[str, float]] = {
-    "ida_pbc": {"k_P": 0.5, "k_D": 0.02, "velocity_filter": 50.0, "k_v": 0.04, "tip_filter": 30.0,
+    "ida_pbc": {"k_P": 0.5, "k_D": 0.02, "velocity_filter": 50.0, "k_v": 0.04, "tip_filter": 15.0,
                 "k_I": 5.0, "model_lag": 0.05, "reference_filter": 15.0},
     "pi": {"Kp": 1.0e5, "Ki": 6.0e5, "Kt": 6.0},  # fmus/tip_controller.py
 }
@@ -295,7 +295,8 @@ class IdaPbcLaw:
         r = float(self.spec.reference.at(t))
         fam = self.family
         r_f = self.filtered(min(max(r, fam.y_min), fam.y_max), y)  # the target: the reachable part of r
-        shifted = r_f + xi - block.k_v * block.tip_velocity(self.x)
+        v_f = block.tip_velocity(self.x)
+        shifted = r_f + xi - block.k_v * v_f
         r_v = min(max(shifted, fam.tip[0]), fam.tip[-1])
         theta_d, tau_d = fam.at(r_v)
         tau = tau_d - self.k_P * (theta - theta_d) + block.damping_torque(self.x)
@@ -314,7 +315,7 @@ class IdaPbcLaw:
         held = (e > 0 and (np.all(u >= self.spec.u_max) or shifted >= fam.tip[-1])) or \
                (e < 0 and (np.all(u <= self.spec.u_min) or shifted <= fam.tip[0]))
         self.flow = 0.0 if held else block.k_I * e
-        rec = {"reference": r, "reference_filtered": r_f, "reference_shifted": r_v, "xi": xi, "H_c": block.energy(self.x),
+        rec = {"reference": r, "reference_filtered": r_f, "reference_shifted": r_v, "xi": xi, "tip_velocity_filtered": v_f, "H_c": block.energy(self.x),
                "E_c_supplied": self.supplied, "E_c_dissipated": self.dissipated,
                "reachable": float(fam.y_min - 1e-12 <= r <= fam.y_max + 1e-12), "integrator_held": float(held)}
         return u, rec
@@ -383,7 +384,8 @@ def simulate_closed_loop(scenario, controller: ControllerSpec | None = None, *, 
     rec = traj.records
     for key, values in rec.items():
         columns[key] = values
-        units[key] = {"reference": "m", "reference_filtered": "m", "reference_shifted": "m", "xi": "m", "integral": "V"}.get(
+        units[key] = {"reference": "m", "reference_filtered": "m", "reference_shifted": "m", "xi": "m", "integral": "V",
+                                   "tip_velocity_filtered": "m/s"}.get(
             key, "J" if key.startswith(("H", "E")) else "1")
     H_cl = traj.H + rec["H_c"]
     residual = H_cl - H_cl[0] - (traj.E_supplied + rec["E_c_supplied"] - traj.E_dissipated - rec["E_c_dissipated"])
