@@ -37,8 +37,8 @@ from .columns import probes, result_columns
 KINDS = ("ida_pbc", "pi")
 #: Default gains of each controller kind (SI units: N m/rad, N m s/rad, 1/s, 1/s; V/m, V/(m s), 1/s).
 DEFAULT_GAINS: dict[str, dict[str, float]] = {
-    "ida_pbc": {"k_P": 0.5, "k_D": 0.02, "velocity_filter": 50.0, "k_v": 0.04, "tip_filter": 15.0,
-                "k_I": 5.0, "model_lag": 0.05, "reference_filter": 15.0},
+    "ida_pbc": {"k_P": 0.5, "k_D": 0.02, "velocity_filter": 50.0, "k_v": 0.04, "tip_filter": 30.0,
+                "k_I": 5.0, "model_lag": 0.05, "reference_filter": 15.0, "gain_lag": 0.1},
     "pi": {"Kp": 1.0e5, "Ki": 6.0e5, "Kt": 6.0},  # fmus/tip_controller.py
 }
 
@@ -137,6 +137,7 @@ class Plant:
     theta: list                         # ("x", i) or ("x-x", (i, j)) per controlled chamber
     l_p: np.ndarray
     phi: np.ndarray
+    Q: np.ndarray
     tip: int
     tip_velocity: int
     tip_force: int | None
@@ -145,6 +146,11 @@ class Plant:
 
     def angles(self, xt: np.ndarray) -> np.ndarray:
         return np.array([xt[i] if kind == "x" else xt[i[0]] - xt[i[1]] for kind, i in self.theta])
+
+    def capacitance(self, theta: np.ndarray, l_p: np.ndarray) -> np.ndarray:
+        """``C(theta, l_p)`` (10), F."""
+        p = self.params
+        return p.C_rest + p.slope * (passive_area(theta, l_p, p.L_v, order=0).value - p.A_T)
 
     def kappa(self, theta: np.ndarray, l_p: np.ndarray) -> np.ndarray:
         """``dC/dtheta + eta d dC/dl_p``, F/rad: chamber torque per ``V^2/2``."""
@@ -175,6 +181,7 @@ def plant_of(scenario, system: PortHamiltonianSystem, inputs: tuple[str, ...]) -
         theta=theta,
         l_p=np.array([system.index(f"chamber{i + 1}.hydraulics.l_p") for i in chambers]),
         phi=np.array([system.index(f"chamber{i + 1}.electrics.phi") for i in chambers]),
+        Q=np.array([system.index(f"chamber{i + 1}.electrics.Q") for i in chambers]),
         tip=pr["tip_deflection"][1],
         tip_velocity=pr["tip_velocity"][1],
         tip_force=system.input_names.index("tip_force") if "tip_force" in system.input_names else None,
@@ -261,6 +268,9 @@ class IdaPbcLaw:
         self.flow = 0.0
         self.supplied = self.dissipated = 0.0
         self.counts = np.bincount(plant.group, minlength=len(self.driven))
+        self.u_held: np.ndarray | None = None
+        self.gain_lag = spec.gain_values["gain_lag"]
+        self.gain_ratio = np.ones(len(plant.chambers))
         self.w_r = spec.gain_values["reference_filter"]
         self.r_f: np.ndarray | None = None
         self.lag = spec.gain_values["model_lag"]
@@ -305,9 +315,19 @@ class IdaPbcLaw:
         V = np.sqrt(2 * np.maximum(tau, 0.0) / p.kappa(theta, l_p))
         i_L = xt[p.phi] / pr.L_ind
         gamma = pr.alpha * np.cos(pr.beta * theta)
+        if self.gain_lag > 0 and self.u_held is not None:
+            # the source gain the plant showed over the last period (V = gamma u - R i_L), relative
+            # to the model's, low-pass filtered: it corrects a wrong alpha
+            u_prev = self.u_held[p.group]
+            V_meas = xt[p.Q] / p.capacitance(theta, l_p)
+            ok = u_prev > 0.05 * self.spec.u_max
+            seen = np.where(ok, (V_meas + pr.R * i_L) / np.maximum(u_prev, 1e-300) / gamma, self.gain_ratio)
+            self.gain_ratio = self.gain_ratio + (seen - self.gain_ratio) * (1 - np.exp(-h / self.gain_lag))
+            gamma = gamma * self.gain_ratio
         per_chamber = (V + pr.R * i_L) / gamma
         u = np.bincount(p.group, per_chamber, minlength=len(self.driven)) / self.counts
         u = np.clip(u, self.spec.u_min, self.spec.u_max)
+        self.u_held = u
         if self.r_m is None:
             self.r_m = y
         e = self.r_m - y
