@@ -198,3 +198,48 @@ def test_low_scale_model_cannot_be_tip_controlled():
         pb.Scenario.from_dict(data)
     with pytest.raises(ControlError):
         ControllerSpec(kind="pi", gains=(("k_P", 1.0),))
+
+
+def test_pi_law_is_the_controller_fmus(linear):
+    """The in-process PI law gives, sample by sample, the voltage of fmus/tip_controller.py's
+    do_step (re-implemented here from its docstring) on the tips the run measured."""
+    res = simulate_closed_loop(linear[0], ControllerSpec(kind="pi", reference=Step(2e-3, 0.05)), t_end=0.6,
+                               system=linear[1], family=linear[2])
+    Kp, Ki, Kt, h, integral = 1.0e5, 6.0e5, 6.0, 0.005, 0.0
+    expected = []
+    for r, y in zip(res["reference"], res["tip_deflection"]):
+        error = r - y
+        command = Kp * error + integral
+        u = min(max(command, 0.0), 1000.0)
+        integral += h * (Ki * error + Kt * (u - command))
+        expected.append(u)
+    assert np.allclose(res["u_H"], expected, rtol=1e-12, atol=1e-9)
+    assert res["u_H"].max() > 400.0                        # the integral builds up the voltage
+
+
+def test_shipped_control_scenarios_use_the_documented_defaults():
+    from phs_blocks.scenario.controller import DEFAULT_GAINS
+
+    for name, theory in (("paper-6-chambers-tip-control", "linear"),
+                         ("paper-6-chambers-tip-control-exact", "geometrically_exact")):
+        sc = pb.load_scenario(SCENARIOS / f"{name}.yaml")
+        assert sc.beam.theory == theory
+        assert sc.controller.kind == "ida_pbc" and sc.controller.gain_values == DEFAULT_GAINS["ida_pbc"]
+        assert sc.controller.reference.at(1.0) == pytest.approx(1e-3)
+        assert dict(sc.inputs)["tip_force"].at(10.0) == pytest.approx(-2e-4)
+
+
+def test_cli_runs_a_closed_loop_and_draws_it(tmp_path):
+    from phs_blocks.cli import main
+
+    data = copy.deepcopy(dict(load_yaml(SCENARIOS / "paper-6-chambers-tip-control.yaml")))
+    data["simulation"] = {"t_end": 0.3, "output_interval": 0.005}
+    path = tmp_path / "loop.yaml"
+    import yaml
+
+    path.write_text(yaml.safe_dump(data))
+    assert main(["simulate", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 0
+    names = {p.name for p in (tmp_path / "out").iterdir()}
+    assert {"results.csv", "control.png"} <= names
+    header = (tmp_path / "out" / "results.csv").read_text().splitlines()[0].split(",")
+    assert {"reference", "xi", "H_c", "closed_loop_residual", "E_electric"} <= set(header)

@@ -96,10 +96,12 @@ def main(argv=None) -> int:
             runs[(task, kind)] = res
             print(task, kind, m, flush=True)
     fmt = lambda v, f: "-" if v is None else format(v, f)  # noqa: E731
-    print("\n| task | controller | rise (s) | overshoot (%) (load: peak deviation) | settling 2 % (s) | steady error (%) | energy (MJ) |")
+    print("\n| task | controller | rise (s) | overshoot (%) (load: peak deviation) | settling 2 % (s) "
+          "| steady error (%) | energy (MJ) |")
     print("|---|---|---|---|---|---|---|")
     for row in rows:
-        print(f"| {row['task']} | {'IDA-PBC' if row['controller'] == 'ida_pbc' else 'PI'} | {fmt(row['rise_s'], '.3f')} "
+        name = "IDA-PBC" if row["controller"] == "ida_pbc" else "PI"
+        print(f"| {row['task']} | {name} | {fmt(row['rise_s'], '.3f')} "
               f"| {row['overshoot_pct']:.1f} | {fmt(row['settling_s'], '.2f')} | {row['steady_error_pct']:+.2f} "
               f"| {row['energy_J'] / 1e6:.1f} |")
     out = Path(args.out)

@@ -167,8 +167,8 @@ def plant_of(scenario, system: PortHamiltonianSystem, inputs: tuple[str, ...]) -
     names = tuple(dict.fromkeys(inputs or chamber_inputs))
     for name in names:
         if name not in chamber_inputs:
-            raise ControlError(f"input {name!r} drives no chamber (chamber inputs: {', '.join(dict.fromkeys(chamber_inputs))})",
-                               "controller.inputs")
+            known = ", ".join(dict.fromkeys(chamber_inputs))
+            raise ControlError(f"input {name!r} drives no chamber (chamber inputs: {known})", "controller.inputs")
     chambers = tuple(i for i, c in enumerate(scenario.chambers) if c.input in names)
     pr = probes(scenario, system)
     theta = [pr[f"theta_{i + 1}"][:2] for i in chambers]
@@ -335,7 +335,8 @@ class IdaPbcLaw:
         held = (e > 0 and (np.all(u >= self.spec.u_max) or shifted >= fam.tip[-1])) or \
                (e < 0 and (np.all(u <= self.spec.u_min) or shifted <= fam.tip[0]))
         self.flow = 0.0 if held else block.k_I * e
-        rec = {"reference": r, "reference_filtered": r_f, "reference_shifted": r_v, "xi": xi, "tip_velocity_filtered": v_f, "H_c": block.energy(self.x),
+        rec = {"reference": r, "reference_filtered": r_f, "reference_shifted": r_v, "xi": xi,
+               "tip_velocity_filtered": v_f, "H_c": block.energy(self.x),
                "E_c_supplied": self.supplied, "E_c_dissipated": self.dissipated,
                "reachable": float(fam.y_min - 1e-12 <= r <= fam.y_max + 1e-12), "integrator_held": float(held)}
         return u, rec

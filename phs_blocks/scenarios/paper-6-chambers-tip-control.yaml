@@ -96,8 +96,8 @@ controller:
       [8, 0.0025],
       [12, 0.0025]
     ]
-  gains: {k_P: 0.5, k_D: 0.02, velocity_filter: 50.0, k_v: 0.04, tip_filter: 15.0, k_I: 5.0, model_lag: 0.05,
-          reference_filter: 15.0}
+  gains: {k_P: 0.5, k_D: 0.02, velocity_filter: 50.0, k_v: 0.04, tip_filter: 30.0, k_I: 5.0, model_lag: 0.05,
+          reference_filter: 15.0, gain_lag: 0.1}
   limits: {u_min: 0.0, u_max: 1000.0}
   period: 0.005
 
