@@ -127,25 +127,23 @@ class ControllerSpec:
 
 # -- the plant as the controller sees it --------------------------------------------------------
 @dataclass(frozen=True)
-class Plant:
-    """Indices and chamber data of the controlled actuator."""
+class ChamberModel:
+    """What the law knows of the controlled chambers: their electrics, ``eta``, and which
+    driven input each one has (``group``)."""
 
-    system: PortHamiltonianSystem
-    driven: tuple[int, ...]             # system input indices
-    chambers: tuple[int, ...]           # controlled chambers (0-based)
-    group: np.ndarray                   # controlled chamber -> position in ``driven``
-    theta: list                         # ("x", i) or ("x-x", (i, j)) per controlled chamber
-    l_p: np.ndarray
-    phi: np.ndarray
-    Q: np.ndarray
-    tip: int
-    tip_velocity: int
-    tip_force: int | None
-    params: SimpleNamespace             # ChamberElectrics.stack of the controlled chambers
-    eta: np.ndarray
+    chambers: tuple                     # the controlled chambers (Chamber)
+    group: tuple[int, ...]              # controlled chamber -> position among the driven inputs
+    n_inputs: int
 
-    def angles(self, xt: np.ndarray) -> np.ndarray:
-        return np.array([xt[i] if kind == "x" else xt[i[0]] - xt[i[1]] for kind, i in self.theta])
+    @property
+    def params(self) -> SimpleNamespace:
+        if "_params" not in self.__dict__:
+            object.__setattr__(self, "_params", ChamberElectrics.stack([c.electrics() for c in self.chambers]))
+        return self.__dict__["_params"]
+
+    @property
+    def eta(self) -> np.ndarray:
+        return np.array([c.eta for c in self.chambers])
 
     def capacitance(self, theta: np.ndarray, l_p: np.ndarray) -> np.ndarray:
         """``C(theta, l_p)`` (10), F."""
@@ -160,6 +158,33 @@ class Plant:
         return p.slope * (A.t + self.eta * d * A.l)
 
 
+@dataclass(frozen=True)
+class Plant:
+    """Indices of the controlled actuator's measurements, and its chamber model."""
+
+    system: PortHamiltonianSystem
+    driven: tuple[int, ...]             # system input indices
+    chambers: tuple[int, ...]           # controlled chambers (0-based)
+    model: ChamberModel
+    theta: list                         # ("x", i) or ("x-x", (i, j)) per controlled chamber
+    l_p: np.ndarray
+    phi: np.ndarray
+    Q: np.ndarray
+    tip: int
+    tip_velocity: int
+    tip_force: int | None
+
+    def angles(self, xt: np.ndarray) -> np.ndarray:
+        return np.array([xt[i] if kind == "x" else xt[i[0]] - xt[i[1]] for kind, i in self.theta])
+
+    def measure(self, xt: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
+        """``(theta, l_p, i_L, V, tip)`` at the descriptor state ``xt``: what the actuator FMU
+        outputs as ``theta_i``, ``l_p_i``, ``i_L_i``, ``V_i`` and ``tip_deflection``."""
+        theta, l_p = self.angles(xt), xt[self.l_p]
+        m = self.model
+        return theta, l_p, xt[self.phi] / m.params.L_ind, xt[self.Q] / m.capacitance(theta, l_p), float(xt[self.tip])
+
+
 def plant_of(scenario, system: PortHamiltonianSystem, inputs: tuple[str, ...]) -> Plant:
     if scenario.beam is None:
         raise ControlError("tip control needs a beam (the low-scale model has no tip)", "controller")
@@ -171,22 +196,20 @@ def plant_of(scenario, system: PortHamiltonianSystem, inputs: tuple[str, ...]) -
             raise ControlError(f"input {name!r} drives no chamber (chamber inputs: {known})", "controller.inputs")
     chambers = tuple(i for i, c in enumerate(scenario.chambers) if c.input in names)
     pr = probes(scenario, system)
-    theta = [pr[f"theta_{i + 1}"][:2] for i in chambers]
-    el = [scenario.chambers[i].electrics() for i in chambers]
+    model = ChamberModel(tuple(scenario.chambers[i] for i in chambers),
+                         tuple(names.index(scenario.chambers[i].input) for i in chambers), len(names))
     return Plant(
         system=system,
         driven=tuple(system.input_names.index(n) for n in names),
         chambers=chambers,
-        group=np.array([names.index(scenario.chambers[i].input) for i in chambers]),
-        theta=theta,
+        model=model,
+        theta=[pr[f"theta_{i + 1}"][:2] for i in chambers],
         l_p=np.array([system.index(f"chamber{i + 1}.hydraulics.l_p") for i in chambers]),
         phi=np.array([system.index(f"chamber{i + 1}.electrics.phi") for i in chambers]),
         Q=np.array([system.index(f"chamber{i + 1}.electrics.Q") for i in chambers]),
         tip=pr["tip_deflection"][1],
         tip_velocity=pr["tip_velocity"][1],
         tip_force=system.input_names.index("tip_force") if "tip_force" in system.input_names else None,
-        params=ChamberElectrics.stack(el),
-        eta=np.array([scenario.chambers[i].eta for i in chambers]),
     )
 
 
@@ -246,7 +269,7 @@ def equilibrium_family(scenario, plant: Plant, u_max: float, points: int, u_min:
         V = np.array([eq.e[system.index(f"chamber{i + 1}.electrics.Q")] for i in plant.chambers])
         tips.append(eq.xt[plant.tip])
         thetas.append(theta)
-        torques.append(plant.kappa(theta, l_p) * V**2 / 2)
+        torques.append(plant.model.kappa(theta, l_p) * V**2 / 2)
     tip = np.array(tips)
     if not np.all(np.diff(tip) > 0):
         raise ControlError("the tip deflection at equilibrium does not rise with the voltage: tip control by "
@@ -256,26 +279,31 @@ def equilibrium_family(scenario, plant: Plant, u_max: float, points: int, u_min:
 
 # -- the laws ---------------------------------------------------------------------------------
 class IdaPbcLaw:
-    """The IDA-PBC law of the module docstring, with the controller block's states."""
+    """The IDA-PBC law of the module docstring, with the controller block's states. A fresh
+    object per run; :meth:`command` is the law on measurements (as the controller FMU gets
+    them), :meth:`update` the same on a plant state."""
 
-    def __init__(self, spec: ControllerSpec, plant: Plant, family: Family) -> None:
-        self.spec, self.plant, self.family = spec, plant, family
-        self.driven = plant.driven
-        self.block = spec.block(len(plant.chambers))
+    def __init__(self, spec: ControllerSpec, model: ChamberModel, family: Family, plant: Plant | None = None) -> None:
+        self.spec, self.model, self.family, self.plant = spec, model, family, plant
+        self.driven = plant.driven if plant is not None else ()
+        n = len(model.chambers)
+        self.block = spec.block(n)
         self.k_P = self.block.k_P
-        self.x = np.zeros(len(plant.chambers) + 2)
+        self.group = np.asarray(model.group, int)
+        self.counts = np.bincount(self.group, minlength=model.n_inputs)
+        self.x = np.zeros(n + 2)
         self.theta_prev: np.ndarray | None = None
+        self.y_prev: float | None = None
         self.flow = 0.0
         self.supplied = self.dissipated = 0.0
-        self.counts = np.bincount(plant.group, minlength=len(self.driven))
         self.u_held: np.ndarray | None = None
-        self.gain_lag = spec.gain_values["gain_lag"]
-        self.gain_ratio = np.ones(len(plant.chambers))
-        self.w_r = spec.gain_values["reference_filter"]
-        self.r_f: np.ndarray | None = None
-        self.lag = spec.gain_values["model_lag"]
-        self.y_prev: float | None = None
+        g = spec.gain_values
+        self.gain_lag = g["gain_lag"]
+        self.gain_ratio = np.ones(n)
+        self.lag = g["model_lag"]
         self.r_m: float | None = None
+        self.w_r = g["reference_filter"]
+        self.r_f: np.ndarray | None = None
         if self.w_r > 0:  # critically damped second-order reference filter, exact under the hold
             from scipy.linalg import expm
 
@@ -294,15 +322,20 @@ class IdaPbcLaw:
         return out
 
     def update(self, t: float, xt: np.ndarray) -> tuple[np.ndarray, dict[str, float]]:
-        p, block, h = self.plant, self.block, self.spec.period
-        theta, y = p.angles(xt), float(xt[p.tip])
+        return self.command(t, *self.plant.measure(xt))
+
+    def command(self, t: float, theta: np.ndarray, l_p: np.ndarray, i_L: np.ndarray, V_meas: np.ndarray,
+                y: float) -> tuple[np.ndarray, dict[str, float]]:
+        """The voltages to hold from ``t`` (one per driven input) and the values to record."""
+        m, block, h, spec = self.model, self.block, self.spec.period, self.spec
+        theta, l_p, i_L, V_meas = (np.asarray(a, float) for a in (theta, l_p, i_L, V_meas))
         if self.theta_prev is not None:
             step = block.step(self.x, theta - self.theta_prev, y - self.y_prev, self.flow, h)
             self.x, self.supplied, self.dissipated = step.x, self.supplied + step.supplied, \
                 self.dissipated + step.dissipated
         self.theta_prev, self.y_prev = theta, y
         xi = self.x[-1]
-        r = float(self.spec.reference.at(t))
+        r = float(spec.reference.at(t))
         fam = self.family
         r_f = self.filtered(min(max(r, fam.y_min), fam.y_max), y)  # the target: the reachable part of r
         v_f = block.tip_velocity(self.x)
@@ -310,30 +343,27 @@ class IdaPbcLaw:
         r_v = min(max(shifted, fam.tip[0]), fam.tip[-1])
         theta_d, tau_d = fam.at(r_v)
         tau = tau_d - self.k_P * (theta - theta_d) + block.damping_torque(self.x)
-        l_p = xt[p.l_p]
-        pr = p.params
-        V = np.sqrt(2 * np.maximum(tau, 0.0) / p.kappa(theta, l_p))
-        i_L = xt[p.phi] / pr.L_ind
+        pr = m.params
+        V = np.sqrt(2 * np.maximum(tau, 0.0) / m.kappa(theta, l_p))
         gamma = pr.alpha * np.cos(pr.beta * theta)
         if self.gain_lag > 0 and self.u_held is not None:
             # the source gain the plant showed over the last period (V = gamma u - R i_L), relative
             # to the model's, low-pass filtered: it corrects a wrong alpha
-            u_prev = self.u_held[p.group]
-            V_meas = xt[p.Q] / p.capacitance(theta, l_p)
-            ok = u_prev > 0.05 * self.spec.u_max
+            u_prev = self.u_held[self.group]
+            ok = u_prev > 0.05 * spec.u_max
             seen = np.where(ok, (V_meas + pr.R * i_L) / np.maximum(u_prev, 1e-300) / gamma, self.gain_ratio)
             self.gain_ratio = self.gain_ratio + (seen - self.gain_ratio) * (1 - np.exp(-h / self.gain_lag))
             gamma = gamma * self.gain_ratio
         per_chamber = (V + pr.R * i_L) / gamma
-        u = np.bincount(p.group, per_chamber, minlength=len(self.driven)) / self.counts
-        u = np.clip(u, self.spec.u_min, self.spec.u_max)
+        u = np.bincount(self.group, per_chamber, minlength=m.n_inputs) / self.counts
+        u = np.clip(u, spec.u_min, spec.u_max)
         self.u_held = u
         if self.r_m is None:
             self.r_m = y
         e = self.r_m - y
         self.r_m += (r_f - self.r_m) * (1 - np.exp(-h / self.lag)) if self.lag > 0 else r_f - self.r_m
-        held = (e > 0 and (np.all(u >= self.spec.u_max) or shifted >= fam.tip[-1])) or \
-               (e < 0 and (np.all(u <= self.spec.u_min) or shifted <= fam.tip[0]))
+        held = (e > 0 and (np.all(u >= spec.u_max) or shifted >= fam.tip[-1])) or \
+               (e < 0 and (np.all(u <= spec.u_min) or shifted <= fam.tip[0]))
         self.flow = 0.0 if held else block.k_I * e
         rec = {"reference": r, "reference_filtered": r_f, "reference_shifted": r_v, "xi": xi,
                "tip_velocity_filtered": v_f, "H_c": block.energy(self.x),
@@ -346,7 +376,7 @@ class PiLaw:
     """The PI law with back-calculation anti-windup of ``fmus/tip_controller.py``, one voltage
     for every driven input."""
 
-    def __init__(self, spec: ControllerSpec, plant: Plant, family: Family) -> None:
+    def __init__(self, spec: ControllerSpec, model: ChamberModel, family: Family, plant: Plant) -> None:
         self.spec, self.plant, self.family = spec, plant, family
         self.driven = plant.driven
         g = spec.gain_values
@@ -394,7 +424,7 @@ def simulate_closed_loop(scenario, controller: ControllerSpec | None = None, *, 
         model_system = system if model is scenario else model.build()
         family = equilibrium_family(model, plant_of(model, model_system, spec.inputs), spec.u_max,
                                     spec.family_points, spec.u_min)
-    law = LAWS[spec.kind](spec, plant, family)
+    law = LAWS[spec.kind](spec, plant.model, family, plant)
     t_end = scenario.simulation.t_end if t_end is None else t_end
     magnitudes = {name: spec.u_max for name in (system.input_names[i] for i in plant.driven)}
     for name, s in zip(system.input_names, scenario.input_signals(system)):
