@@ -1,9 +1,10 @@
 """Build recipe of the FMUs: the actuator of a scenario and the tip-position controller.
 
-    python fmus/build_fmus.py [--scenario SCENARIO] [--out DIR]
+    python fmus/build_fmus.py [--scenario SCENARIO] [--out DIR] [--ida-pbc SCENARIO]
 
-writes ``DIR/actuator.fmu`` (``phs-blocks fmu build``; default scenario: the shipped paper one)
-and ``DIR/tip_controller.fmu`` (``fmus/tip_controller.py`` through pythonfmu, with units and
+writes ``DIR/actuator.fmu`` (``phs-blocks fmu build``; default scenario: the shipped paper one),
+``DIR/ida_pbc_controller.fmu`` with ``--ida-pbc SCENARIO`` (the IDA-PBC law of that scenario's
+``controller`` section, ``fmus/ida_pbc_controller.py``) and ``DIR/tip_controller.fmu`` (``fmus/tip_controller.py`` through pythonfmu, with units and
 the ModelStructure completed so that validators accept it). Built FMUs are build outputs: do
 not commit them. Load them in another process than the one that built them.
 """
@@ -46,16 +47,49 @@ def build_controller(output: Path, binary: str = "auto") -> Path:
     return output
 
 
+def build_ida_pbc(scenario: Path, output: Path, binary: str = "auto") -> Path:
+    """Build ``fmus/ida_pbc_controller.py`` with the law of ``scenario``'s ``controller`` section
+    (``resources/law.json``) into the FMU ``output``."""
+    import json
+
+    from pythonfmu import FmuBuilder
+
+    import phs_blocks as pb
+    from phs_blocks.fmu.build import finish_fmu, native_binary
+    from phs_blocks.scenario.controller import law_data
+
+    sys.path.insert(0, str(HERE))
+    try:
+        from ida_pbc_controller import LAW_FILE, units
+    finally:
+        sys.path.remove(str(HERE))
+    law = law_data(pb.load_scenario(scenario))
+    with tempfile.TemporaryDirectory() as tmp:
+        law_file = Path(tmp) / LAW_FILE
+        law_file.write_text(json.dumps(law))
+        built = FmuBuilder.build_FMU(HERE / "ida_pbc_controller.py", dest=Path(tmp) / "ida_pbc_controller.fmu",
+                                     project_files=[law_file])
+        native = native_binary(Path(tmp), binary)
+        annotations = {"source": "fmus/ida_pbc_controller.py", "scenario": str(scenario),
+                       "binary": native.description if native else "pythonfmu"}
+        finish_fmu(Path(built), output, "IdaPbcTipController", units(law), annotations, {}, native=native)
+    return output
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = Parser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--scenario", help="scenario of the actuator (default: the shipped paper scenario)")
     parser.add_argument("--out", default="build/fmus", help="output folder (default: build/fmus)")
     parser.add_argument("--controller-only", action="store_true", help="build only tip_controller.fmu")
+    parser.add_argument("--ida-pbc", metavar="SCENARIO",
+                        help="also build ida_pbc_controller.fmu from this scenario's controller section")
     parser.add_argument("--binary", choices=("auto", "phs_blocks", "pythonfmu"), default="auto",
                         help="the FMUs' binary (see phs-blocks fmu build --help)")
     args = parser.parse_args(argv)
     if args.scenario and not Path(args.scenario).is_file():
         parser.error(f"--scenario {args.scenario}: no such file")
+    if args.ida_pbc and not Path(args.ida_pbc).is_file():
+        parser.error(f"--ida-pbc {args.ida_pbc}: no such file")
     if Path(args.out).exists() and not Path(args.out).is_dir():
         parser.error(f"--out {args.out}: not a folder")
     import phs_blocks as pb
@@ -65,6 +99,8 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     written = [build_controller(out / "tip_controller.fmu", args.binary)]
+    if args.ida_pbc:
+        written.append(build_ida_pbc(Path(args.ida_pbc), out / "ida_pbc_controller.fmu", args.binary))
     if not args.controller_only:
         written.insert(0, build_fmu(pb.load_scenario(args.scenario or shipped_scenario()), out / "actuator.fmu",
                                     binary=args.binary))

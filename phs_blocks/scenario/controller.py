@@ -402,13 +402,14 @@ LAWS = {"ida_pbc": IdaPbcLaw, "pi": PiLaw}
 # -- running it ------------------------------------------------------------------------------
 def simulate_closed_loop(scenario, controller: ControllerSpec | None = None, *, t_end: float | None = None,
                          system: PortHamiltonianSystem | None = None, family: Family | None = None,
-                         model=None) -> Result:
+                         model=None, delay: int = 0) -> Result:
     """Run ``scenario`` under ``controller`` (default: the scenario's ``controller`` section).
 
     The driven inputs' signals in ``inputs`` are replaced by the controller; the others (a
     ``tip_force``) follow their signals. Columns: the scenario's, then ``reference``, the
     controller's records (``xi``, ``H_c``, ``reachable``...) and the closed-loop audit
     ``H_closed_loop``, ``closed_loop_residual`` (J) and ``E_electric`` (J, the amplifiers').
+    ``delay=1`` holds each command from the next sample on (as the FMU pair in libcosim does).
     ``model`` is the scenario the controller is designed on (default ``scenario``: a different
     one, e.g. ``scenario.with_values(K_f=2.1)``, tests robustness to model error).
     ``info["unreachable"]`` lists ``(t, reference)`` where the reference first leaves
@@ -430,7 +431,7 @@ def simulate_closed_loop(scenario, controller: ControllerSpec | None = None, *, 
     for name, s in zip(system.input_names, scenario.input_signals(system)):
         magnitudes.setdefault(name, s.magnitude(t_end))
     traj = simulate_sampled(system, law, scenario.input_signals(system), t_end, spec.period,
-                            scenario.simulation.solver(), magnitudes)
+                            scenario.simulation.solver(), magnitudes, delay=delay)
     columns, units = result_columns(scenario, system, traj)
     rec = traj.records
     for key, values in rec.items():
@@ -521,3 +522,42 @@ def parse_controller(r, chambers, has_beam: bool, source: str | None) -> Control
                               u_max=u_max, inputs=inputs, family_points=points)
     except ControlError as err:
         r.fail(err.message, "gains" if "gain" in err.message else None)
+
+
+# -- the law as data (what the controller FMU carries) -----------------------------------------------
+def law_data(scenario, controller: ControllerSpec | None = None) -> dict[str, Any]:
+    """Everything the IDA-PBC law needs, JSON-serialisable: the controller section (all gains),
+    the controlled chambers, their grouping on the driven inputs, and the equilibrium family.
+    :func:`law_from_data` rebuilds the law from it (without the scenario)."""
+    from dataclasses import asdict
+
+    spec = controller or scenario.controller
+    if spec is None or spec.kind != "ida_pbc":
+        raise ControlError("law_data needs an ida_pbc controller", "controller")
+    system = scenario.build()
+    plant = plant_of(scenario, system, spec.inputs)
+    family = equilibrium_family(scenario, plant, spec.u_max, spec.family_points, spec.u_min)
+    section = dict(spec.to_dict(), gains=spec.gain_values, family_points=spec.family_points)
+    inputs = [system.input_names[i] for i in plant.driven]
+    return {"controller": section, "inputs": inputs, "numbers": [i + 1 for i in plant.chambers],
+            "chambers": [asdict(c) for c in plant.model.chambers], "group": list(plant.model.group),
+            "family": {"u": family.u.tolist(), "tip": family.tip.tolist(), "theta": family.theta.tolist(),
+                       "torque": family.torque.tolist(), "u_min": family.u_min, "u_max": family.u_max}}
+
+
+def law_from_data(data: Mapping[str, Any]) -> IdaPbcLaw:
+    """A fresh :class:`IdaPbcLaw` from :func:`law_data`'s mapping."""
+    from ..interconnect import Chamber
+    from .parse import parse_signal
+
+    c = data["controller"]
+    spec = ControllerSpec(kind=c["kind"], reference=parse_signal(c["reference"], "controller.reference"),
+                          gains=tuple((k, float(v)) for k, v in c["gains"].items()), period=float(c["period"]),
+                          u_min=float(c["limits"]["u_min"]), u_max=float(c["limits"]["u_max"]),
+                          inputs=tuple(c.get("inputs", ())), family_points=int(c["family_points"]))
+    model = ChamberModel(tuple(Chamber(**ch) for ch in data["chambers"]), tuple(int(g) for g in data["group"]),
+                         len(data["inputs"]))
+    f = data["family"]
+    family = Family(np.array(f["u"]), np.array(f["tip"]), np.array(f["theta"]), np.array(f["torque"]),
+                    float(f["u_min"]), float(f["u_max"]))
+    return IdaPbcLaw(spec, model, family)

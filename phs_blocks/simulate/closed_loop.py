@@ -62,6 +62,7 @@ def simulate_sampled(
     settings: SolverSettings | None = None,
     input_magnitudes: Mapping[str, float] | None = None,
     x0: np.ndarray | None = None,
+    delay: int = 0,
 ) -> SampledTrajectory:
     """Run ``system`` under ``law`` sampled every ``period`` s over ``[0, t_end]``.
 
@@ -71,6 +72,11 @@ def simulate_sampled(
         One per system input (those the law drives are ignored).
     input_magnitudes : mapping, optional
         Typical largest value of each input (absolute tolerances).
+    delay : {0, 1}
+        Periods between a sample and the hold of what the law computed from it: 0 (the law's
+        output is held from its own sample on) or 1 (from the next sample on, the driven inputs
+        at 0 over the first period: what a Jacobi co-simulation of plant and controller FMUs,
+        as libcosim runs them, does).
     """
     if not (np.isfinite(period) and period > 0 and np.isfinite(t_end) and t_end >= period):
         raise ValueError(f"need 0 < period ({period:g} s) <= t_end ({t_end:g} s)")
@@ -88,12 +94,17 @@ def simulate_sampled(
     audit = np.zeros((times.size, 2))
     records: dict[str, list[float]] = {}
     u = np.zeros(len(system.input_names))
+    if delay not in (0, 1):
+        raise ValueError(f"delay must be 0 or 1 period, got {delay!r}")
+    pending = np.zeros(driven.size)
     with threadpool_limits(limits=1, user_api="blas"):
         for k, t in enumerate(times):
             xt = stepper.xt
             X[k] = xt
             audit[k] = stepper.E_supplied, stepper.E_dissipated
             u_driven, rec = law.update(float(t), xt)
+            if delay:
+                u_driven, pending = pending, np.asarray(u_driven, float)
             u[driven] = u_driven
             for key, value in rec.items():
                 records.setdefault(key, []).append(float(value))
