@@ -243,3 +243,29 @@ def test_cli_runs_a_closed_loop_and_draws_it(tmp_path):
     assert {"results.csv", "control.png"} <= names
     header = (tmp_path / "out" / "results.csv").read_text().splitlines()[0].split(",")
     assert {"reference", "xi", "H_c", "closed_loop_residual", "E_electric"} <= set(header)
+
+
+def test_ida_pbc_fmu_pair_in_libcosim_matches_the_in_process_loop(tmp_path):
+    """actuator.fmu + ida_pbc_controller.fmu from the shipped tip-control scenario, run by
+    libcosim from an OspSystemStructure.xml: the tip equals the in-process closed loop (with the
+    co-simulation's one-period hold) to 1e-4 of the reference, and so do the voltages."""
+    pytest.importorskip("libcosimpy")
+    pytest.importorskip("pythonfmu")
+    import json
+    import os
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(root), os.environ.get("PYTHONPATH")])))
+    done = subprocess.run([sys.executable, str(root / "tools" / "fmu_ida_pbc_loop.py"), "--out", str(tmp_path),
+                           "--t-end", "1.0", "--json", str(tmp_path / "m.json")], capture_output=True, text=True,
+                          env=env, timeout=600)
+    assert done.returncode == 0, done.stderr
+    m = json.loads((tmp_path / "m.json").read_text())
+    assert m["samples"] == 200
+    assert m["relative_tip_difference"] < 1e-4
+    assert m["max_voltage_difference"] < 1e-4 * 1000.0
+    assert m["tip_at_end"] == pytest.approx(1e-3, rel=0.03)      # it is tracking the 1 mm step
+    law = json.loads(__import__("zipfile").ZipFile(tmp_path / "ida_pbc_controller.fmu").read("resources/law.json"))
+    assert law["inputs"] == ["u_H"] and law["numbers"] == [1, 2, 3, 4, 5, 6]

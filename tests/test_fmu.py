@@ -516,6 +516,9 @@ def test_fmi3_fmu_is_valid_matches_fmi2_and_restores_its_state(fmus, tmp_path):
     ("tools/fmu_crash_runs.py", ["--runs", "0"], "--runs 0"),
     ("tools/benchmark_fmu.py", ["--step", "nan"], "--step nan"),
     ("fmus/build_fmus.py", ["--bogus"], "unrecognized arguments: --bogus"),
+    ("fmus/build_fmus.py", ["--ida-pbc", "/no/such.yaml"], "--ida-pbc /no/such.yaml"),
+    ("tools/fmu_ida_pbc_loop.py", ["--t-end", "-1"], "--t-end -1"),
+    ("tools/fmu_ida_pbc_loop.py", ["--scenario", "/no/such.yaml"], "--scenario /no/such.yaml"),
 ])
 def test_fmu_scripts_answer_bad_arguments_in_one_line(script, args, expected, tmp_path):
     done = subprocess.run([sys.executable, str(ROOT / script), *args], capture_output=True, text=True, env=ENV,

@@ -9,8 +9,8 @@ writes ``OspSystemStructure.xml`` (both simulators stepping at the controller's 
 actuator's ``tip_deflection``, ``theta_i``, ``l_p_i``, ``i_L_i``, ``V_i`` to the controller, its
 voltages back), runs it in libcosim, runs the same loop in process with the co-simulation's
 one-period delay (``simulate_closed_loop(..., delay=1)``), and prints the largest tip difference
-relative to the largest reference. Writes ``fmu_loop.csv`` (time, reference, both tips, both
-voltages) in DIR.
+relative to the largest reference. Writes ``fmu_loop.csv`` (time, reference, both tips, and
+both voltages held over the period that ends at that time) in DIR.
 """
 
 from __future__ import annotations
@@ -112,9 +112,9 @@ def main(argv: list[str] | None = None) -> int:
     inproc = simulate_closed_loop(sc, t_end=args.t_end, delay=1)
     t = fmu["time_tip"]
     k = np.rint(t / spec.period).astype(int)
-    inside = k < inproc.time.size
+    inside = (k >= 1) & (k < inproc.time.size)
     y_in = inproc["tip_deflection"][k[inside]]
-    u_in = inproc[driven[0]][k[inside]]
+    u_in = inproc[driven[0]][k[inside] - 1]  # the observer sees the input of the step that ended at t
     scale = float(np.max(np.abs(inproc["reference"])))
     deviation = float(np.max(np.abs(fmu["tip"][inside] - y_in)) / scale)
     result = {"samples": int(inside.sum()), "relative_tip_difference": deviation, "reference_scale": scale,
