@@ -269,3 +269,18 @@ def test_ida_pbc_fmu_pair_in_libcosim_matches_the_in_process_loop(tmp_path):
     assert m["tip_at_end"] == pytest.approx(1e-3, rel=0.03)      # it is tracking the 1 mm step
     law = json.loads(__import__("zipfile").ZipFile(tmp_path / "ida_pbc_controller.fmu").read("resources/law.json"))
     assert law["inputs"] == ["u_H"] and law["numbers"] == [1, 2, 3, 4, 5, 6]
+
+
+def test_the_docs_quick_start_section_is_valid():
+    """The YAML of docs/control.md's quick start, on the paper's actuator, parses as documented."""
+    import re
+
+    import yaml
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "control.md").read_text()
+    block = re.search(r"```yaml\n(.*?)```", text, re.S).group(1)
+    data = copy.deepcopy(dict(load_yaml(SCENARIOS / "paper-6-chambers-tip-load.yaml")))
+    data.update(yaml.safe_load(block))
+    sc = pb.Scenario.from_dict(data)
+    assert sc.controller.gain_values["k_I"] == 5.0 and sc.controller.inputs == ("u_H",)
+    assert sc.controller.reference.at(1.0) == pytest.approx(1.5e-3)
