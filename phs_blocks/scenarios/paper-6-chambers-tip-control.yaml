@@ -44,7 +44,7 @@ inputs:
   tip_force: {kind: step, amplitude: -2.0e-4, t_on: 9.0}
 
 controller:
-  kind: ida_pbc             # or pi: the shipped PI tip controller's law
+  kind: ida_pbc             # or pi: the PI tip controller FMU's law (gains Kp, Ki, Kt, or none)
   reference:                # tip deflection, m
     kind: table
     points: [
