@@ -45,7 +45,7 @@ def run(setup, reference, t_end, **gains):
 
 # -- the block ---------------------------------------------------------------------------------
 def test_controller_block_is_port_hamiltonian():
-    block = IdaPbcController(n_angles=6, k_P=0.5, k_D=0.3, k_I=2.0, velocity_filter=5.0)
+    block = pb.IdaPbcController(n_angles=6, k_P=0.5, k_D=0.3, k_I=2.0, velocity_filter=5.0)
     check_block(block, "controller")  # J skew, R symmetric PSD, shapes, units, power ports
     J, R = block.structure()
     assert np.allclose(J, -J.T)

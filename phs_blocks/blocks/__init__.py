@@ -1,9 +1,11 @@
 """Port-Hamiltonian blocks: the beam, the chamber's electrics and hydraulics, the lumped sheet,
-and attachments to a node (point mass, rotary inertia, spring-dampers to the frame)."""
+attachments to a node (point mass, rotary inertia, spring-dampers to the frame), and the
+IDA-PBC controller's states."""
 
 from .attachments import PointMass, RotaryInertia, SpringDamper, TorsionalSpringDamper
 from .beam import EulerBernoulliBeam
 from .chamber_electrics import ChamberElectrics
+from .controller import IdaPbcController
 from .geometric_beam import GeometricallyExactBeam
 from .hydraulic_coupling import HydraulicCoupling
 from .lumped_sheet import LumpedSheet
@@ -13,6 +15,7 @@ __all__ = [
     "GeometricallyExactBeam",
     "ChamberElectrics",
     "HydraulicCoupling",
+    "IdaPbcController",
     "LumpedSheet",
     "PointMass",
     "RotaryInertia",
