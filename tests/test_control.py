@@ -284,3 +284,67 @@ def test_the_docs_quick_start_section_is_valid():
     sc = pb.Scenario.from_dict(data)
     assert sc.controller.gain_values["k_I"] == 5.0 and sc.controller.inputs == ("u_H",)
     assert sc.controller.reference.at(1.0) == pytest.approx(1.5e-3)
+
+
+# -- a rest shape as the reference ------------------------------------------------------------------
+def per_chamber_inputs() -> pb.Scenario:
+    data = copy.deepcopy(dict(load_yaml(SCENARIOS / "paper-6-chambers-tip-load.yaml")))
+    data["chambers"] = [dict(c, input=f"u_{i + 1}") for i, c in enumerate(data["chambers"])]
+    data["inputs"] = {f"u_{i + 1}": {"kind": "constant", "value": 0.0} for i in range(6)}
+    return pb.Scenario.from_dict(data)
+
+
+def test_a_rest_shape_is_held(tmp_path):
+    """Angles of an equilibrium under six different voltages (solved here, independently of the
+    controller) are the reference: the feedforward recovers those voltages, and the closed loop
+    holds every chamber angle within 1 %; a shape beyond 1 kV is reported."""
+    from phs_blocks.simulate.equilibrium import solve_equilibrium
+
+    sc = per_chamber_inputs()
+    system = sc.build()
+    u_true = np.array([900.0, 800.0, 700.0, 600.0, 500.0, 400.0])
+    u = np.zeros(len(system.input_names))
+    u[[system.input_names.index(f"u_{i}") for i in range(1, 7)]] = u_true
+    eq = sc.equilibrium(dict(zip(system.input_names, u)), system=system)
+    target = np.array([eq[f"theta_{i}"][0] for i in range(1, 7)])
+    res = simulate_closed_loop(sc, ControllerSpec(shape=tuple(target)), t_end=1.5, system=system)
+    assert np.allclose(res.info["shape_voltages"], u_true, rtol=1e-6)
+    theta = np.array([res[f"theta_{i}"][-1] for i in range(1, 7)])
+    assert np.all(np.abs(theta - target) < 0.01 * np.abs(target))
+    assert res["tip_deflection"][-1] == pytest.approx(eq["tip_deflection"][0], rel=0.01)
+    assert res.info["unreachable"] == []
+    flow = np.max(np.abs(res["E_supplied"]))
+    assert np.max(np.abs(res["closed_loop_residual"])) < 1e-7 * flow
+    with pytest.warns(ControlWarning, match="needs voltages outside"):
+        far = simulate_closed_loop(sc, ControllerSpec(shape=tuple(2 * target)), t_end=0.05, system=system)
+    assert far.info["unreachable"] and max(far.info["shape_voltages"]) == 1000.0
+    assert all(far[f"u_{i}"].max() <= 1000.0 for i in range(1, 7))
+
+
+@pytest.mark.parametrize("shape, extra, message", [
+    ([0.01] * 6, {}, "one input per controlled chamber"),        # the paper's actuator: one u_H
+    ([0.01] * 6, {"reference": {"kind": "constant", "value": 1e-3}}, "not both"),
+    ([0.01] * 5, "per_chamber", "5 angles for 6 controlled chambers"),
+])
+def test_bad_shapes_are_refused(shape, extra, message):
+    if extra == "per_chamber":
+        data = per_chamber_inputs().to_dict()
+        extra = {}
+    else:
+        data = copy.deepcopy(dict(load_yaml(SCENARIOS / "paper-6-chambers-tip-load.yaml")))
+    data["controller"] = {"shape": shape, **extra}
+    with pytest.raises(pb.ScenarioError, match=message) as err:
+        pb.Scenario.from_dict(data)
+    assert str(err.value).startswith("controller")
+
+
+def test_a_shape_section_round_trips():
+    data = per_chamber_inputs().to_dict()
+    data["controller"] = {"shape": [0.01, 0.012, 0.014, 0.016, 0.018, 0.02], "gains": {"k_P": 0.4}}
+    sc = pb.Scenario.from_dict(data)
+    assert sc.controller.shape == (0.01, 0.012, 0.014, 0.016, 0.018, 0.02)
+    assert pb.Scenario.from_dict(sc.to_dict()) == sc
+    from phs_blocks.scenario.controller import law_data
+
+    with pytest.raises(ControlError, match="shape control runs in process"):
+        law_data(sc)

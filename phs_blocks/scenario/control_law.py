@@ -191,14 +191,81 @@ def equilibrium_family(scenario, plant: Plant, u_max: float, points: int, u_min:
     return Family(us, tip, np.array(thetas), np.array(torques), u_min, u_max)
 
 
+@dataclass(frozen=True)
+class ShapeTarget:
+    """A rest shape to hold: the angles, the chamber torques and voltages of its equilibrium
+    (no load), its tip, and whether the voltages are within the limits (else the nearest shape
+    they give, and why)."""
+
+    theta: np.ndarray
+    torque: np.ndarray
+    u: np.ndarray
+    tip: float
+    reachable: bool
+    message: str = ""
+
+
+def shape_target(plant: Plant, theta: tuple[float, ...], u_min: float, u_max: float,
+                 iterations: int = 12) -> ShapeTarget:
+    """The equilibrium with the chamber angles ``theta``: Newton on the per-chamber voltages,
+    in ``w = u^2`` (the angles are nearly linear in it), with a finite-difference Jacobian of the
+    equilibrium solver. Outside ``[u_min, u_max]`` the voltages are clipped and the shape they
+    hold is returned with ``reachable=False``."""
+    from ..simulate.equilibrium import EquilibriumError, solve_equilibrium
+
+    system = plant.system
+    group = np.asarray(plant.model.group)
+    target = np.asarray(theta, float)
+    if target.size != group.size:
+        raise ControlError(f"{target.size} angles for {group.size} controlled chambers", "controller.shape")
+    if np.unique(group).size != group.size:
+        raise ControlError("a shape needs one input per controlled chamber", "controller.shape")
+
+    def solve(w):
+        vec = np.zeros(len(system.input_names))
+        vec[np.asarray(plant.driven)[group]] = np.sqrt(np.maximum(w, 0.0))
+        return solve_equilibrium(system, vec)
+
+    w = np.full(group.size, (0.5 * u_max) ** 2)
+    message = ""
+    try:
+        for _ in range(iterations):
+            eq = solve(w)
+            residual = plant.angles(eq.xt) - target
+            if np.max(np.abs(residual)) <= 1e-9 * max(np.max(np.abs(target)), 1e-6):
+                break
+            jac = np.empty((group.size, group.size))
+            for j in range(group.size):
+                dw = np.zeros(group.size)
+                dw[j] = 1e-3 * max(w[j], (0.01 * u_max) ** 2)
+                jac[:, j] = (plant.angles(solve(w + dw).xt) - plant.angles(eq.xt)) / dw[j]
+            w = w - np.linalg.solve(jac, residual)
+            w = np.clip(w, -(2 * u_max) ** 2, (2 * u_max) ** 2)
+        else:
+            message = "Newton on the voltages did not converge"
+    except (EquilibriumError, np.linalg.LinAlgError) as err:
+        message = f"no equilibrium: {err}"
+    u = np.sign(w) * np.sqrt(np.abs(w))
+    reachable = not message and bool(np.all((u >= u_min - 1e-9 * u_max) & (u <= u_max * (1 + 1e-9))))
+    if not reachable:
+        if not message:
+            message = f"voltages {np.round(u, 1).tolist()} V"
+        u = np.clip(u, u_min, u_max)
+    eq = solve(u**2)
+    th, l_p = plant.angles(eq.xt), eq.xt[plant.l_p]
+    V = eq.e[plant.Q]
+    return ShapeTarget(th, plant.model.kappa(th, l_p) * V**2 / 2, u, float(eq.xt[plant.tip]), reachable, message)
+
+
 # -- the laws ---------------------------------------------------------------------------------
 class IdaPbcLaw:
     """The IDA-PBC law of the module docstring, with the controller block's states. A fresh
     object per run; :meth:`command` is the law on measurements (as the controller FMU gets
     them), :meth:`update` the same on a plant state."""
 
-    def __init__(self, spec: ControllerSpec, model: ChamberModel, family: Family, plant: Plant | None = None) -> None:
-        self.spec, self.model, self.family, self.plant = spec, model, family, plant
+    def __init__(self, spec: ControllerSpec, model: ChamberModel, family: Family | None, plant: Plant | None = None,
+                 shape: ShapeTarget | None = None) -> None:
+        self.spec, self.model, self.family, self.plant, self.shape = spec, model, family, plant, shape
         self.driven = plant.driven if plant is not None else ()
         n = len(model.chambers)
         self.block = spec.block(n)
@@ -249,13 +316,19 @@ class IdaPbcLaw:
                 self.dissipated + step.dissipated
         self.theta_prev, self.y_prev = theta, y
         xi = self.x[-1]
-        r = float(spec.reference.at(t))
-        fam = self.family
-        r_f = self.filtered(min(max(r, fam.y_min), fam.y_max), y)  # the target: the reachable part of r
         v_f = block.tip_velocity(self.x)
-        shifted = r_f + xi - block.k_v * v_f
-        r_v = min(max(shifted, fam.tip[0]), fam.tip[-1])
-        theta_d, tau_d = fam.at(r_v)
+        fam = self.family
+        if self.shape is not None:  # hold a rest shape: the target moves to it through the filter
+            r = self.shape.tip
+            r_f = self.filtered(1.0, 0.0)
+            theta_d, tau_d = r_f * self.shape.theta, r_f * self.shape.torque
+            shifted = r_v = r_f * r
+        else:
+            r = float(spec.reference.at(t))
+            r_f = self.filtered(min(max(r, fam.y_min), fam.y_max), y)  # the target: the reachable part of r
+            shifted = r_f + xi - block.k_v * v_f
+            r_v = min(max(shifted, fam.tip[0]), fam.tip[-1])
+            theta_d, tau_d = fam.at(r_v)
         tau = tau_d - self.k_P * (theta - theta_d) + block.damping_torque(self.x)
         pr = m.params
         V = np.sqrt(2 * np.maximum(tau, 0.0) / m.kappa(theta, l_p))
@@ -276,13 +349,17 @@ class IdaPbcLaw:
             self.r_m = y
         e = self.r_m - y
         self.r_m += (r_f - self.r_m) * (1 - np.exp(-h / self.lag)) if self.lag > 0 else r_f - self.r_m
-        held = (e > 0 and (np.all(u >= spec.u_max) or shifted >= fam.tip[-1])) or \
-               (e < 0 and (np.all(u <= spec.u_min) or shifted <= fam.tip[0]))
+        if self.shape is not None:  # the tip integrator has no target: held
+            held, reachable = True, self.shape.reachable
+        else:
+            held = (e > 0 and (np.all(u >= spec.u_max) or shifted >= fam.tip[-1])) or \
+                   (e < 0 and (np.all(u <= spec.u_min) or shifted <= fam.tip[0]))
+            reachable = fam.y_min - 1e-12 <= r <= fam.y_max + 1e-12
         self.flow = 0.0 if held else block.k_I * e
         rec = {"reference": r, "reference_filtered": r_f, "reference_shifted": r_v, "xi": xi,
                "tip_velocity_filtered": v_f, "H_c": block.energy(self.x),
                "E_c_supplied": self.supplied, "E_c_dissipated": self.dissipated,
-               "reachable": float(fam.y_min - 1e-12 <= r <= fam.y_max + 1e-12), "integrator_held": float(held)}
+               "reachable": float(reachable), "integrator_held": float(held)}
         return u, rec
 
 

@@ -21,7 +21,7 @@ from ..simulate.result import Result
 from ..simulate.signals import Constant, Signal
 from .columns import result_columns
 from .control_law import (LAWS, ChamberModel, ControlError, Family, IdaPbcLaw, PiLaw, Plant,  # noqa: F401
-                          equilibrium_family, plant_of)
+                          ShapeTarget, equilibrium_family, plant_of, shape_target)
 
 KINDS = ("ida_pbc", "pi")
 #: Default gains of each controller kind (SI units: N m/rad, N m s/rad, 1/s, 1/s; V/m, V/(m s), 1/s).
@@ -55,6 +55,9 @@ class ControllerSpec:
         Inputs the controller drives (empty: every chamber's).
     family_points : int
         Equilibria solved for the feedforward family.
+    shape : tuple of float
+        A rest shape to hold instead of a tip reference: one angle per controlled chamber, rad
+        (``ida_pbc`` with one input per chamber; ``reference`` is then unused).
     """
 
     kind: str = "ida_pbc"
@@ -65,6 +68,7 @@ class ControllerSpec:
     u_max: float = 1000.0
     inputs: tuple[str, ...] = ()
     family_points: int = 17
+    shape: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -80,6 +84,8 @@ class ControllerSpec:
                                "driven by one polarity)", "controller.u_max")
         if self.family_points < 3:
             raise ControlError("family_points must be at least 3", "controller.family_points")
+        if self.shape and (self.kind != "ida_pbc" or not all(np.isfinite(self.shape))):
+            raise ControlError("a shape is a list of finite angles (rad) for the ida_pbc controller", "controller.shape")
         if self.kind == "ida_pbc":
             try:
                 self.block(1)
@@ -107,6 +113,9 @@ class ControllerSpec:
             out["inputs"] = list(self.inputs)
         if self.family_points != 17:
             out["family_points"] = self.family_points
+        if self.shape:
+            out["shape"] = list(self.shape)
+            del out["reference"]
         return out
 
 
@@ -132,11 +141,16 @@ def simulate_closed_loop(scenario, controller: ControllerSpec | None = None, *, 
     system = system or scenario.build()
     model = model or scenario
     plant = plant_of(model, system, spec.inputs)
-    if family is None:
-        model_system = system if model is scenario else model.build()
-        family = equilibrium_family(model, plant_of(model, model_system, spec.inputs), spec.u_max,
-                                    spec.family_points, spec.u_min)
-    law = LAWS[spec.kind](spec, plant.model, family, plant)
+    model_system = system if model is scenario else model.build()
+    shape = None
+    if spec.shape:
+        shape = shape_target(plant_of(model, model_system, spec.inputs), spec.shape, spec.u_min, spec.u_max)
+        law = IdaPbcLaw(spec, plant.model, family, plant, shape=shape)
+    else:
+        if family is None:
+            family = equilibrium_family(model, plant_of(model, model_system, spec.inputs), spec.u_max,
+                                        spec.family_points, spec.u_min)
+        law = LAWS[spec.kind](spec, plant.model, family, plant)
     t_end = scenario.simulation.t_end if t_end is None else t_end
     magnitudes = {name: spec.u_max for name in (system.input_names[i] for i in plant.driven)}
     for name, s in zip(system.input_names, scenario.input_signals(system)):
@@ -160,10 +174,17 @@ def simulate_closed_loop(scenario, controller: ControllerSpec | None = None, *, 
     units.update(H_closed_loop="J", closed_loop_residual="J", E_electric="J")
     unreachable = _unreachable(traj.time, rec["reference"], rec["reachable"])
     info = dict(traj.stats, scenario=scenario.name, states=system.n_states, controller=spec.kind,
-                y_max=family.y_max, y_min=family.y_min, unreachable=unreachable,
+                y_max=family.y_max if family else None, y_min=family.y_min if family else None,
+                unreachable=unreachable,
                 max_closed_loop_residual=float(np.max(np.abs(residual))),
                 max_energy_residual=float(np.max(np.abs(traj.energy_residual))))
-    if unreachable:
+    if shape is not None:
+        info.update(shape=shape.theta.tolist(), shape_voltages=shape.u.tolist(), shape_tip=shape.tip)
+        if not shape.reachable:
+            warnings.warn(f"the shape {[round(float(a), 6) for a in spec.shape]} rad needs voltages outside [{spec.u_min:g}, {spec.u_max:g}] V "
+                          f"({shape.message}); the controller holds the nearest shape it can, "
+                          f"{np.round(shape.theta, 6).tolist()} rad", ControlWarning, stacklevel=2)
+    elif unreachable:
         t0, r0 = unreachable[0]
         warnings.warn(
             f"reference {r0 * 1e3:.4g} mm from t = {t0:g} s is outside what the actuator holds at equilibrium "
@@ -180,7 +201,7 @@ def _unreachable(time: np.ndarray, reference: np.ndarray, reachable: np.ndarray)
 
 
 # -- the scenario file's section ------------------------------------------------------------
-_KEYS = {"kind", "reference", "gains", "limits", "period", "inputs", "family_points"}
+_KEYS = {"kind", "reference", "gains", "limits", "period", "inputs", "family_points", "shape"}
 
 
 def parse_controller(r, chambers, has_beam: bool, source: str | None) -> ControllerSpec:
@@ -194,7 +215,18 @@ def parse_controller(r, chambers, has_beam: bool, source: str | None) -> Control
     kind = r.string("kind", "ida_pbc")
     if kind not in KINDS:
         r.fail(f"unknown controller kind {kind!r} (kinds: {', '.join(KINDS)})", "kind")
-    reference = _signal(r.mapping("reference", required=True), source)
+    shape: tuple[float, ...] = ()
+    if r.has("shape"):
+        if r.has("reference"):
+            r.fail("give a tip 'reference' or a 'shape', not both", "shape")
+        if kind != "ida_pbc":
+            r.fail("a shape is held by the ida_pbc controller only", "shape")
+        shape = r.numbers("shape")
+        if not shape:
+            r.fail("expected one angle (rad) per controlled chamber", "shape")
+        reference = Constant(0.0)
+    else:
+        reference = _signal(r.mapping("reference", required=True), source)
     gains = []
     section = r.mapping("gains")
     if section is not None:
@@ -224,13 +256,20 @@ def parse_controller(r, chambers, has_beam: bool, source: str | None) -> Control
                 r.fail(f"input {name!r} drives no chamber (chamber inputs: {', '.join(sorted(chamber_inputs))})",
                        "inputs")
         inputs = tuple(value)
+    if shape:
+        controlled = [c for c in chambers if not inputs or c.input in inputs]
+        if len(shape) != len(controlled):
+            r.fail(f"{len(shape)} angles for {len(controlled)} controlled chambers", "shape")
+        if len({c.input for c in controlled}) != len(controlled):
+            r.fail("a shape needs one input per controlled chamber (chambers sharing a voltage hold only the "
+                   "shapes of the tip family: give a tip 'reference')", "shape")
     points = r.raw("family_points", 17)
     if isinstance(points, bool) or not isinstance(points, int) or points < 3:
         r.fail(f"family_points must be an integer of at least 3, got {points!r}", "family_points")
     r.finish()
     try:
         return ControllerSpec(kind=kind, reference=reference, gains=tuple(gains), period=period, u_min=u_min,
-                              u_max=u_max, inputs=inputs, family_points=points)
+                              u_max=u_max, inputs=inputs, family_points=points, shape=shape)
     except ControlError as err:
         r.fail(err.message, "gains" if "gain" in err.message else None)
 
@@ -245,6 +284,8 @@ def law_data(scenario, controller: ControllerSpec | None = None) -> dict[str, An
     spec = controller or scenario.controller
     if spec is None or spec.kind != "ida_pbc":
         raise ControlError("law_data needs an ida_pbc controller", "controller")
+    if spec.shape:
+        raise ControlError("the controller FMU follows a tip reference; shape control runs in process", "controller")
     system = scenario.build()
     plant = plant_of(scenario, system, spec.inputs)
     family = equilibrium_family(scenario, plant, spec.u_max, spec.family_points, spec.u_min)
