@@ -9,6 +9,7 @@ are checked: each must import the same phs_blocks version as this process.
 
 from __future__ import annotations
 
+import logging
 import os
 from dataclasses import dataclass, field
 from typing import Any
@@ -80,8 +81,11 @@ def connect(client: Any = None, workers: int | None = None) -> Cluster:
         n = (os.cpu_count() or 1) if workers is None else workers
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise SweepError(f"must be a whole number >= 1, got {workers!r}", "workers")
+        # silence_logs: Dask's own warnings (an unresponsive event loop on a busy machine, a
+        # connection closed while the cluster shuts down, with its traceback) are not the user's
+        # business; a variant's failure is reported in its row, errors are still logged.
         local = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                         dashboard_address=":0")
+                                         dashboard_address=":0", silence_logs=logging.ERROR)
         cluster = Cluster(distributed.Client(local), own=True, local=local)
     elif isinstance(client, str):
         try:
