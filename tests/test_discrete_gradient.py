@@ -5,11 +5,12 @@ FMU's stepper (issue 11)."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 import pytest
 from conftest import PAPER_SCENARIO
+from oscillator import oscillator_model, step_response
 
 import phs_blocks as pb
 from phs_blocks.cli import main
@@ -86,51 +87,10 @@ def test_every_step_balances_its_energy_on_the_paper_pulse(paper, settings):
 
 
 # -- order 2 on a closed-form solution -----------------------------------------------------------
-@dataclass(frozen=True)
-class Oscillator(pb.Block):
-    """A mass m on a spring k with a damper c; a force port on the mass."""
-
-    m: float
-    k: float
-    c: float
-
-    def states(self):
-        return (pb.State("p", "kg m/s", kinetic=True, rate_of="q"), pb.State("q", "m"))
-
-    def ports(self):
-        return (pb.Port("force", ("force", "N"), ("velocity", "m/s"), "effort"),)
-
-    def mass_matrix(self):
-        return [[self.m]]
-
-    def stiffness(self):
-        return np.diag([0.0, self.k])
-
-    def structure(self):
-        return np.array([[0.0, -1.0], [1.0, 0.0]]), np.diag([self.c, 0.0])
-
-    def port_vector(self, port):
-        return np.array([1.0, 0.0])
-
-
-def step_response(t, m, k, c, F):
-    """Underdamped m q'' + c q' + k q = F from rest: q(t) and q'(t)."""
-    w0 = math.sqrt(k / m)
-    z = c / (2 * math.sqrt(k * m))
-    wd = w0 * math.sqrt(1 - z * z)
-    decay = math.exp(-z * w0 * t)
-    q = F / k * (1 - decay * (math.cos(wd * t) + z / math.sqrt(1 - z * z) * math.sin(wd * t)))
-    v = F / k * decay * (w0 / math.sqrt(1 - z * z)) * math.sin(wd * t)
-    return q, v
-
-
 @pytest.mark.parametrize("engine", ["compiled", "numpy"])
 def test_second_order_convergence_to_the_closed_form_step_response(engine):
     m, k, c, F, T = 2.0, 50.0, 0.4, 3.0, 1.0
-    model = pb.Interconnection()
-    model.add("osc", Oscillator(m, k, c))
-    model.expose("osc.force", "F")
-    system = model.assemble()
+    system = oscillator_model(m, k, c).assemble()
     q_ref, v_ref = step_response(T, m, k, c, F)
     iq, ip = system.index("osc.q"), system.index("osc.p")
     errors = []
