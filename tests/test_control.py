@@ -4,7 +4,6 @@ its integral action removes a tip load's offset; on the linear and the geometric
 the closed loop's energy audit (plant + controller) closes."""
 
 import copy
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -298,7 +297,6 @@ def test_a_rest_shape_is_held(tmp_path):
     """Angles of an equilibrium under six different voltages (solved here, independently of the
     controller) are the reference: the feedforward recovers those voltages, and the closed loop
     holds every chamber angle within 1 %; a shape beyond 1 kV is reported."""
-    from phs_blocks.simulate.equilibrium import solve_equilibrium
 
     sc = per_chamber_inputs()
     system = sc.build()

@@ -282,7 +282,7 @@ def test_the_fmu_carries_the_module_with_its_imports_pointed_at_its_own_copy(bui
     provenance = root.find("VendorAnnotations/Tool/Provenance")
     assert provenance.get("user_modules") == f"{MODULE}={private}"
     with zipfile.ZipFile(built["assembly"]) as z:
-        files = sorted(n.split("/", 2)[2] for n in z.namelist() if n.startswith(f"resources/phs_user_"))
+        files = sorted(n.split("/", 2)[2] for n in z.namelist() if n.startswith("resources/phs_user_"))
         source = z.read(next(n for n in z.namelist() if n.endswith("/springs.py"))).decode()
     assert files == ["__init__.py", "_matrices.py", "springs.py"]
     private = next(n for n in zipfile.ZipFile(built["assembly"]).namelist() if "phs_user_" in n).split("/")[1]

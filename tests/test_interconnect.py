@@ -133,3 +133,22 @@ def test_replace_swaps_parameters_and_keeps_connections(paper_beam):
     assert after.H(x) == pytest.approx(2 * before.H(x), rel=1e-12)  # phi^2 / (2 L): L halved
     with pytest.raises(pb.InterconnectionError, match="same class"):
         model.replace("chamber2.electrics", pb.Chamber().hydraulics())
+
+
+def test_a_dissipation_part_on_a_displacement_is_refused_naming_the_block():
+    """State-dependent dissipation acts on velocities; a part acting on a displacement is an
+    error naming the block (it was a NameError in the error path)."""
+    from dataclasses import dataclass
+
+    from oscillator import Oscillator
+
+    @dataclass(frozen=True)
+    class DampedDisplacement(Oscillator):
+        def dissipation_parts(self):
+            return [(self, [1], [1])]  # own state 1 is q
+
+    model = pb.Interconnection()
+    model.add("osc", DampedDisplacement(2.0, 50.0, 0.4))
+    model.expose("osc.force", "F")
+    with pytest.raises(pb.InterconnectionError, match="osc: a dissipation part must act on kinetic states"):
+        model.assemble()

@@ -23,7 +23,7 @@ from ..core.errors import PhsBlocksError
 from ..core.system import PortHamiltonianSystem
 from ..interconnect import Interconnection
 from ..scenario import load_scenario
-from ..scenario.parse import parse_signal, parse_simulation
+from ..scenario.parse import parse_simulation
 from ..scenario.schema import suggest
 from ..scenario.spec import SimulationSpec
 from ..simulate.signals import Constant, Signal

@@ -143,7 +143,7 @@ def assemble(model: "Interconnection") -> PortHamiltonianSystem:
         for part, acted, local in block.dissipation_parts():
             acted, local = np.asarray(acted, dtype=int), np.asarray(local, dtype=int)
             if not all(states[a].kinetic for a in acted):
-                raise InterconnectionError("a dissipation part must act on kinetic states", where)
+                raise InterconnectionError("a dissipation part must act on kinetic states", name)
             dissipation_members[(type(part), acted.size, local.size)].append((part, own[acted], idx[local]))
         if dynamic:
             port_members[key].append((name, block, idx))
