@@ -49,29 +49,44 @@ def build_controller(output: Path, binary: str = "auto") -> Path:
 
 def build_ida_pbc(scenario: Path, output: Path, binary: str = "auto") -> Path:
     """Build ``fmus/ida_pbc_controller.py`` with the law of ``scenario``'s ``controller`` section
-    (``resources/law.json``) into the FMU ``output``."""
+    (``resources/law.json``) into the FMU ``output``. The FMU carries the parts of phs_blocks
+    the law uses, under a private name (as the actuator FMU does), so the host's Python needs
+    only what ``resources/requirements.txt`` lists."""
     import json
+    import shutil
 
     from pythonfmu import FmuBuilder
 
     import phs_blocks as pb
-    from phs_blocks.fmu.build import finish_fmu, native_binary
+    from phs_blocks.fmu.build import (REQUIREMENTS_FILE, code_digest, finish_fmu, native_binary, package_files,
+                                      package_name, requirements)
     from phs_blocks.scenario.controller import law_data
 
     sys.path.insert(0, str(HERE))
     try:
-        from ida_pbc_controller import LAW_FILE, units
+        from ida_pbc_controller import LAW_FILE, LAW_MODULE, units
     finally:
         sys.path.remove(str(HERE))
     law = law_data(pb.load_scenario(scenario))
+    root = Path(pb.__file__).resolve().parent
+    files = package_files(root, LAW_MODULE)
+    law["package"] = package = package_name(code_digest(root, files))
     with tempfile.TemporaryDirectory() as tmp:
-        law_file = Path(tmp) / LAW_FILE
+        stage = Path(tmp) / "stage"
+        for f in files:
+            (stage / package / f).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(root / f, stage / package / f)
+        law_file = stage / LAW_FILE
         law_file.write_text(json.dumps(law))
+        reqs = requirements(root, files)
+        (stage / REQUIREMENTS_FILE).write_text(
+            "# Python packages the host's interpreter needs for this FMU (phs_blocks is inside it)\n"
+            + "".join(f"{r}\n" for r in reqs), encoding="utf-8")
         built = FmuBuilder.build_FMU(HERE / "ida_pbc_controller.py", dest=Path(tmp) / "ida_pbc_controller.fmu",
-                                     project_files=[law_file])
+                                     project_files=[law_file, stage / package, stage / REQUIREMENTS_FILE])
         native = native_binary(Path(tmp), binary)
         annotations = {"source": "fmus/ida_pbc_controller.py", "scenario": str(scenario),
-                       "binary": native.description if native else "pythonfmu"}
+                       "binary": native.description if native else "pythonfmu", "requirements": " ".join(reqs)}
         finish_fmu(Path(built), output, "IdaPbcTipController", units(law), annotations, {}, native=native)
     return output
 

@@ -6,12 +6,14 @@ of every driven input (``u_H`` for the paper's actuator) to hold over the next c
 step; ``h`` must be the controller's period. The law, its gains, the reference signal and the
 equilibrium family travel in ``resources/law.json``, written from a scenario's ``controller``
 section by ``python fmus/build_fmus.py --ida-pbc SCENARIO``
-(:func:`phs_blocks.scenario.controller.law_data`). It needs phs_blocks (and numpy, scipy) in the
-Python that runs it.
+(:func:`phs_blocks.scenario.controller.law_data`). The FMU carries the parts of phs_blocks the
+law uses under a private name (``law.json``'s ``package``); the host's Python needs only what
+``resources/requirements.txt`` lists (numpy, scipy, ...), not phs_blocks.
 """
 
 from __future__ import annotations
 
+import importlib
 import json
 from pathlib import Path
 
@@ -20,6 +22,8 @@ from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 LAW_FILE = "law.json"
+#: The module of phs_blocks that builds the law (relative to the package; the FMU's copy).
+LAW_MODULE = "scenario.controller"
 MEASURED = (("theta", "rad"), ("l_p", "m"), ("i_L", "A"), ("V", "V"))
 
 
@@ -67,9 +71,8 @@ class IdaPbcTipController(Fmi2Slave):
 
     def exit_initialization_mode(self):
         try:
-            from phs_blocks.scenario.controller import law_from_data
-
-            self.law = law_from_data(self.law_data)
+            package = self.law_data.get("package", "phs_blocks")  # the FMU's own copy
+            self.law = importlib.import_module(f"{package}.{LAW_MODULE}").law_from_data(self.law_data)
         except Exception as err:  # noqa: BLE001  (an exception would be fatal for the host)
             self.log(f"cannot build the law: {type(err).__name__}: {err}", Fmi2Status.error)
 

@@ -346,3 +346,77 @@ def test_a_shape_section_round_trips():
 
     with pytest.raises(ControlError, match="shape control runs in process"):
         law_data(sc)
+
+
+CONTROLLER_IN_A_BARE_HOST = """
+import json, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+try:
+    import phs_blocks  # noqa: F401
+    sys.exit("phs_blocks is importable in the bare host")
+except ImportError:
+    pass
+fmu, steps = sys.argv[1], json.loads(sys.argv[2])
+md = read_model_description(fmu)
+vr = {v.name: v.valueReference for v in md.modelVariables}
+s = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu), modelIdentifier=md.coSimulation.modelIdentifier,
+              instanceName="c")
+s.instantiate(); s.setupExperiment(startTime=0.0); s.enterInitializationMode(); s.exitInitializationMode()
+out = []
+for t, values in steps:
+    s.setReal([vr[n] for n in values], list(values.values()))
+    s.doStep(t, 0.005)  # raises unless OK
+    out.append(s.getReal([vr["u_H"], vr["xi"], vr["reference"]]))
+s.terminate(); s.freeInstance()
+json.dump(out, open(sys.argv[3], "w"))
+"""
+
+
+def test_ida_pbc_fmu_carries_its_law_and_runs_where_phs_blocks_is_not_installed(bare_python, tmp_path):
+    """The controller FMU, run in a venv without phs_blocks, commands exactly the voltages of the
+    in-process law fed with the same measurements (the law's code travels inside the FMU)."""
+    pytest.importorskip("pythonfmu")
+    import json
+    import subprocess
+    import sys
+    import zipfile
+
+    from conftest import bare_environment
+    from phs_blocks.scenario.controller import law_data, law_from_data
+
+    root = Path(__file__).resolve().parents[1]
+    scenario = SCENARIOS / "paper-6-chambers-tip-control.yaml"
+    done = subprocess.run([sys.executable, str(root / "fmus" / "build_fmus.py"), "--controller-only", "--ida-pbc",
+                           str(scenario), "--out", str(tmp_path)], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    fmu = tmp_path / "ida_pbc_controller.fmu"
+    with zipfile.ZipFile(fmu) as z:
+        (tmp_path / "requirements.txt").write_bytes(z.read("resources/requirements.txt"))
+    done = subprocess.run([str(bare_python), "-m", "pip", "install", "-q", "--disable-pip-version-check", "-r",
+                           str(tmp_path / "requirements.txt")], capture_output=True, text=True,
+                          env=bare_environment(), timeout=600)
+    assert done.returncode == 0, done.stderr
+    data = law_data(pb.load_scenario(scenario))
+    n = len(data["numbers"])
+    chambers = [pb.Chamber(**c) for c in data["chambers"]]
+    steps = []
+    for k in range(6):  # measurements of a plant on its way up, with a drift current
+        values = {"tip_deflection": 2e-4 * k}
+        for i, c in zip(data["numbers"], chambers):
+            values.update({f"theta_{i}": 0.002 * k * i, f"l_p_{i}": c.L_p * (1 - 0.001 * k), f"i_L_{i}": 1e-3 * k,
+                           f"V_{i}": 150.0 * k})
+        steps.append((0.005 * k, values))
+    done = subprocess.run([str(bare_python), "-c", CONTROLLER_IN_A_BARE_HOST, str(fmu), json.dumps(steps),
+                           str(tmp_path / "out.json")], capture_output=True, text=True, env=bare_environment(),
+                          cwd=tmp_path, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    fmu_out = json.loads((tmp_path / "out.json").read_text())
+    law = law_from_data(data)
+    for (t, values), (u_fmu, xi_fmu, r_fmu) in zip(steps, fmu_out):
+        measured = [[values[f"{kind}_{i}"] for i in data["numbers"]] for kind in ("theta", "l_p", "i_L", "V")]
+        u, rec = law.command(t, *measured, values["tip_deflection"])
+        assert u_fmu == pytest.approx(float(u[0]), rel=1e-12, abs=1e-9)
+        assert xi_fmu == pytest.approx(rec["xi"], rel=1e-12, abs=1e-15)
+        assert r_fmu == pytest.approx(rec["reference"], rel=1e-12, abs=1e-15)
+    assert len(fmu_out) == 6 and n == 6 and max(u for u, _, _ in fmu_out) > 0
