@@ -268,6 +268,19 @@ def test_ida_pbc_fmu_pair_in_libcosim_matches_the_in_process_loop(tmp_path):
     assert m["tip_at_end"] == pytest.approx(1e-3, rel=0.03)      # it is tracking the 1 mm step
     law = json.loads(__import__("zipfile").ZipFile(tmp_path / "ida_pbc_controller.fmu").read("resources/law.json"))
     assert law["inputs"] == ["u_H"] and law["numbers"] == [1, 2, 3, 4, 5, 6]
+    # the same system from its SSP 1.0 package: schema-valid, 25 measurements and the voltage
+    # connected, the same run
+    from fmpy.ssp.ssd import read_ssd
+
+    ssd = read_ssd(str(tmp_path / "closed_loop_ida_pbc.ssp"), validate=True)
+    assert len(ssd.system.connections) == 1 + 4 * 6 + 1
+    done = subprocess.run([sys.executable, str(root / "tools" / "fmu_ida_pbc_loop.py"), "--out", str(tmp_path / "s"),
+                           "--fmus", str(tmp_path), "--t-end", "1.0", "--system", "ssp", "--json",
+                           str(tmp_path / "s.json")], capture_output=True, text=True, env=env, timeout=600)
+    assert done.returncode == 0, done.stderr
+    s = json.loads((tmp_path / "s.json").read_text())
+    assert s["samples"] == 200 and s["relative_tip_difference"] < 1e-4
+    assert s["tip_at_end"] == pytest.approx(m["tip_at_end"], rel=1e-9)
 
 
 def test_the_docs_quick_start_section_is_valid():

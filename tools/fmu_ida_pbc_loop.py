@@ -1,13 +1,14 @@
 """The IDA-PBC closed loop as an FMU pair in OSP libcosim, against the same loop in process.
 
     python tools/fmu_ida_pbc_loop.py [--scenario SCENARIO] [--out DIR] [--fmus DIR] [--t-end 3]
-                                     [--json OUT.json]
+                                     [--system osp|ssp] [--json OUT.json]
 
 Builds (in a separate process) ``actuator.fmu`` and ``ida_pbc_controller.fmu`` from a scenario
 with an ``ida_pbc`` controller section (default: the shipped paper-6-chambers-tip-control),
 writes ``OspSystemStructure.xml`` (both simulators stepping at the controller's period; the
 actuator's ``tip_deflection``, ``theta_i``, ``l_p_i``, ``i_L_i``, ``V_i`` to the controller, its
-voltages back), runs it in libcosim, runs the same loop in process with the co-simulation's
+voltages back) and the same system as an SSP 1.0 package ``closed_loop_ida_pbc.ssp`` (both FMUs
+inside, the actuator's input nominal bound), runs one of them in libcosim (``--system``), runs the same loop in process with the co-simulation's
 one-period delay (``simulate_closed_loop(..., delay=1)``), and prints the largest tip difference
 relative to the largest reference. Writes ``fmu_loop.csv`` (time, reference, both tips, and
 both voltages held over the period that ends at that time) in DIR.
@@ -46,7 +47,10 @@ def run_libcosim(structure: Path, t_end: float, period: float, watched: dict) ->
     from phs_blocks.fmu.hosts import nanoseconds, slave_references
 
     log_output_level(CosimLogLevel.WARNING)
-    execution = CosimExecution.from_osp_config_file(str(structure))
+    if structure.suffix == ".ssp":
+        execution = CosimExecution.from_ssp_file(str(structure))
+    else:
+        execution = CosimExecution.from_osp_config_file(str(structure))
     slaves = {name: execution.slave_index_from_instance_name(name) for name in ("actuator", "controller")}
     refs = {i: slave_references(execution, i) for i in slaves.values()}
     n = nanoseconds(t_end) // nanoseconds(period)
@@ -70,6 +74,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default="results/fmu_ida_pbc_loop", help="output folder")
     parser.add_argument("--fmus", help="folder with actuator.fmu and ida_pbc_controller.fmu already built")
     parser.add_argument("--t-end", type=float, default=3.0, help="end time, s (default 3)")
+    parser.add_argument("--system", choices=("osp", "ssp"), default="osp",
+                        help="run the OspSystemStructure.xml (default) or the closed_loop_ida_pbc.ssp")
     parser.add_argument("--json", help="also write the comparison here")
     args = parser.parse_args(argv)
     if not Path(args.scenario).is_file():
@@ -79,6 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     sys.path.insert(0, str(ROOT))
     import phs_blocks as pb
     from phs_blocks.fmu.hosts import write_osp_system_structure
+    from phs_blocks.fmu.ssp import write_ssp
     from phs_blocks.scenario.controller import simulate_closed_loop
 
     sc = pb.load_scenario(args.scenario)
@@ -104,6 +111,10 @@ def main(argv: list[str] | None = None) -> int:
     values = {"actuator": {f"{name}_nominal": spec.u_max for name in driven}}
     structure = write_osp_system_structure(out / "OspSystemStructure.xml", simulators, connections,
                                            base_step=spec.period, initial_values=values)
+    ssp = write_ssp(out / "closed_loop_ida_pbc.ssp", simulators, connections, parameters=values,
+                    base_step=spec.period, stop_time=args.t_end, name="ida_pbc_tip_control")
+    if args.system == "ssp":
+        structure = ssp
     watched = {"tip": ("actuator", "tip_deflection"), "u": ("actuator", driven[0]),
                "reference": ("controller", "reference")}
     start = time.perf_counter()
@@ -120,7 +131,7 @@ def main(argv: list[str] | None = None) -> int:
     result = {"samples": int(inside.sum()), "relative_tip_difference": deviation, "reference_scale": scale,
               "max_voltage_difference": float(np.max(np.abs(fmu["u"][inside] - u_in))), "wall_time": wall,
               "tip_at_end": float(fmu["tip"][inside][-1]), "reference_at_end": float(inproc["reference"][-1])}
-    print(f"IDA-PBC FMU pair in libcosim, {args.t_end:g} s in {wall:.1f} s wall: the tip differs from the "
+    print(f"IDA-PBC FMU pair in libcosim from {structure.name}, {args.t_end:g} s in {wall:.1f} s wall: the tip differs from the "
           f"in-process loop by at most {deviation:.2e} of the largest reference ({scale * 1e3:.3g} mm); voltages by "
           f"{result['max_voltage_difference']:.3g} V")
     with open(out / "fmu_loop.csv", "w", newline="") as f:
