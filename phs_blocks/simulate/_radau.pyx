@@ -44,6 +44,24 @@ def _intp(a):
     return np.array(a, dtype=np.intp, order="C")  # a writable copy: memoryviews need one
 
 
+def _band_layout(problem, perm):
+    """The band LU's layout of ``problem`` under the ordering ``perm``: ``(perm, iperm, kl, ku,
+    ldab, jpos, epos)``; entry (i, j) of the reordered matrix sits at
+    ``ab[kl + ku + i - j + j * ldab]`` of the column-major (ldab, n) band array, and ``jpos`` /
+    ``epos`` are those positions of the Jacobian's and the mass matrix's entries."""
+    perm = _intp(perm)
+    ip = np.empty(perm.size, dtype=np.intp)
+    ip[perm] = np.arange(perm.size)
+    jr, jc, mr, mc = problem.pattern()
+    rows = np.concatenate([ip[jr], ip[mr]])
+    cols = np.concatenate([ip[jc], ip[mc]])
+    kl = int(max(0, (rows - cols).max(initial=0)))
+    ku = int(max(0, (cols - rows).max(initial=0)))
+    ldab = 2 * kl + ku + 1
+    return (perm, ip, kl, ku, ldab, _intp(kl + ku + ip[jr] - ip[jc] + ip[jc] * ldab),
+            _intp(kl + ku + ip[mr] - ip[mc] + ip[mc] * ldab))
+
+
 def _f64(a):
     return np.array(a, dtype=np.float64, order="C")
 
@@ -752,19 +770,7 @@ cdef class RadauCore:
         self.nlu = self.nstep = self.nreject = 0
         # band layout
         n = self.n
-        self.perm = _intp(perm)
-        ip = np.empty(n, dtype=np.intp)
-        ip[np.asarray(self.perm)] = np.arange(n)
-        self.iperm = ip
-        jr, jc, mr, mc = problem.pattern()
-        rows = np.concatenate([ip[jr], ip[mr]])
-        cols = np.concatenate([ip[jc], ip[mc]])
-        self.kl = int(max(0, (rows - cols).max(initial=0)))
-        self.ku = int(max(0, (cols - rows).max(initial=0)))
-        self.ldab = 2 * self.kl + self.ku + 1
-        # column-major (ldab, n): A(i, j) -> ab[kl + ku + i - j + j * ldab]
-        self.jpos = _intp(self.kl + self.ku + ip[jr] - ip[jc] + ip[jc] * self.ldab)
-        self.epos = _intp(self.kl + self.ku + ip[mr] - ip[mc] + ip[mc] * self.ldab)
+        self.perm, self.iperm, self.kl, self.ku, self.ldab, self.jpos, self.epos = _band_layout(problem, perm)
         self.lu_real = np.zeros(self.ldab * n)
         self.piv_real = np.zeros(n, dtype=np.intc)
         self.mass_lu = np.zeros(self.ldab * n)
@@ -1293,18 +1299,7 @@ cdef class DGCore:
     def __init__(self, PlanProblem problem, perm, natural):
         cdef int n = problem.n
         self.pb, self.n = problem, n
-        self.perm = _intp(perm)
-        ip = np.empty(n, dtype=np.intp)
-        ip[np.asarray(self.perm)] = np.arange(n)
-        self.iperm = ip
-        jr, jc, mr, mc = problem.pattern()
-        rows = np.concatenate([ip[jr], ip[mr]])
-        cols = np.concatenate([ip[jc], ip[mc]])
-        self.kl = int(max(0, (rows - cols).max(initial=0)))
-        self.ku = int(max(0, (cols - rows).max(initial=0)))
-        self.ldab = 2 * self.kl + self.ku + 1
-        self.jpos = _intp(self.kl + self.ku + ip[jr] - ip[jc] + ip[jc] * self.ldab)
-        self.epos = _intp(self.kl + self.ku + ip[mr] - ip[mc] + ip[mc] * self.ldab)
+        self.perm, self.iperm, self.kl, self.ku, self.ldab, self.jpos, self.epos = _band_layout(problem, perm)
         self.Jv = np.zeros(problem.jac_rows.shape[0])
         self.natural = _f64(natural)
         self.r, self.tmp, self.f = np.zeros(n), np.zeros(n), np.zeros(n)
