@@ -16,7 +16,7 @@ from typing import Mapping, Protocol, Sequence
 import numpy as np
 
 from ..core.system import PortHamiltonianSystem
-from .run import TIME_TOL, SolverSettings
+from .run import TIME_TOL, SolverSettings, Trajectory
 from .signals import Signal
 from .stepper import Stepper
 
@@ -32,25 +32,12 @@ class SampledLaw(Protocol):
 
 
 @dataclass
-class SampledTrajectory:
+class SampledTrajectory(Trajectory):
     """The closed loop at the sampling instants (row ``k``: the plant at ``t_k`` and the inputs
-    held over ``[t_k, t_k+1)``)."""
+    held over ``[t_k, t_k+1)``); ``records`` are the law's values at each instant (reference,
+    controller states, ...)."""
 
-    time: np.ndarray
-    x: np.ndarray
-    e: np.ndarray
-    H: np.ndarray
-    E_supplied: np.ndarray
-    E_dissipated: np.ndarray
-    u: np.ndarray
-    y: np.ndarray
-    records: dict[str, np.ndarray]
-    stats: dict = field(default_factory=dict)
-
-    @property
-    def energy_residual(self) -> np.ndarray:
-        """The plant's ``H(t) - H(0) - (E_supplied - E_dissipated)`` in J."""
-        return self.H - self.H[0] - (self.E_supplied - self.E_dissipated)
+    records: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 def simulate_sampled(
@@ -124,5 +111,5 @@ def simulate_sampled(
                 stepper.advance(float(b))
     ev = system.evaluate(X, U)
     stats = dict(steps=stepper.steps, samples=int(times.size), period=float(period))
-    return SampledTrajectory(times, X, ev.e, ev.H, audit[:, 0], audit[:, 1], U, ev.y,
-                             {key: np.asarray(v) for key, v in records.items()}, stats)
+    return SampledTrajectory(times, X, ev.e, ev.H, audit[:, 0], audit[:, 1], U, ev.y, stats,
+                             records={key: np.asarray(v) for key, v in records.items()})
