@@ -19,9 +19,9 @@ from phs_blocks.scenario import dump_yaml
 from phs_blocks.simulate import SolverSettings, Stepper, compiled
 from phs_blocks.simulate.discrete_gradient import DiscreteGradientIntegrator
 from phs_blocks.simulate.integrator import resolve
-from phs_blocks.simulate.run import segments, tolerances
+from phs_blocks.simulate.run import segments
 from phs_blocks.simulate.signals import Constant
-from phs_blocks.simulate.tolerances import state_scales
+from phs_blocks.simulate.tolerances import state_scales, tolerances
 
 
 @pytest.fixture(scope="module")

@@ -14,7 +14,7 @@ import phs_blocks as pb
 from phs_blocks.cli import main
 from phs_blocks.scenario import dump_yaml
 from phs_blocks.simulate import SolverError, Stepper
-from phs_blocks.simulate.run import input_energy
+from phs_blocks.simulate.tolerances import input_energy
 
 
 def tip_force_only(rtol: float, method: str = "radau") -> pb.Scenario:

@@ -36,7 +36,7 @@ from scipy.integrate import solve_ivp
 
 import phs_blocks as pb
 from phs_blocks.simulate import Constant, Pulse, SolverSettings, output_times, segments, simulate_system
-from phs_blocks.simulate.run import tolerances
+from phs_blocks.simulate.tolerances import tolerances
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -18,8 +18,9 @@ import numpy as np
 from ..core.system import Evaluation, PortHamiltonianSystem
 from .integrator import Integrator, resolve
 from .radau import SolverError
-from .run import SolverSettings, tolerances
+from .run import SolverSettings
 from .signals import Constant
+from .tolerances import tolerances
 
 
 @dataclass(frozen=True)

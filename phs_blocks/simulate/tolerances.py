@@ -1,4 +1,5 @@
-"""Absolute tolerances from the natural scale of every state (the tolerance heuristic).
+"""Absolute tolerances of a run (the tolerance heuristic): every state's from its natural scale,
+the two energy integrals' from the energy the inputs put in.
 
 Each block reports the magnitude its states reach in a typical run
 (:meth:`~phs_blocks.core.block.Block.natural_scales`, given the largest magnitude of the inputs
@@ -8,11 +9,17 @@ driving its ports); a velocity's scale is its displacement's scale times the loc
 
 from __future__ import annotations
 
-from typing import Mapping
+from typing import TYPE_CHECKING, Mapping, Sequence
 
 import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 from ..core.system import PortHamiltonianSystem
+from .signals import Signal
+
+if TYPE_CHECKING:
+    from .run import SolverSettings
 
 
 def state_scales(system: PortHamiltonianSystem, input_magnitudes: Mapping[str, float] | None = None) -> np.ndarray:
@@ -38,3 +45,65 @@ def state_scales(system: PortHamiltonianSystem, input_magnitudes: Mapping[str, f
         ok = (k > 0) & (m > 0)
         scales[kin[ok]] = scales[disp[ok]] * np.sqrt(k[ok] / m[ok])
     return scales
+
+
+def input_energy(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end: float) -> float:
+    """The energy the inputs put into the system, from the linearisation at rest: for each input
+    at its largest magnitude, the energy of the static response ``df/dx dx = -df/du u`` (a
+    capacitor charged to the voltage, a beam deflected by the force). The scale of a run's energy
+    audit, for mechanical and electrical inputs alike; 0 without inputs (or when it cannot be
+    formed).
+
+    The response is the least-squares one in the states' natural units, regularised (Tikhonov,
+    sparse normal equations): directions without a restoring force at rest (a chamber's free
+    film length) take no share, and the cost stays that of one sparse factorisation."""
+    m = len(signals)
+    if m == 0:
+        return 0.0
+    x_rest = system.plan.x_rest
+    magnitudes = np.array([float(s.magnitude(t_end)) for s in signals])
+    if not np.all(np.isfinite(magnitudes)) or not np.any(magnitudes > 0):
+        return 0.0
+    scales = state_scales(system, dict(zip(system.input_names, magnitudes)))
+    try:
+        with np.errstate(all="ignore"):
+            ev = system.evaluate(x_rest, np.zeros(m), jacobian=True)
+            U = np.diag(magnitudes)
+            b = np.array([system.evaluate(x_rest, U[j]).f - ev.f for j in range(m)]).T
+            A = sp.csr_matrix(ev.df) @ sp.diags(scales)
+            rows = np.asarray(abs(A).max(axis=1).todense()).ravel()
+            rows[rows == 0] = 1.0
+            A = sp.diags(1.0 / rows) @ A
+            b = b / rows[:, None]
+            normal = (A.T @ A).tocsc()
+            delta = 1e-14 * max(float(normal.diagonal().max(initial=0.0)), np.finfo(float).tiny)
+            lu = spla.splu((normal + delta * sp.identity(system.n_states)).tocsc())
+            dx = lu.solve(np.asarray(-(A.T @ b))) * scales[:, None]
+            # the quadratic energy of the response, evaluated close to rest (inside the domain)
+            energies = []
+            for j in range(m):
+                reach = float(np.max(np.abs(dx[:, j]) / scales, initial=0.0))
+                if not reach > 0:
+                    energies.append(0.0)
+                    continue
+                eps = min(1.0, 1e-3 / reach)
+                energies.append((system.evaluate(x_rest + eps * dx[:, j], np.zeros(m)).H - ev.H) / eps**2)
+    except (RuntimeError, FloatingPointError, ValueError):
+        return 0.0
+    total = float(np.sum(np.abs(energies)))
+    return total if np.isfinite(total) else 0.0
+
+
+def tolerances(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end: float,
+               settings: SolverSettings) -> np.ndarray:
+    """Absolute tolerances of the augmented state: each state's from its natural scale, the two
+    energy integrals' from the energy the inputs put in (:func:`input_energy`; the energy at
+    the natural scales only when there is none)."""
+    magnitudes = {name: s.magnitude(t_end) for name, s in zip(system.input_names, signals)}
+    scales = state_scales(system, magnitudes)
+    energy_scale = input_energy(system, signals, t_end)
+    if not energy_scale > 0:
+        _, energy = system.effort_and_energy(system.x0 + scales)
+        energy_scale = abs(energy) if np.isfinite(energy) else 1.0
+    energy_scale = max(energy_scale, np.finfo(float).tiny)
+    return settings.atol_factor * settings.rtol * np.concatenate([scales, [energy_scale, energy_scale]])
