@@ -87,3 +87,14 @@ def random_state(system: pb.PortHamiltonianSystem, seed: int, spread: float = 1.
     scales = pb.simulate.state_scales(system, {name: 1000.0 for name in system.input_names})
     xt = system.x0 + spread * scales * rng.uniform(-1, 1, system.n_states)
     return system.from_descriptor(xt)
+
+
+def fmutool_check(fmu: Path) -> tuple[int, str]:
+    """``fmutool -input FMU -check`` (fmu-manipulation-toolbox) in a fresh process: its exit
+    status and everything it printed."""
+    import subprocess
+
+    script = "import sys; from fmu_manipulation_toolbox.cli.fmutool import fmutool; sys.exit(fmutool())"
+    done = subprocess.run([sys.executable, "-c", script, "-input", str(fmu), "-check"], capture_output=True,
+                          text=True, timeout=120)
+    return done.returncode, done.stdout + done.stderr

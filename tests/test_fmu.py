@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import PAPER_SCENARIO, ROOT
+from conftest import PAPER_SCENARIO, ROOT, fmutool_check
 
 import phs_blocks as pb
 from phs_blocks.scenario import dump_yaml
@@ -82,11 +82,8 @@ def test_validators_report_no_problem(fmus, name):
     from fmpy.validation import validate_fmu
 
     assert validate_fmu(str(fmus[name])) == []
-    fmutool = "import sys; from fmu_manipulation_toolbox.cli.fmutool import fmutool; sys.exit(fmutool())"
-    done = subprocess.run([sys.executable, "-c", fmutool, "-input", str(fmus[name]), "-check"], capture_output=True,
-                          text=True, timeout=120)
-    text = done.stdout + done.stderr
-    assert done.returncode == 0, text
+    returncode, text = fmutool_check(fmus[name])
+    assert returncode == 0, text
     assert "This FMU seems to be compliant with FMI-2.0" in text
     assert "No semantic error against the FMI-2 standard" in text
     assert "ERROR" not in text

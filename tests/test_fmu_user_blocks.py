@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT, bare_environment
+from conftest import ROOT, bare_environment, fmutool_check
 from reference_hasel import PAPER_BEAM
 
 import phs_blocks as pb
@@ -389,11 +389,8 @@ def test_validators_report_no_problem(built, name):
     from fmpy.validation import validate_fmu
 
     assert validate_fmu(str(built[name])) == []
-    fmutool = "import sys; from fmu_manipulation_toolbox.cli.fmutool import fmutool; sys.exit(fmutool())"
-    done = subprocess.run([sys.executable, "-c", fmutool, "-input", str(built[name]), "-check"], capture_output=True,
-                          text=True, timeout=120)
-    text = done.stdout + done.stderr
-    assert done.returncode == 0 and "No semantic error against the FMI-2 standard" in text and "ERROR" not in text, text
+    returncode, text = fmutool_check(built[name])
+    assert returncode == 0 and "No semantic error against the FMI-2 standard" in text and "ERROR" not in text, text
 
 
 def test_a_value_the_block_refuses_fails_initialisation_with_its_message(built, tmp_path):
