@@ -69,7 +69,7 @@ def input_energy(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end
         with np.errstate(all="ignore"):
             ev = system.evaluate(x_rest, np.zeros(m), jacobian=True)
             U = np.diag(magnitudes)
-            b = np.array([system.evaluate(x_rest, U[j]).f - ev.f for j in range(m)]).T
+            b = (system.evaluate(np.tile(x_rest, (m, 1)), U).f - ev.f).T  # one batched evaluation
             A = sp.csr_matrix(ev.df) @ sp.diags(scales)
             rows = np.asarray(abs(A).max(axis=1).todense()).ravel()
             rows[rows == 0] = 1.0
@@ -80,14 +80,13 @@ def input_energy(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end
             lu = spla.splu((normal + delta * sp.identity(system.n_states)).tocsc())
             dx = lu.solve(np.asarray(-(A.T @ b))) * scales[:, None]
             # the quadratic energy of the response, evaluated close to rest (inside the domain)
-            energies = []
-            for j in range(m):
-                reach = float(np.max(np.abs(dx[:, j]) / scales, initial=0.0))
-                if not reach > 0:
-                    energies.append(0.0)
-                    continue
-                eps = min(1.0, 1e-3 / reach)
-                energies.append((system.evaluate(x_rest + eps * dx[:, j], np.zeros(m)).H - ev.H) / eps**2)
+            reach = np.max(np.abs(dx) / scales[:, None], axis=0, initial=0.0)
+            moved = reach > 0
+            energies = np.zeros(m)
+            if np.any(moved):
+                eps = np.minimum(1.0, 1e-3 / reach[moved])
+                H = system.evaluate(x_rest + (eps * dx[:, moved]).T, np.zeros((int(moved.sum()), m))).H
+                energies[moved] = (H - ev.H) / eps**2
     except (RuntimeError, FloatingPointError, ValueError):
         return 0.0
     total = float(np.sum(np.abs(energies)))
