@@ -20,7 +20,7 @@ import numpy as np
 from ..core.block import Block, Port, Reference, State, check_parameters
 from ..core.errors import ParameterError
 from .chamber_geometry import passive_area, total_area
-from .compiled import kernel
+from ..core.plan import CompiledKernel
 
 # Local variables: own states, then references.
 PHI, Q, THETA, L_P = range(4)
@@ -107,7 +107,7 @@ class ChamberElectrics(Block):
 
     @classmethod
     def compiled_kernel(cls):
-        return kernel(energy="chamber_energy", ports="chamber_ports",
+        return CompiledKernel(energy="chamber_energy", ports="chamber_ports",
                       parameters=("L_v", "C_rest", "slope", "A_T", "alpha", "beta", "R"))
 
     def capacitance(self, theta: float, l_p: float) -> float:

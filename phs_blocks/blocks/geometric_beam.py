@@ -44,7 +44,7 @@ import scipy.sparse as sp
 
 from ..core.block import Block, Port, State, check_parameters
 from .beam import ANGLE_SCALE, check_nodes
-from .compiled import kernel
+from ..core.plan import CompiledKernel
 
 # Local variables of an element: (u_a, v_a, psi_a, u_b, v_b, psi_b); the root element (node a
 # clamped) has (u_b, v_b, psi_b). z = (dx, dy, psi_a, psi_b), dx = h + u_b - u_a, dy = v_b - v_a.
@@ -130,7 +130,7 @@ class CorotationalElement(Block):
 
     @classmethod
     def compiled_kernel(cls):
-        return kernel(energy="corotational_energy", parameters=("h", "EA", "EI"))
+        return CompiledKernel(energy="corotational_energy", parameters=("h", "EA", "EI"))
 
 
 @dataclass(frozen=True)
@@ -169,7 +169,7 @@ class CorotationalDamper(Block):
 
     @classmethod
     def compiled_kernel(cls):
-        return kernel(dissipation="corotational_damping", parameters=("h", "EA", "EI", "a_K", "c_axial"))
+        return CompiledKernel(dissipation="corotational_damping", parameters=("h", "EA", "EI", "a_K", "c_axial"))
 
 
 @dataclass(frozen=True)

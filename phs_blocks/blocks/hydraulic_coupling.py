@@ -23,7 +23,7 @@ from ..core.block import Block, Port, Reference, State, check_parameters
 from ..core.errors import ParameterError
 from .beam import ANGLE_SCALE
 from .chamber_geometry import coupling
-from .compiled import kernel
+from ..core.plan import CompiledKernel
 
 L_P, THETA = range(2)
 
@@ -87,7 +87,7 @@ class HydraulicCoupling(Block):
 
     @classmethod
     def compiled_kernel(cls):
-        return kernel(ports="hydraulic_ports", parameters=("L_v", "eta"))
+        return CompiledKernel(ports="hydraulic_ports", parameters=("L_v", "eta"))
 
     @classmethod
     def port_terms(cls, p: SimpleNamespace, w: np.ndarray, derivatives: bool):

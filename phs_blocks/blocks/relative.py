@@ -20,7 +20,7 @@ import numpy as np
 
 from ..core.block import Port, Reference
 from .chamber_electrics import ChamberElectrics
-from .compiled import kernel
+from ..core.plan import CompiledKernel
 from .hydraulic_coupling import HydraulicCoupling
 
 _ANGLES = (
@@ -59,7 +59,7 @@ class RelativeChamberElectrics(ChamberElectrics):
 
     @classmethod
     def compiled_kernel(cls):
-        return kernel(energy="chamber_energy_relative", ports="chamber_ports_relative",
+        return CompiledKernel(energy="chamber_energy_relative", ports="chamber_ports_relative",
                       parameters=("L_v", "C_rest", "slope", "A_T", "alpha", "beta", "R"))
 
     @classmethod
@@ -94,7 +94,7 @@ class RelativeHydraulicCoupling(HydraulicCoupling):
 
     @classmethod
     def compiled_kernel(cls):
-        return kernel(ports="hydraulic_ports_relative", parameters=("L_v", "eta"))
+        return CompiledKernel(ports="hydraulic_ports_relative", parameters=("L_v", "eta"))
 
     @classmethod
     def port_terms(cls, p: SimpleNamespace, w: np.ndarray, derivatives: bool):

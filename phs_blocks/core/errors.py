@@ -54,3 +54,13 @@ class BlockError(InterconnectionError):
 
 class LayoutError(InterconnectionError):
     """Chambers that overlap, stick out of the beam or have no mesh node at their coupling point."""
+
+
+class EngineError(PhsBlocksError):
+    """phs_blocks' C engine is not built, does not load, or refused its input (the message says
+    what to install or what was wrong)."""
+
+
+class SolverError(PhsBlocksError):
+    """The integrator could not continue (step size underflow, a non-finite state, the model
+    leaving its domain, the step limit)."""

@@ -9,8 +9,8 @@ intermediate of
     de = K + I_kin + d2H_nl,      dy = P^T de + e^T dP,      df = (J - R) de + P C dy + dP s
 
 with, for every product of two state-dependent factors, the list of triplets ``(a, b, c)`` that
-says ``out[c] += left[a] * right[b]``. The Jacobian is written once, here; the numpy evaluator
-(:mod:`phs_blocks.core.evaluate`) and the compiled engine both execute the same program.
+says ``out[c] += left[a] * right[b]``. The Jacobian is written once, here; the C engine
+(:mod:`phs_blocks.engine`) executes it.
 
 State-dependent dissipation (:class:`DissipationGroup`, a beam's strain-rate damping) adds
 ``-R(w) e`` on the kinetic rows it damps, ``-R`` and ``-(dR/dw) e`` to ``df``.
@@ -119,17 +119,19 @@ def transpose(p: Pattern) -> tuple[Pattern, np.ndarray]:
 
 @dataclass(frozen=True)
 class CompiledKernel:
-    """How a block class's nonlinear hooks run in the compiled engine.
+    """The C engine's kernels of a block class's nonlinear hooks.
 
-    ``energy`` and ``ports`` are PyCapsules of C functions (see ``phs_blocks/blocks/_kernels.pyx``
-    for their signatures), ``parameters`` the names, in order, of the parameter columns they read
-    from the block class's :meth:`~phs_blocks.core.block.Block.stack`.
+    ``energy``, ``ports`` and ``dissipation`` name builtin kernels of the engine
+    (``phs_blocks/engine/kernels.c``: ``"chamber_energy"``, ``"corotational_damping"``, ...);
+    ``parameters`` are the names, in order, of the parameter columns they read from the block
+    class's :meth:`~phs_blocks.core.block.Block.stack`. A hook without a kernel is called back
+    in Python.
     """
 
-    energy: Any = None
-    ports: Any = None
+    energy: str | None = None
+    ports: str | None = None
     parameters: tuple[str, ...] = ()
-    dissipation: Any = None
+    dissipation: str | None = None
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ Two coordinate systems are offered:
 
 Both share ``J``, ``R``, ``G`` and the effort ``e = grad_H``; ``rhs(x) = f(xt(x))``. The data
 live in :attr:`PortHamiltonianSystem.plan` (:mod:`phs_blocks.core.plan`); evaluation is done by
-the functions of :mod:`phs_blocks.core.evaluate`.
+the functions of :mod:`phs_blocks.core.evaluate` (the C engine).
 """
 
 from __future__ import annotations
@@ -201,7 +201,7 @@ class PortHamiltonianSystem:
 
     def effort_and_energy(self, xt: np.ndarray) -> tuple[np.ndarray, float]:
         """Efforts and the Hamiltonian (J) at a descriptor state."""
-        e, energy, _ = _ev.efforts(self.plan, self.state_vector(xt, "xt")[None])
+        e, energy = _ev.efforts(self.plan, self.state_vector(xt, "xt")[None])
         return e[0], float(energy[0])
 
     def observe(self, xt: np.ndarray) -> tuple[np.ndarray, float | np.ndarray, np.ndarray]:

@@ -1,16 +1,14 @@
-"""Simulation: input signals, the Radau integrator and runs with an energy audit."""
+"""Simulation: input signals, the integration methods of the C engine and runs with an energy audit."""
 
-from .radau import Radau, RadauState, SolverError
+from .base import SolverError, SolverSettings
 from .result import Result
-from .run import SolverSettings, Trajectory, output_times, segments, simulate_system
+from .run import Trajectory, output_times, segments, simulate_system
 from .stepper import Stepper, StepperState
 from .tolerances import state_scales
 from .signals import SIGNAL_KINDS, Constant, Pulse, Ramp, Signal, Sine, Square, Step, Table
 
 __all__ = [
-    "Radau",
     "Result",
-    "RadauState",
     "SolverError",
     "SolverSettings",
     "Trajectory",

@@ -27,7 +27,7 @@ import scipy.sparse.linalg as spla
 
 from ..core.errors import PhsBlocksError
 from ..core.system import PortHamiltonianSystem
-from . import compiled
+from ..core.evaluate import evaluator
 from .tolerances import state_scales
 
 
@@ -48,22 +48,17 @@ class Equilibrium:
 
 
 class _Jacobian:
-    """``f`` and ``df/dxt`` (sparse) at a state, compiled where the plan allows."""
+    """``f`` and ``df/dxt`` (sparse) at a state, by the C engine."""
 
     def __init__(self, system: PortHamiltonianSystem) -> None:
         self.system = system
-        plan = system.plan
-        self.problem = compiled.plan_problem(plan) if compiled.why_not_compiled(plan) is None else None
-        self.pattern = plan.jacobian.df
-        self.m = len(system.input_names)
+        self.plan = system.plan
+        self.pattern = system.plan.jacobian.df
 
     def __call__(self, xt: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, sp.csr_matrix]:
-        if self.problem is None:
-            ev = self.system.evaluate(xt, u, jacobian=True)
-            return ev.f, sp.csr_matrix(ev.df)
-        self.problem.set_pieces(np.column_stack([u, np.zeros((self.m, 5))]))
-        out = self.problem.evaluate(0.0, xt, jacobian=True)
-        return out[0], self.pattern.to_matrix(out[5], dense=False)
+        ev = evaluator(self.plan)
+        f, _, _, _ = ev.point(xt, u, jacobian=True)
+        return f, self.pattern.to_matrix(ev.jacobian()[0], dense=False)
 
 
 class _Rows:

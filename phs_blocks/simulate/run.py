@@ -13,48 +13,22 @@ from __future__ import annotations
 
 import time as _time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
+from ..core.engine_model import engine_model, python_groups, say_python_blocks
 from ..core.system import PortHamiltonianSystem
-from .integrator import resolve
-from .radau import SolverError
-from .signals import Signal
+from ..engine import RunFailure
+from ..engine import run as engine_run
+from ..engine.binding import segment_points
+from .base import SolverError, SolverSettings
+from .methods import builtin, engine_settings, resolve
+from .signals import Signal, engine_spec
 from .tolerances import tolerances
 
 # Distinct instants closer than this (relative to t_end) are one instant.
 TIME_TOL = 1e-12
-
-
-@dataclass(frozen=True)
-class SolverSettings:
-    """Integrator settings.
-
-    Parameters
-    ----------
-    rtol : float
-        Relative tolerance.
-    atol_factor : float
-        Absolute tolerance of each state = ``atol_factor * rtol * natural scale``.
-    max_step : float
-        Largest step in s.
-    stages : {3, 5, 7}
-        Radau IIA stages (orders 5, 9, 13).
-    method : str or Method
-        ``"radau"``, ``"discrete_gradient"`` (energy-exact, second order; docs/integrators.md),
-        or any object following the integrator protocol
-        (:class:`phs_blocks.simulate.integrator.Method`).
-    engine : {"auto", "compiled", "numpy"}
-        Radau's implementation: compiled where the system and inputs allow (``"auto"``), or forced.
-    """
-
-    rtol: float = 1e-6
-    atol_factor: float = 1.0
-    max_step: float = np.inf
-    stages: int = 7
-    method: Any = "radau"
-    engine: str = "auto"
 
 
 @dataclass
@@ -92,14 +66,11 @@ def output_times(t_end: float, interval: float) -> np.ndarray:
 
 
 def segments(signals: Sequence[Signal], t_end: float) -> list[tuple[float, float]]:
-    """``[0, t_end]`` split at every breakpoint of the inputs."""
-    points = sorted({0.0, float(t_end)} | {b for s in signals for b in s.breakpoints(t_end)})
-    merged = [points[0]]
-    for p in points[1:]:
-        if p - merged[-1] > TIME_TOL * t_end:
-            merged.append(p)
-    merged[-1] = float(t_end)
-    return list(zip(merged, merged[1:]))
+    """``[0, t_end]`` split at every breakpoint of the inputs (instants closer than
+    ``TIME_TOL * t_end`` merged), as the engine splits a run."""
+    specs = [engine_spec(s, t_end) for s in signals]
+    points = segment_points([spec for spec, _ in specs], float(t_end), TIME_TOL)
+    return list(zip(points[:-1].tolist(), points[1:].tolist()))
 
 
 def simulate_system(
@@ -122,12 +93,7 @@ def simulate_system(
     """
     if len(signals) != len(system.input_names):
         raise ValueError(f"need {len(system.input_names)} signals, got {len(signals)}")
-    # The factorisations are small: BLAS threads only compete for the cores (up to 5x slower
-    # on a busy machine), so the run uses one. (Imported here: FMU hosts need not have it.)
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(limits=1, user_api="blas"):
-        return _simulate(system, signals, t_end, output_interval, settings or SolverSettings(), x0, progress)
+    return _simulate(system, list(signals), float(t_end), output_interval, settings or SolverSettings(), x0, progress)
 
 
 def _simulate(system, signals, t_end, output_interval, settings, x0, progress) -> Trajectory:
@@ -136,13 +102,52 @@ def _simulate(system, signals, t_end, output_interval, settings, x0, progress) -
     method = resolve(settings.method)
     atol = tolerances(system, signals, t_end, settings)
     times = output_times(t_end, output_interval)
-    Y = np.empty((times.size, n + 2))
     y = np.concatenate([system.to_descriptor(system.x0 if x0 is None else x0), [0.0, 0.0]])
     if not np.all(np.isfinite(y)):
         raise SolverError("the initial state is not finite (NaN or inf)")
     if not np.all(np.isfinite(atol)):
         raise SolverError("the absolute tolerances are not finite: a parameter or an input at an extreme "
                           "magnitude?")
+    name = builtin(method)
+    if name is not None:
+        say_python_blocks(system.plan, stacklevel=4)
+        specs = [engine_spec(s, t_end) for s in signals]
+        try:
+            out = engine_run(engine_model(system.plan), engine_settings(settings, name), atol,
+                             [spec for spec, _ in specs], t_end, TIME_TOL, y, times, progress)
+        except RunFailure as err:
+            raise SolverError(str(err)) from None
+        Y, stats = out.Y, dict(out.stats)
+    else:
+        Y, stats = _own_method(method, system, signals, t_end, times, y, settings, atol, progress)
+    stats["engine"] = "compiled"
+    python = python_groups(system.plan)
+    if python:
+        stats["python_blocks"] = python
+    X = Y[:, :n]
+    U = np.array([[s.at(t) for s in signals] for t in times]).reshape(times.size, len(signals))
+    with np.errstate(all="ignore"):
+        try:
+            E, H, Yout = system.observe(X)
+        except FloatingPointError:
+            raise SolverError("a state of the run is outside the model's domain") from None
+    if not (np.all(np.isfinite(Y)) and np.all(np.isfinite(E)) and np.all(np.isfinite(H))):
+        raise SolverError("a state, an effort or the energy of the run is not finite (NaN or inf): a parameter "
+                          "or an input at an extreme magnitude?")
+    stats["wall_time"] = _time.perf_counter() - start
+    traj = Trajectory(times, X, E, H, Y[:, n], Y[:, n + 1], U, Yout, stats)
+    residual = float(np.max(np.abs(traj.energy_residual)))
+    stats["max_energy_residual"] = residual
+    stats["rtol"] = float(settings.rtol)
+    stats["method"] = getattr(method, "name", type(method).__name__)
+    stats["relative_energy_residual"] = relative_residual(residual, traj.E_supplied, H)
+    stats["energy_audit_ok"] = bool(stats["relative_energy_residual"] <= AUDIT_FACTOR * settings.rtol)
+    return traj
+
+
+def _own_method(method, system, signals, t_end, times, y, settings, atol, progress):
+    """A method of your own (the integrator protocol): the engine's piecewise run, in Python."""
+    Y = np.empty((times.size, system.n_states + 2))
     Y[0] = y
     k = 1
     stats = dict(steps=0, rejected=0, f_evals=0, jacobians=0, factorisations=0, segments=0)
@@ -156,25 +161,9 @@ def _simulate(system, signals, t_end, output_interval, settings, x0, progress) -
             stats["segments"] += 1
             for key, value in solver.stats().items():
                 stats[key] += value
-            stats["engine"] = getattr(solver, "engine", type(solver).__name__)
     except FloatingPointError as err:  # an evaluation outside the model's domain at a start
         raise SolverError(f"the run cannot go on: {err}") from None
-    X = Y[:, :n]
-    U = np.array([[s.at(t) for s in signals] for t in times]).reshape(times.size, len(signals))
-    with np.errstate(all="ignore"):
-        E, H, Yout = system.observe(X)
-    if not (np.all(np.isfinite(Y)) and np.all(np.isfinite(E)) and np.all(np.isfinite(H))):
-        raise SolverError("a state, an effort or the energy of the run is not finite (NaN or inf): a parameter "
-                          "or an input at an extreme magnitude?")
-    stats["wall_time"] = _time.perf_counter() - start
-    traj = Trajectory(times, X, E, H, Y[:, n], Y[:, n + 1], U, Yout, stats)
-    residual = float(np.max(np.abs(traj.energy_residual)))
-    stats["max_energy_residual"] = residual
-    stats["rtol"] = float(settings.rtol)
-    stats["method"] = getattr(method, "name", type(method).__name__)
-    stats["relative_energy_residual"] = relative_residual(residual, traj.E_supplied, H)
-    stats["energy_audit_ok"] = bool(stats["relative_energy_residual"] <= AUDIT_FACTOR * settings.rtol)
-    return traj
+    return Y, stats
 
 
 #: A run's audit is trusted when its relative residual is at most this multiple of rtol.

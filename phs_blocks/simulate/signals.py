@@ -9,8 +9,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+
+from ..engine import library as _library
+from ..engine.binding import hold
 
 
 class Signal:
@@ -213,3 +217,49 @@ SIGNAL_KINDS: dict[str, type[Signal]] = {
     "square": Square,
     "table": Table,
 }
+
+
+# -- the signals as the C engine reads them ---------------------------------------------------------
+def engine_spec(signal: Signal, t_end: float) -> tuple[Any, tuple]:
+    """``(spec, keep)``: the engine's description of ``signal`` (a ctypes ``SignalSpec``) and the
+    objects it points into (keep them alive while the engine uses it). A signal of a class of
+    your own is called back (its breakpoints up to ``t_end`` listed once)."""
+    L = _library
+    kind = type(signal)
+    spec = L.SignalSpec()
+    keep: tuple = ()
+    if kind is Constant:
+        spec.kind, params = L.SIG_CONSTANT, (signal.value,)
+    elif kind is Step:
+        spec.kind, params = L.SIG_STEP, (signal.amplitude, signal.t_on, signal.initial)
+    elif kind is Pulse:
+        spec.kind, params = L.SIG_PULSE, (signal.amplitude, signal.t_on, signal.t_off)
+    elif kind is Ramp:
+        spec.kind, params = L.SIG_RAMP, (signal.slope, signal.t_on, signal.t_off)
+    elif kind is Sine:
+        spec.kind, params = L.SIG_SINE, (signal.amplitude, signal.frequency, signal.offset, signal.phase)
+    elif kind is Square:
+        spec.kind, params = L.SIG_SQUARE, (signal.amplitude, signal.period, signal.duty, signal.offset)
+    elif kind is Table:
+        times, values = np.ascontiguousarray(signal._t, float), np.ascontiguousarray(signal._v, float)
+        spec.kind, params = L.SIG_TABLE, ()
+        spec.n_points, spec.times, spec.values = times.size, L.dptr(times), L.dptr(values)
+        keep = (times, values)
+    else:
+        def call(ctx, t, left, error):
+            try:
+                return float(signal.at(t, bool(left)))
+            except BaseException as err:  # noqa: BLE001  (raised again when the engine returns)
+                hold(err)
+                error[0] = 1
+                return 0.0
+
+        times = np.ascontiguousarray(sorted(set(signal.breakpoints(t_end))), float) if np.isfinite(t_end) else \
+            np.zeros(0)
+        fn = L.SIGNAL_FN(call)
+        spec.kind, params = L.SIG_CALLBACK, ()
+        spec.n_points, spec.times, spec.fn = times.size, L.dptr(times), fn
+        keep = (times, fn)
+    for i, value in enumerate(params):
+        spec.p[i] = float(value)
+    return spec, keep

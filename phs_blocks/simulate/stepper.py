@@ -4,7 +4,8 @@ kept across steps, and the whole state capturable for rollback.
 The integrator may run ahead of the communication time (its steps are not cut at every
 communication point); states at communication points come from its dense output. When the
 inputs change, integration restarts from the interpolated state, reusing the Jacobian and the
-step size as hints.
+step size as hints. The stepping is the C engine's (``engine/stepper.c``), for both built-in
+methods.
 """
 
 from __future__ import annotations
@@ -15,23 +16,25 @@ from typing import Mapping
 
 import numpy as np
 
+from ..core.engine_model import engine_model, say_python_blocks
 from ..core.system import Evaluation, PortHamiltonianSystem
-from .integrator import Integrator, resolve
-from .radau import SolverError
-from .run import SolverSettings
+from ..engine import IntegratorFailure
+from ..engine import Stepper as EngineStepper
+from .base import SolverError, SolverSettings
+from .methods import builtin, engine_settings, resolve
 from .signals import Constant
 from .tolerances import tolerances
 
 
 @dataclass(frozen=True)
 class StepperState:
-    """Everything a :class:`Stepper` needs to continue: picklable, so it serialises."""
+    """Everything a :class:`Stepper` needs to continue (the engine's bytes; picklable, so it
+    serialises). ``t``, ``y`` and ``u`` are read off for convenience."""
 
+    data: bytes
     t: float
     y: np.ndarray
     u: np.ndarray
-    solver: object | None
-    solver_u: np.ndarray | None
 
 
 class Stepper:
@@ -41,6 +44,7 @@ class Stepper:
     ----------
     system : PortHamiltonianSystem
     settings : SolverSettings
+        A built-in method (``"radau"`` or ``"discrete_gradient"``).
     input_magnitudes : mapping, optional
         Typical largest magnitude of each input (for the absolute tolerances).
     x0 : ndarray, optional
@@ -59,19 +63,22 @@ class Stepper:
     ) -> None:
         self.system = system
         self.settings = settings = settings or SolverSettings()
-        m = len(system.input_names)
+        method = builtin(resolve(settings.method))
+        if method is None:
+            raise ValueError("the co-simulation stepper runs the built-in methods ('radau', 'discrete_gradient'); "
+                             "a method of your own runs in simulate_system")
         magnitudes = dict(input_magnitudes or {})
         signals = [Constant(magnitudes.get(name, 1.0)) for name in system.input_names]
         self.atol = tolerances(system, signals, 1.0, settings)
-        self._method = resolve(settings.method)
+        say_python_blocks(system.plan)
         y0 = np.concatenate([system.to_descriptor(system.x0 if x0 is None else x0), [0.0, 0.0]])
-        self._t = float(t0)
+        self._core = EngineStepper(engine_model(system.plan), engine_settings(settings, method), self.atol,
+                                   float(t0), y0)
+        self._n = system.n_states
         self._y = y0
-        self._u = np.zeros(m)
-        self._solver: Integrator | None = None
-        self._solver_u: np.ndarray | None = None
-        self._out = np.zeros(1)
-        self._y_out = np.zeros((1, y0.size))
+        self._t = float(t0)
+        self._u = np.zeros(len(system.input_names))
+        self._B = system.plan.input_map.toarray()
 
     # -- inputs and time -----------------------------------------------------------------
     @property
@@ -87,6 +94,7 @@ class Stepper:
         u = np.array(u, float).reshape(len(self.system.input_names))  # a copy
         if not np.all(np.isfinite(u)):
             raise ValueError("inputs must be finite")
+        self._core.set_inputs(u)
         self._u = u
 
     def advance(self, t_new: float) -> None:
@@ -97,43 +105,20 @@ class Stepper:
             raise ValueError(f"cannot step back from t = {self._t} to {t_new}")
         if t_new == self._t:
             return
-        solver = self._solver
-        if solver is None or self._solver_u.tolist() != self._u.tolist():  # (cheaper than array_equal)
-            solver = self._restart()
-        if solver.t < t_new:  # the integrator writes the state at t_new as it passes it
-            self._out[0] = t_new
-            try:
-                solver.run(t_new, np.inf, self._out, self._y_out, 0)
-            except FloatingPointError as err:
-                raise SolverError(f"the step to t = {t_new:.9g} s failed: {err}") from None
-            self._y = self._y_out[0].copy() if solver.t > t_new else solver.y
-            if not np.all(np.isfinite(self._y)):
-                raise SolverError(f"the state became non-finite (NaN or inf) by t = {t_new:.9g} s")
-        elif hasattr(solver, "state_at"):  # it ran ahead in an earlier step
-            self._y = solver.state_at(t_new)
-        else:
-            self._y = solver.dense(np.array([t_new]))[:, 0]
+        try:
+            self._core.advance(float(t_new))
+        except IntegratorFailure as err:
+            raise SolverError(f"the step to t = {t_new:.9g} s failed: {err}") from None
+        except FloatingPointError as err:
+            raise SolverError(f"the step to t = {t_new:.9g} s failed: {err}") from None
+        self._y = self._core.y
         self._t = float(t_new)
-
-    def _signals(self, u: np.ndarray) -> list[Constant]:
-        return [Constant(float(v)) for v in u]
-
-    def _restart(self) -> Integrator:
-        signals = self._signals(self._u)
-        if self._solver is None:
-            self._solver = self._method.start(self.system, signals, self._t, np.inf, self._y, self.settings,
-                                              self.atol)
-        else:
-            self._solver.set_inputs(signals, np.inf)
-            self._solver.restart_at(self._t, self._y)
-        self._solver_u = self._u.copy()
-        return self._solver
 
     # -- outputs ---------------------------------------------------------------------------
     @property
     def xt(self) -> np.ndarray:
         """Descriptor state at :attr:`t`."""
-        return self._y[: self.system.n_states].copy()
+        return self._y[: self._n].copy()
 
     @property
     def state(self) -> np.ndarray:
@@ -152,40 +137,28 @@ class Stepper:
         return float(self._y[-1])
 
     def observe(self) -> tuple[np.ndarray, float, np.ndarray]:
-        """Efforts, energy and conjugate outputs at :attr:`t` (compiled when the integrator is)."""
-        xt = self._y[: self.system.n_states]
-        observe = getattr(self._solver, "observe", None)
-        return observe(xt) if observe is not None else self.system.observe(xt)
+        """Efforts, energy and conjugate outputs at :attr:`t`."""
+        e, H, yp = self._core.observe()
+        return e, H, yp @ self._B
 
     def evaluation(self) -> Evaluation:
         """Efforts, rates, energy and conjugate outputs at :attr:`t` with the held inputs."""
-        evaluation = getattr(self._solver, "evaluation", None)
-        if evaluation is not None:
-            return evaluation(self.xt, self._u)
-        return self.system.evaluate(self.xt, self._u)
+        ev = self._core.evaluator
+        f, H, ps, pd = ev.point(self._y[: self._n], self._u)
+        e, yp, _, _ = ev.results()
+        return Evaluation(e=e, f=f, H=H, y=yp @ self._B, p_supplied=ps, p_dissipated=pd)
 
     # -- state -----------------------------------------------------------------------------
     def get_state(self) -> StepperState:
-        solver = self._solver
-        return StepperState(
-            t=self._t,
-            y=self._y.copy(),
-            u=self._u.copy(),
-            solver=solver.get_state() if solver is not None else None,
-            solver_u=None if self._solver_u is None else self._solver_u.copy(),
-        )
+        return StepperState(self._core.get_state(), self._t, self._y.copy(), self._u.copy())
 
     def set_state(self, state: StepperState) -> None:
-        self._t, self._y, self._u = state.t, state.y.copy(), state.u.copy()
-        if state.solver is None:
-            self._solver = self._solver_u = None
-            return
-        solver = self._method.start(self.system, self._signals(state.solver_u), state.solver.t, np.inf,
-                                    state.solver.y, self.settings, self.atol, first_step=state.solver.h_abs)
-        solver.set_state(state.solver)
-        self._solver, self._solver_u = solver, state.solver_u.copy()
+        self._core.set_state(state.data)
+        self._y = self._core.y
+        self._t = float(state.t)
+        self._u = self._core.inputs
 
     @property
     def steps(self) -> int:
         """Integrator steps taken by the current integrator."""
-        return 0 if self._solver is None else self._solver.stats()["steps"]
+        return self._core.stats()["steps"]
