@@ -4,7 +4,7 @@ Inputs are given by name as the scenario format's signal mappings (``{"kind": "p
 "amplitude": 1000, "t_on": 0.5, "t_off": 2}``), :class:`~phs_blocks.simulate.Signal` objects or
 plain numbers (constants); an input left out is zero. Settings are the ``simulation`` keys of a
 scenario (``output_interval``, ``rtol``, ``stages``, ``max_step``, ...), validated the same way,
-plus ``engine``, ``x0`` and ``progress``.
+plus ``x0`` and ``progress``.
 
 The result is a :class:`~phs_blocks.simulate.Result`. For an interconnection or a system its
 columns are every state by its global name in the momentum form (``beam.v[12]``,
@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import replace
 from typing import Any, Mapping
 
 import numpy as np
@@ -35,7 +34,7 @@ from .simulate.signals import Constant, Signal
 DEFAULT_OUTPUTS = 1000
 
 #: Settings that are not keys of a scenario's ``simulation`` section.
-_RUN_SETTINGS = ("engine", "x0", "progress")
+_RUN_SETTINGS = ("x0", "progress")
 
 
 def simulate(
@@ -60,9 +59,8 @@ def simulate(
     **settings
         ``output_interval`` (s, default ``t_end / 1000``), ``rtol``, ``stages``, ``max_step``,
         ``method`` (``"radau"`` or ``"discrete_gradient"``) and the other keys of a scenario's
-        ``simulation`` section; ``engine`` (``"auto"``,
-        ``"compiled"`` or ``"numpy"``); ``x0`` (initial state, momentum form, default the rest
-        state); ``progress`` (called with the simulated time after every step).
+        ``simulation`` section; ``x0`` (initial state, momentum form, default the rest state);
+        ``progress`` (called with the simulated time after every step).
 
     Returns
     -------
@@ -76,9 +74,6 @@ def simulate(
         For an unknown input or setting, a signal or a setting out of range (naming it).
     """
     run = {k: settings.pop(k) for k in _RUN_SETTINGS if k in settings}
-    engine = run.get("engine", "auto")
-    if engine not in ("auto", "compiled", "numpy"):
-        raise PhsBlocksError(f"must be 'auto', 'compiled' or 'numpy', got {engine!r}", "engine")
     if isinstance(model, Scenario):
         return _run_scenario(model, inputs or {}, t_end, settings, run)
     if isinstance(model, Interconnection):
@@ -92,7 +87,7 @@ def simulate(
     spec = _settings(settings, t_end, None)
     signals = _signals(inputs or {}, system.input_names, {})
     x0 = None if run.get("x0") is None else system.state_vector(run["x0"], "x0")
-    solver = replace(spec.solver(), engine=engine)
+    solver = spec.solver()
     traj = simulate_system(system, [signals[n] for n in system.input_names], spec.t_end, spec.output_interval,
                            solver, x0=x0, progress=run.get("progress"))
     columns: dict[str, np.ndarray] = {}
@@ -156,5 +151,5 @@ def _run_scenario(sc: Scenario, inputs: Mapping[str, Any], t_end, settings, run)
     used = tuple((name, s) for name, s in signals.items() if name in sc.signals or name in inputs)
     changed = sc.replace(inputs=used, simulation=spec)
     x0 = None if run.get("x0") is None else system.state_vector(run["x0"], "x0")
-    solver: SolverSettings = replace(spec.solver(), engine=run.get("engine", "auto"))
+    solver: SolverSettings = spec.solver()
     return changed.simulate(progress=run.get("progress"), system=system, settings=solver, x0=x0)

@@ -16,10 +16,10 @@ import phs_blocks as pb
 from phs_blocks.cli import main
 from phs_blocks.core.evaluate import discrete_gradient
 from phs_blocks.scenario import dump_yaml
-from phs_blocks.simulate import SolverSettings, Stepper, compiled
-from phs_blocks.simulate.discrete_gradient import DiscreteGradientIntegrator
-from phs_blocks.simulate.integrator import resolve
+from phs_blocks.simulate import SolverSettings, Stepper
+from phs_blocks.simulate.methods import resolve
 from phs_blocks.simulate.run import segments
+import plan_reference
 from phs_blocks.simulate.signals import Constant
 from phs_blocks.simulate.tolerances import state_scales, tolerances
 
@@ -33,20 +33,19 @@ def paper():
 # -- the discrete gradient ---------------------------------------------------------------------
 @pytest.mark.parametrize("size", [1e-6, 1e-2, 0.3])
 def test_the_discrete_gradient_carries_the_energy_difference_exactly(paper, size):
-    """e_dg . E (x1 - x0) = H(x1) - H(x0) for steps of any size (H from the numpy evaluator),
-    compiled and numpy alike; e_dg tends to the gradient at the midpoint."""
+    """e_dg . E (x1 - x0) = H(x1) - H(x0) for steps of any size (H from the numpy reference of
+    the tests), the engine's e_dg equal to the reference's; e_dg tends to the gradient at the
+    midpoint."""
     _, system = paper
     rng = np.random.default_rng(7)
     scales = state_scales(system, {"u_H": 1000.0, "tip_force": 0.01})
     E = system.E.toarray()
-    problem = compiled.plan_problem(system.plan)
-    problem.set_dg_weight(1 / scales**2)
     for _ in range(5):
         x0 = system.plan.x_rest + scales * rng.uniform(-1, 1, system.n_states)
         x1 = x0 + size * scales * rng.uniform(-1, 1, system.n_states)
-        H0, H1 = (system.evaluate(x, np.zeros(2)).H for x in (x0, x1))
-        e_c = problem.dg_efforts(x0, x1)
-        e_np = discrete_gradient(system.plan, x0, x1, 1 / scales**2)
+        H0, H1 = (plan_reference.evaluate(system.plan, x, np.zeros(2)).H for x in (x0, x1))
+        e_c = discrete_gradient(system.plan, x0, x1, 1 / scales**2)
+        e_np = plan_reference.discrete_gradient(system.plan, x0, x1, 1 / scales**2)
         assert np.max(np.abs(e_c - e_np)) <= 1e-12 * np.max(np.abs(e_c))
         work = e_c * (E @ (x1 - x0))
         assert abs(work.sum() - (H1 - H0)) <= 1e-12 * np.abs(work).sum() + 1e-15 * (abs(H0) + abs(H1))
@@ -87,8 +86,7 @@ def test_every_step_balances_its_energy_on_the_paper_pulse(paper, settings):
 
 
 # -- order 2 on a closed-form solution -----------------------------------------------------------
-@pytest.mark.parametrize("engine", ["compiled", "numpy"])
-def test_second_order_convergence_to_the_closed_form_step_response(engine):
+def test_second_order_convergence_to_the_closed_form_step_response():
     m, k, c, F, T = 2.0, 50.0, 0.4, 3.0, 1.0
     system = oscillator_model(m, k, c).assemble()
     q_ref, v_ref = step_response(T, m, k, c, F)
@@ -97,8 +95,8 @@ def test_second_order_convergence_to_the_closed_form_step_response(engine):
     for h in (0.02, 0.01, 0.005, 0.0025):
         # fixed steps: a tolerance no step fails, every step as long as max_step
         settings = SolverSettings(rtol=0.5, max_step=h, method="discrete_gradient")
-        solver = DiscreteGradientIntegrator(system, [Constant(F)], 0.0, T, np.zeros(4), settings,
-                                            np.full(4, 1e6), first_step=h, engine=engine)
+        solver = resolve("discrete_gradient").start(system, [Constant(F)], 0.0, T, np.zeros(4), settings,
+                                                    np.full(4, 1e6), first_step=h)
         while solver.t < T:
             solver.step(T)
         assert solver.stats()["rejected"] == 0
@@ -184,12 +182,12 @@ def test_the_fmu_slave_runs_the_scenarios_method_and_warns_once_about_a_broken_a
     slave.setup_experiment(0.0, None, None)
     slave.enter_initialization_mode()
     slave.exit_initialization_mode()
-    assert type(slave._stepper._solver).__name__ == "NoneType"  # started by the first step
+    assert slave._stepper.steps == 0  # the integrator starts with the first step
     slave.set_real([vr["u_H"]], [1000.0])
     dt = 0.2 / AUDIT_EVERY
     for k in range(AUDIT_EVERY):
         assert slave.do_step(k * dt, dt)
-    assert isinstance(slave._stepper._solver, DiscreteGradientIntegrator)
+    assert slave._stepper.settings.method == "discrete_gradient" and slave._stepper.steps > 0
     H, S, D = slave.get_real([vr["H"], vr["E_supplied"], vr["E_dissipated"]])
     assert S > 0 and abs(H - (S - D)) <= 1e-10 * S  # exact at every communication point
     assert not [m for m in slave.log_queue if "energy balance" in m.msg]

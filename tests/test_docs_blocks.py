@@ -27,7 +27,7 @@ def test_the_block_recipe_runs_and_its_numbers_are_right():
     system = namespace["system"]
     assert system.input_names == ["tip_force"] and system.n_states == 50
     run = namespace["run"]
-    assert run.info["engine"] == "numpy"
+    assert run.info["python_blocks"] == ["HardeningSpring"]  # called back from the C engine
     # the hardening spring's energy is in H: H = p M^-1 p / 2 + q K q / 2 + k x^4 / 4 (x the tip)
     K, M = cantilever(namespace["nodes"], 2.66e7, 5e-14, 2000.0, 1.5e-5)
     n = K.shape[0]

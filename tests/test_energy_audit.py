@@ -108,13 +108,12 @@ def test_a_nan_parameter_through_the_python_api_raises_the_packages_error():
 
 
 @pytest.mark.parametrize("method", ["radau", "discrete_gradient"])
-@pytest.mark.parametrize("engine", ["auto", "numpy"])
-def test_a_nan_state_ends_the_run_with_a_solver_error(method, engine):
+def test_a_nan_state_ends_the_run_with_a_solver_error(method):
     system = pb.load_scenario(PAPER_SCENARIO).build()
     x0 = np.zeros(system.n_states)
     x0[system.index("beam.v[3]")] = np.nan
     with pytest.raises(SolverError, match="not finite"):
-        pb.simulate(system, {"u_H": 1000.0}, 0.1, x0=x0, method=method, engine=engine)
+        pb.simulate(system, {"u_H": 1000.0}, 0.1, x0=x0, method=method)
 
 
 def test_a_stepper_refuses_a_non_finite_time():

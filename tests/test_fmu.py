@@ -544,27 +544,28 @@ def test_without_a_compiler_the_fmu_gets_pythonfmus_binary(tmp_path):
     assert not (tmp_path / "b.fmu").exists()
 
 
-def test_the_fmu_carries_the_compiled_engine_and_falls_back_without_it(fmus, tmp_path):
-    """The FMU ships the compiled extensions of this platform and declares them; where they do
-    not load (here: removed from the FMU) it logs one warning and runs on the numpy path, with
-    the same trajectory to the tolerance."""
+def test_the_fmu_carries_the_c_engine_and_says_so_when_it_is_missing(fmus, tmp_path):
+    """The FMU ships the engine's one library (plain C, loaded through ctypes by any CPython) and
+    declares it; where it is missing (here: removed from the FMU) the FMU does not fall back to
+    anything slower: instantiating it fails, and the log names what is missing."""
     with zipfile.ZipFile(fmus["paper"]) as z:
-        extensions = [n for n in z.namelist() if n.startswith("resources/phs_blocks_") and n.endswith(".so")]
-    assert {n.split("/", 2)[2].split(".")[0] for n in extensions} == {"simulate/_radau", "blocks/_kernels"}
+        libraries = [n for n in z.namelist() if n.startswith("resources/phs_blocks_") and n.endswith(".so")]
+    assert [n.split("/", 2)[2] for n in libraries] == ["engine/libphs_engine.so"]
     declared = model_description(fmus["paper"]).find("VendorAnnotations/Tool/Provenance").get("compiled_engine")
-    assert "simulate/_radau" in declared and "blocks/_kernels" in declared
+    assert "engine/libphs_engine.so" in declared and "any CPython 3" in declared
     stripped = tmp_path / "no_engine.fmu"
     with zipfile.ZipFile(fmus["paper"]) as zin, zipfile.ZipFile(stripped, "w", zipfile.ZIP_DEFLATED) as zout:
         for item in zin.infolist():
-            if item.filename not in extensions:
+            if item.filename not in libraries:
                 zout.writestr(item, zin.read(item))
-    run(HARNESS / "simulate_fmpy.py", "--fmu", stripped, "--out", tmp_path, "--no-plot", "--t-end", "2",
-        "--json", tmp_path / "r.json")
-    r = json.loads((tmp_path / "r.json").read_text())
-    warnings = [m for m in r["messages"] if "numpy path" in m]
-    assert len(warnings) == 1 and "not built" in warnings[0]
-    d = r["differences"]["tip_deflection"]
-    assert d["max_abs"] <= 1e-4 * d["peak"]
+    from fmpy import simulate_fmu
+
+    messages = []
+    with pytest.raises(Exception):
+        simulate_fmu(str(stripped), stop_time=0.1, output_interval=0.01,
+                     logger=lambda c, name, status, category, message: messages.append(message.decode()),
+                     debug_logging=False)
+    assert any("C engine is not built" in m for m in messages), messages
 
 
 def test_fmu_of_a_geometrically_exact_scenario_outputs_the_tip_position(tmp_path):

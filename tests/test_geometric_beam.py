@@ -2,12 +2,15 @@
 structure: independent references written here."""
 
 import numpy as np
+import scipy.sparse as sp
 import pytest
 import scipy.linalg as sla
 from scipy.integrate import solve_bvp
 
 import phs_blocks as pb
-from phs_blocks.simulate import Constant, SolverSettings, compiled, simulate_system
+from phs_blocks.core.engine_model import python_groups
+from phs_blocks.simulate import Constant, SolverSettings, simulate_system
+import plan_reference
 from phs_blocks.simulate.equilibrium import solve_equilibrium
 
 L, E, I, RHO, A = 0.12, 2.66e7, 5e-14, 2000.0, 1.5e-5
@@ -99,7 +102,7 @@ def test_natural_frequencies_converge_to_the_cantilevers():
 
 def test_compiled_evaluation_and_jacobian_at_a_deformed_state(fine):
     beam, system = fine
-    assert compiled.why_not_compiled(system.plan) is None
+    assert python_groups(system.plan) == []  # the co-rotational kernels are the engine's
     rng = np.random.default_rng(1)
     n = beam.n_dofs
     xt = system.to_descriptor(system.x0)
@@ -107,15 +110,16 @@ def test_compiled_evaluation_and_jacobian_at_a_deformed_state(fine):
     xt[n + 2::3] = np.linspace(0.1, 3.0, beam.n_free_nodes)  # curled past 180 degrees
     xt[:n] = 0.1 * rng.normal(size=n)
     u = np.array([1e-4, 3e-5])
-    ev = system.evaluate(xt, u, jacobian=True)
-    problem = compiled.plan_problem(system.plan)
-    problem.set_pieces(np.column_stack([u, np.zeros((2, 5))]))
-    f, H, _, p_diss, _, df, _, dp_diss = problem.evaluate(0.0, xt, jacobian=True)
+    ev = plan_reference.evaluate(system.plan, xt, u, jacobian=True)  # the blocks' Python hooks
+    engine = system.evaluate(xt, u, jacobian=True)
+    f, H, p_diss, dp_diss = engine.f, engine.H, engine.p_dissipated, engine.dp_dissipated
+    df = system.plan.jacobian.df.values_of(sp.csr_matrix(engine.df)) if not isinstance(engine.df, np.ndarray) \
+        else engine.df
     dense = ev.df if isinstance(ev.df, np.ndarray) else ev.df.toarray()
     assert np.allclose(f, ev.f, rtol=1e-12, atol=1e-13 * np.abs(ev.f).max())
     assert H == pytest.approx(ev.H, rel=1e-12) and p_diss == pytest.approx(ev.p_dissipated, rel=1e-12)
-    assert np.allclose(system.plan.jacobian.df.to_matrix(df, True), dense, rtol=1e-12,
-                       atol=1e-13 * np.abs(dense).max())
+    df = df if isinstance(df, np.ndarray) and df.ndim == 2 else system.plan.jacobian.df.to_matrix(df, True)
+    assert np.allclose(df, dense, rtol=1e-12, atol=1e-13 * np.abs(dense).max())
     assert np.allclose(dp_diss, ev.dp_dissipated, rtol=1e-11, atol=1e-13 * np.abs(dp_diss).max())
     # the Jacobian against central differences of f
     for j in rng.choice(system.n_states, 12, replace=False):

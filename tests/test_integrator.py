@@ -1,4 +1,4 @@
-"""The Radau IIA integrator on its own, both implementations (numpy and compiled): problems with
+"""The Radau IIA integrator of the C engine on its own: problems with
 closed-form solutions and published reference values, not the actuator."""
 
 import numpy as np
@@ -6,33 +6,32 @@ import pytest
 import scipy.integrate._ivp.radau as scipy_radau
 from scipy.linalg import expm
 
-from phs_blocks.simulate import compiled
-from phs_blocks.simulate.radau import Radau, radau_tableau
+from phs_blocks.engine import Integrator, Settings
+from phs_blocks.engine.binding import radau_tableau
+import radau_reference
 
 
-IMPLEMENTATIONS = ["numpy", "compiled"]
-
-
-def test_the_compiled_engine_is_built():
-    assert compiled.available(), compiled.build_error()
-
-
-def make(kind, fun, jac, y0, rtol, atol, stages, mass=None, **kwargs):
+def make(fun, jac, y0, rtol, atol, stages, mass=None, first_step=None, max_step=np.inf):
     n = len(y0)
     mass = np.eye(n) if mass is None else mass
-    atol = np.broadcast_to(np.asarray(atol, float), (n,)).copy()
-    y0 = np.array(y0, float)
-    if kind == "numpy":
-        return Radau(fun, jac, mass, 0.0, y0, rtol, atol, stages=stages, **kwargs)
-    return compiled.CompiledRadau(compiled.py_problem(fun, jac, mass), 0.0, y0, rtol, atol, stages=stages, **kwargs)
+    return Integrator.of_problem(fun, jac, mass, np.array(y0, float), atol,
+                                 Settings(stages=stages, rtol=rtol, max_step=max_step), first_step=first_step)
 
 
 def integrate(solver, t_end):
-    state = (lambda: solver.state) if isinstance(solver, Radau) else (lambda: solver)
-    while state().t < t_end:
+    while solver.t < t_end:
         solver.step(t_end)
-    steps = solver.nstep if isinstance(solver, Radau) else solver.stats()["steps"]
-    return state().y, steps
+    return solver.y, solver.stats()["steps"]
+
+
+@pytest.mark.parametrize("stages", [3, 5, 7])
+def test_the_engines_constants_are_those_the_collocation_conditions_give(stages):
+    """tableau.c holds binary64 numbers of the constants; derived here again in numpy."""
+    ours, ref = radau_tableau(stages), radau_reference.radau_tableau(stages)
+    for name in ("c", "T", "TI", "error", "dense", "A"):
+        assert np.allclose(getattr(ours, name), getattr(ref, name), rtol=1e-14, atol=1e-14), name
+    assert ours.gamma == pytest.approx(ref.gamma, rel=1e-15)
+    assert np.allclose(ours.mu, ref.mu, rtol=1e-15, atol=0)
 
 
 # -- constants ------------------------------------------------------------------------------
@@ -66,9 +65,8 @@ def test_collocation_conditions_hold(stages):
 LINEAR = np.array([[-0.5, 2.0, 0.0], [-2.0, -0.5, 0.3], [0.0, 0.0, -1.5]])
 
 
-@pytest.mark.parametrize("kind", IMPLEMENTATIONS)
 @pytest.mark.parametrize("stages,T,steps", [(3, 2.0, (4, 8, 16)), (5, 2.0, (4, 8)), (7, 6.0, (4, 8))])
-def test_fixed_step_order_is_2s_minus_1(kind, stages, T, steps):
+def test_fixed_step_order_is_2s_minus_1(stages, T, steps):
     """y' = A y with the exact flow expm(A t): constant steps h = T/N, global error ~ h^(2s - 1).
 
     On a linear problem the simplified Newton iteration with the exact Jacobian is exact, and
@@ -80,7 +78,7 @@ def test_fixed_step_order_is_2s_minus_1(kind, stages, T, steps):
     errors = []
     for N in steps:
         h = T / N
-        solver = make(kind, fun, jac, y0, 0.9, 1e3, stages, first_step=h, max_step=h)
+        solver = make(fun, jac, y0, 0.9, 1e3, stages, first_step=h, max_step=h)
         y, taken = integrate(solver, T)
         assert taken == N
         errors.append(np.max(np.abs(y - exact)))
@@ -118,40 +116,36 @@ def rober_jac(t, y):
 ROBER_REFERENCE = np.array([0.2083340149701255e-07, 0.8333360770334713e-13, 0.9999999791665050])
 
 
-@pytest.mark.parametrize("kind", IMPLEMENTATIONS)
 @pytest.mark.parametrize("stages", [3, 5, 7])
-def test_van_der_pol_mu_1e6(kind, stages):
+def test_van_der_pol_mu_1e6(stages):
     for rtol in (1e-4, 1e-7):
-        y, _ = integrate(make(kind, vdp_fun, vdp_jac, [2.0, 0.0], rtol, rtol, stages), 2.0)
+        y, _ = integrate(make(vdp_fun, vdp_jac, [2.0, 0.0], rtol, rtol, stages), 2.0)
         assert np.all(np.abs(y - VDP_REFERENCE) <= 0.1 * (rtol + rtol * np.abs(VDP_REFERENCE))), (rtol, y)
 
 
-@pytest.mark.parametrize("kind", IMPLEMENTATIONS)
 @pytest.mark.parametrize("stages", [3, 5, 7])
-def test_robertson_to_1e11_within_half_the_tolerance(kind, stages):
+def test_robertson_to_1e11_within_half_the_tolerance(stages):
     """Relative error control (atol far below every component): the global error of y1 and y2
     stays under half of rtol. A step-size controller 20 times looser breaks this bound."""
     rtol = 1e-6
     atol = rtol * np.array([1e-6, 1e-10, 1e-6])
-    y, _ = integrate(make(kind, rober_fun, rober_jac, [1.0, 0.0, 0.0], rtol, atol, stages), 1e11)
+    y, _ = integrate(make(rober_fun, rober_jac, [1.0, 0.0, 0.0], rtol, atol, stages), 1e11)
     relative = np.abs(y - ROBER_REFERENCE) / ROBER_REFERENCE
     assert np.all(relative <= 0.5 * rtol), relative
     assert abs(y.sum() - 1.0) <= 1e-13  # the linear invariant y1 + y2 + y3 = 1
 
 
 # -- the mass matrix and the dense output ---------------------------------------------------
-@pytest.mark.parametrize("kind", IMPLEMENTATIONS)
-def test_mass_matrix_and_dense_output(kind):
+def test_mass_matrix_and_dense_output():
     """E y' = f with a non-diagonal E: y' = E^-1 A y has the flow expm(E^-1 A t); the dense
     output inside a step is accurate to the tolerance."""
     E = np.array([[2.0, 0.5, 0.0], [0.5, 1.0, 0.0], [0.0, 0.0, 1.0]])
     A = E @ LINEAR
     y0 = np.array([1.0, -0.5, 2.0])
-    solver = make(kind, lambda t, Y: Y @ A.T, lambda t, y: A, y0, 1e-9, 1e-12, 7, mass=E)
+    solver = make(lambda t, Y: Y @ A.T, lambda t, y: A, y0, 1e-9, 1e-12, 7, mass=E)
     y, _ = integrate(solver, 1.0)
     assert np.allclose(y, expm(LINEAR) @ y0, rtol=1e-8, atol=1e-11)
-    state = solver.state if isinstance(solver, Radau) else solver.get_state()
-    t_old = state.t_old if isinstance(solver, Radau) else state.data["t_old"]
+    t_old = solver.last_step()[0]
     inside = np.linspace(t_old, 1.0, 5)
     dense = solver.dense(inside)
     exact = np.column_stack([expm(LINEAR * t) @ y0 for t in inside])
@@ -159,9 +153,8 @@ def test_mass_matrix_and_dense_output(kind):
 
 
 # -- the error control itself --------------------------------------------------------------
-@pytest.mark.parametrize("kind", IMPLEMENTATIONS)
 @pytest.mark.parametrize("stages", [3, 5, 7])
-def test_every_accepted_step_meets_the_error_criterion(kind, stages):
+def test_every_accepted_step_meets_the_error_criterion(stages):
     """On y' = A y the collocation stages solve a linear system, so the embedded error estimate
     of each accepted step, (gamma/h I - A)^-1 (f(y0) + sum_i e_i Z_i / h), can be recomputed
     here; its rms over atol + max(|y0|, |y1|) rtol must not exceed 1 (steps after a rejection
@@ -170,7 +163,7 @@ def test_every_accepted_step_meets_the_error_criterion(kind, stages):
     tab = radau_tableau(stages)
     n, s, rtol, atol = 2, stages, 1e-6, 1e-6
     coll = np.linalg.inv(tab.T @ _block(tab) @ tab.TI)  # the collocation matrix A_ij
-    solver = make(kind, lambda t, Y: Y @ A.T, lambda t, y: A, [1.0, 0.0], rtol, atol, stages)
+    solver = make(lambda t, Y: Y @ A.T, lambda t, y: A, [1.0, 0.0], rtol, atol, stages)
     checked = 0
     first = True
     while _t(solver) < 20.0:
@@ -203,18 +196,13 @@ def _block(tab):
 
 
 def _t(solver):
-    return solver.state.t if isinstance(solver, Radau) else solver.t
+    return solver.t
 
 
 def _stats(solver):
-    if isinstance(solver, Radau):
-        return dict(rejected=solver.nreject)
     return solver.stats()
 
 
 def _last_step(solver):
-    if isinstance(solver, Radau):
-        s = solver.state
-        return s.t_old, s.y_old, s.t, s.y
-    d = solver.get_state().data
-    return d["t_old"], d["y_old"], d["t"], d["y"]
+    t_old, y_old = solver.last_step()
+    return t_old, y_old, solver.t, solver.y

@@ -38,10 +38,10 @@ def test_signals_as_mappings_objects_and_numbers_are_the_same():
     assert np.all(rest["osc.q"] == 0.0) and rest.time.tolist() == [0.0, 0.5, 1.0]
 
 
-def test_an_initial_state_and_the_engines():
+def test_an_initial_state():
     model = oscillator_model(c=0.0)
-    free = pb.simulate(model, {}, 1.0, x0=[0.0, 0.01], rtol=1e-10, engine="numpy")
-    assert free.info["engine"] == "numpy"
+    free = pb.simulate(model, {}, 1.0, x0=[0.0, 0.01], rtol=1e-10)
+    assert free.info["engine"] == "compiled"
     w = math.sqrt(50.0 / 2.0)
     assert np.max(np.abs(free["osc.q"] - 0.01 * np.cos(w * free.time))) < 1e-8
 
@@ -57,7 +57,6 @@ def test_an_initial_state_and_the_engines():
     (lambda m: pb.simulate(m, {}, -1.0), "t_end", "must be positive"),
     (lambda m: pb.simulate(m, {}), "t_end", "give the end time"),
     (lambda m: pb.simulate(m, {}, 1.0, x0=[0.0]), "x0", "got 1 entries; the system has 2 states"),
-    (lambda m: pb.simulate(m, {}, 1.0, engine="fast"), "engine", "'auto', 'compiled' or 'numpy'"),
     (lambda m: pb.simulate("model.yaml", {}, 1.0), "model", "expected an Interconnection"),
 ])
 def test_bad_calls_name_what_is_wrong(call, path, message):

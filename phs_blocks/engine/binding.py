@@ -391,6 +391,12 @@ class Integrator:
         data = state.data
         _check(lib.phs_integrator_set_state(self._handle, data, len(data)), "set_state (not this integrator's?)")
 
+    def last_step(self) -> tuple[float, np.ndarray]:
+        """``(t_old, y_old)``: where the last accepted step started."""
+        t_old, y_old = C.c_double(), np.empty(self.N)
+        _check(lib.phs_integrator_last_step(self._handle, C.byref(t_old), dptr(y_old)), "no step taken yet")
+        return float(t_old.value), y_old
+
     def stats(self) -> dict[str, int]:
         out = (C.c_int64 * 5)()
         lib.phs_integrator_stats(self._handle, out)
@@ -635,3 +641,29 @@ def segment_points(specs: Sequence[L.SignalSpec], t_end: float, time_tol: float)
     out = np.empty(count)
     lib.phs_segments(array, len(specs), float(t_end), float(time_tol), dptr(out), count)
     return out
+
+
+@dataclass(frozen=True)
+class Tableau:
+    """The engine's s-stage Radau IIA constants (``radau.c``, ``tableau.c``)."""
+
+    s: int
+    c: np.ndarray
+    gamma: float
+    mu: np.ndarray
+    T: np.ndarray
+    TI: np.ndarray
+    error: np.ndarray
+    dense: np.ndarray
+    A: np.ndarray
+
+
+def radau_tableau(s: int) -> Tableau:
+    c, T, TI, err, dense, A = np.empty(s), *(np.empty((s, s)) for _ in range(2)), np.empty(s), \
+        *(np.empty((s, s)) for _ in range(2))
+    gamma = C.c_double()
+    mu_re, mu_im = np.empty(max((s - 1) // 2, 1)), np.empty(max((s - 1) // 2, 1))
+    _check(lib.phs_radau_tableau(s, dptr(c), C.byref(gamma), dptr(mu_re), dptr(mu_im), dptr(T), dptr(TI),
+                                 dptr(err), dptr(dense), dptr(A)), f"no Radau IIA with {s} stages")
+    k = (s - 1) // 2
+    return Tableau(s, c, float(gamma.value), mu_re[:k] + 1j * mu_im[:k], T, TI, err, dense, A)

@@ -491,3 +491,12 @@ void phs_dg_stats(const phs_dg* d, int64_t out[5]) {
     out[3] = d->njev;
     out[4] = d->nlu;
 }
+
+int phs_dg_last_step(const phs_dg* d, double* t_old, double* y_old) {
+    if (!d->has_old) {
+        return PHS_BADARG;
+    }
+    *t_old = d->t_old;
+    memcpy(y_old, d->y_old, (size_t)d->N * sizeof(double));
+    return PHS_OK;
+}

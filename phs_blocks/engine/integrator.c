@@ -460,6 +460,13 @@ void phs_failure_message(int method, int status, double t, char* err, size_t err
     }
 }
 
+int phs_integrator_last_step(const phs_integrator* it, double* t_old, double* y_old) {
+    if (it == NULL || t_old == NULL || y_old == NULL) {
+        return PHS_BADARG;
+    }
+    return it->radau ? phs_radau_last_step(it->radau, t_old, y_old) : phs_dg_last_step(it->dg, t_old, y_old);
+}
+
 phs_eval* phs_integrator_eval(phs_integrator* it) {
     return it != NULL && it->owns_plan ? it->pp.ev : NULL;
 }

@@ -272,6 +272,7 @@ double phs_radau_t(const phs_radau* r);
 double phs_radau_h(const phs_radau* r);
 const double* phs_radau_y(const phs_radau* r);
 void phs_radau_stats(const phs_radau* r, int64_t out[5]);
+int phs_radau_last_step(const phs_radau* r, double* t_old, double* y_old);
 
 typedef struct phs_dg phs_dg;
 int phs_dg_new(phs_plan_problem* pp, phs_problem* pb, double rtol, const double* atol, double max_step, double t0,
@@ -287,6 +288,7 @@ double phs_dg_t(const phs_dg* d);
 double phs_dg_h(const phs_dg* d);
 const double* phs_dg_y(const phs_dg* d);
 void phs_dg_stats(const phs_dg* d, int64_t out[5]);
+int phs_dg_last_step(const phs_dg* d, double* t_old, double* y_old);
 
 /* Inputs of a run's segment given by callbacks (m entries, NULL for the pieces' inputs). */
 void phs_integrator_set_callbacks(phs_integrator* it, const phs_signal** callbacks, double segment_end);
@@ -300,6 +302,28 @@ typedef struct {
 } phs_bytes;
 void phs_put(phs_bytes* b, const void* src, int64_t size);
 void phs_get(phs_bytes* b, void* dst, int64_t size);
+
+/* -- the model file's container (file.c) ------------------------------------------------------ */
+#define PHS_BLOB_F64 1
+#define PHS_BLOB_I64 2
+typedef struct {
+    char name[96];
+    int type;
+    int64_t count;
+    const unsigned char* data; /* count elements of 8 bytes, little-endian, maybe unaligned */
+} phs_entry;
+typedef struct {
+    int n;
+    phs_entry* entries;
+    char* err;
+    size_t err_size;
+} phs_blob;
+int phs_blob_parse(const unsigned char* data, size_t size, phs_blob* b);
+const phs_entry* phs_blob_find(const phs_blob* b, const char* name);
+double phs_blob_real(const phs_entry* e, int64_t i);
+int64_t phs_blob_int(const phs_entry* e, int64_t i);
+uint32_t phs_read_u32(const unsigned char* p);
+uint64_t phs_read_u64(const unsigned char* p);
 
 /* -- messages ------------------------------------------------------------------------------- */
 void phs_message(char* err, size_t err_size, const char* format, ...);

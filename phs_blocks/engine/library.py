@@ -107,6 +107,8 @@ _SIGNATURES = {
     "phs_integrator_stats": (C.c_int, [_vp, _ip]),
     "phs_failure_message": (None, [C.c_int, C.c_int, C.c_double, C.c_char_p, C.c_size_t]),
     "phs_integrator_eval": (_vp, [_vp]),
+    "phs_integrator_last_step": (C.c_int, [_vp, _dp, _dp]),
+    "phs_radau_tableau": (C.c_int, [C.c_int, _dp, _dp, _dp, _dp, _dp, _dp, _dp, _dp, _dp]),
     "phs_run": (C.c_int, [_vp, C.POINTER(Settings), _dp, C.POINTER(SignalSpec), C.c_double, C.c_double, _dp,
                           C.c_int64, _dp, _dp, C.POINTER(RunStats), PROGRESS_FN, _vp, C.c_char_p, C.c_size_t]),
     "phs_stepper_new": (C.c_int, [_vp, C.POINTER(Settings), _dp, C.c_double, _dp, C.POINTER(_vp)]),

@@ -12,109 +12,25 @@
 
 #include "internal.h"
 
-#define FORMAT_VERSION 1u
-#define TYPE_F64 1
-#define TYPE_I64 2
 /* sizes far beyond any model, so that products of counts stay far from overflow */
 #define MAX_COUNT (INT32_MAX / 16)
 
-typedef struct {
-    char name[96];
-    int type;
-    int64_t count;
-    const unsigned char* data;
-} entry;
-
-typedef struct {
-    int n;
-    entry* entries;
-    char* err;
-    size_t err_size;
-} blob;
-
-static uint32_t read_u32(const unsigned char* p) {
-    return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
-}
-
-static uint64_t read_u64(const unsigned char* p) {
-    return (uint64_t)read_u32(p) | ((uint64_t)read_u32(p + 4) << 32);
-}
-
-static int parse(const unsigned char* data, size_t size, blob* b) {
-    if (size < 16 || memcmp(data, "PHSMODEL", 8) != 0) {
-        phs_message(b->err, b->err_size, "not a phs_blocks model file (no PHSMODEL header)");
-        return PHS_BADDATA;
-    }
-    uint32_t version = read_u32(data + 8);
-    if (version != FORMAT_VERSION) {
-        phs_message(b->err, b->err_size, "model file format %u, this engine reads format %u", version,
-                    FORMAT_VERSION);
-        return PHS_BADDATA;
-    }
-    uint32_t count = read_u32(data + 12);
-    if (count > 1000000u) {
-        phs_message(b->err, b->err_size, "model file with %u entries", count);
-        return PHS_BADDATA;
-    }
-    if (!PHS_ALLOC(b->entries, count)) {
-        return PHS_NOMEM;
-    }
-    size_t at = 16;
-    for (uint32_t i = 0; i < count; i++) {
-        if (size - at < 4) {
-            phs_message(b->err, b->err_size, "model file truncated in entry %u", i);
-            return PHS_BADDATA;
-        }
-        uint32_t len = read_u32(data + at);
-        at += 4;
-        if (len == 0 || len >= sizeof(b->entries[i].name) || size - at < (size_t)len + 12) {
-            phs_message(b->err, b->err_size, "model file: bad name in entry %u", i);
-            return PHS_BADDATA;
-        }
-        memcpy(b->entries[i].name, data + at, len);
-        b->entries[i].name[len] = '\0';
-        at += len;
-        b->entries[i].type = data[at];
-        uint64_t n = read_u64(data + at + 4);
-        at += 12;
-        if ((b->entries[i].type != TYPE_F64 && b->entries[i].type != TYPE_I64) || n > (uint64_t)MAX_COUNT ||
-            (size - at) / 8 < n) {
-            phs_message(b->err, b->err_size, "model file: bad entry %s", b->entries[i].name);
-            return PHS_BADDATA;
-        }
-        b->entries[i].count = (int64_t)n;
-        b->entries[i].data = data + at;
-        at += (size_t)n * 8;
-        b->n = (int)i + 1;
-    }
-    return PHS_OK;
-}
-
-static const entry* find(const blob* b, const char* name) {
-    for (int i = 0; i < b->n; i++) {
-        if (strcmp(b->entries[i].name, name) == 0) {
-            return &b->entries[i];
-        }
-    }
-    return NULL;
-}
-
-static int missing(const blob* b, const char* name) {
+static int missing(const phs_blob* b, const char* name) {
     phs_message(b->err, b->err_size, "model file: no entry %s", name);
     return PHS_BADDATA;
 }
 
 /* An integer scalar within [lo, hi]. */
-static int get_int(const blob* b, const char* name, int lo, int hi, int* out) {
-    const entry* e = find(b, name);
+static int get_int(const phs_blob* b, const char* name, int lo, int hi, int* out) {
+    const phs_entry* e = phs_blob_find(b, name);
     if (e == NULL) {
         return missing(b, name);
     }
-    if (e->type != TYPE_I64 || e->count != 1) {
+    if (e->type != PHS_BLOB_I64 || e->count != 1) {
         phs_message(b->err, b->err_size, "model file: %s must be one integer", name);
         return PHS_BADDATA;
     }
-    int64_t v = (int64_t)read_u64(e->data);
+    int64_t v = (int64_t)phs_read_u64(e->data);
     if (v < lo || v > hi) {
         phs_message(b->err, b->err_size, "model file: %s = %lld outside [%d, %d]", name, (long long)v, lo, hi);
         return PHS_BADDATA;
@@ -124,12 +40,12 @@ static int get_int(const blob* b, const char* name, int lo, int hi, int* out) {
 }
 
 /* `count` integers each within [0, bound); count < 0: any count, written to *got. */
-static int get_index(const blob* b, const char* name, int64_t count, int bound, int** out, int* got) {
-    const entry* e = find(b, name);
+static int get_index(const phs_blob* b, const char* name, int64_t count, int bound, int** out, int* got) {
+    const phs_entry* e = phs_blob_find(b, name);
     if (e == NULL) {
         return missing(b, name);
     }
-    if (e->type != TYPE_I64 || (count >= 0 && e->count != count)) {
+    if (e->type != PHS_BLOB_I64 || (count >= 0 && e->count != count)) {
         phs_message(b->err, b->err_size, "model file: %s must be %lld integers, has %lld", name,
                     (long long)count, (long long)e->count);
         return PHS_BADDATA;
@@ -138,7 +54,7 @@ static int get_index(const blob* b, const char* name, int64_t count, int bound, 
         return PHS_NOMEM;
     }
     for (int64_t i = 0; i < e->count; i++) {
-        int64_t v = (int64_t)read_u64(e->data + 8 * i);
+        int64_t v = (int64_t)phs_read_u64(e->data + 8 * i);
         if (v < 0 || v >= bound) {
             phs_message(b->err, b->err_size, "model file: %s[%lld] = %lld outside [0, %d)", name, (long long)i,
                         (long long)v, bound);
@@ -153,12 +69,12 @@ static int get_index(const blob* b, const char* name, int64_t count, int bound, 
 }
 
 /* `count` finite doubles (count < 0: any count, written to *got). */
-static int get_real(const blob* b, const char* name, int64_t count, double** out, int* got) {
-    const entry* e = find(b, name);
+static int get_real(const phs_blob* b, const char* name, int64_t count, double** out, int* got) {
+    const phs_entry* e = phs_blob_find(b, name);
     if (e == NULL) {
         return missing(b, name);
     }
-    if (e->type != TYPE_F64 || (count >= 0 && e->count != count)) {
+    if (e->type != PHS_BLOB_F64 || (count >= 0 && e->count != count)) {
         phs_message(b->err, b->err_size, "model file: %s must be %lld numbers, has %lld", name, (long long)count,
                     (long long)e->count);
         return PHS_BADDATA;
@@ -167,7 +83,7 @@ static int get_real(const blob* b, const char* name, int64_t count, double** out
         return PHS_NOMEM;
     }
     for (int64_t i = 0; i < e->count; i++) {
-        uint64_t bits = read_u64(e->data + 8 * i);
+        uint64_t bits = phs_read_u64(e->data + 8 * i);
         double v;
         memcpy(&v, &bits, 8);
         if (!isfinite(v)) {
@@ -182,7 +98,7 @@ static int get_real(const blob* b, const char* name, int64_t count, double** out
     return PHS_OK;
 }
 
-static int get_csr(const blob* b, const char* name, int rows, int cols, phs_csr* A) {
+static int get_csr(const phs_blob* b, const char* name, int rows, int cols, phs_csr* A) {
     char key[128];
     int nnz = 0, nd = 0;
     A->rows = rows;
@@ -245,7 +161,7 @@ int phs_kernel_id(const char* name, int* kind) {
     return 0;
 }
 
-static int check_kernel(const blob* b, const char* group, int id, int kind, int nl, int npar, int n_own, int nslots) {
+static int check_kernel(const phs_blob* b, const char* group, int id, int kind, int nl, int npar, int n_own, int nslots) {
     if (id == 0) {
         return PHS_OK;  /* external: set by phs_model_set_kernel */
     }
@@ -264,7 +180,7 @@ static int check_kernel(const blob* b, const char* group, int id, int kind, int 
     return PHS_OK;
 }
 
-static int load_energy(const blob* b, phs_model* M, int g) {
+static int load_energy(const phs_blob* b, phs_model* M, int g) {
     char key[128];
     phs_energy_group* G = &M->energy[g];
     int* dims = NULL;
@@ -292,7 +208,7 @@ static int load_energy(const blob* b, phs_model* M, int g) {
     return PHS_OK;
 }
 
-static int load_ports(const blob* b, phs_model* M, int g) {
+static int load_ports(const phs_blob* b, phs_model* M, int g) {
     char key[128];
     phs_port_group* G = &M->portg[g];
     int* dims = NULL;
@@ -342,7 +258,7 @@ static int load_ports(const blob* b, phs_model* M, int g) {
     return PHS_OK;
 }
 
-static int load_dissipation(const blob* b, phs_model* M, int g) {
+static int load_dissipation(const phs_blob* b, phs_model* M, int g) {
     char key[128];
     phs_dissipation_group* G = &M->diss[g];
     int* dims = NULL;
@@ -380,7 +296,7 @@ static int load_dissipation(const blob* b, phs_model* M, int g) {
     return PHS_OK;
 }
 
-static int load(const blob* b, phs_model* M) {
+static int load(const phs_blob* b, phs_model* M) {
     PHS_CHECK(get_int(b, "n", 1, MAX_COUNT, &M->n));
     PHS_CHECK(get_int(b, "m", 0, MAX_COUNT, &M->m));
     PHS_CHECK(get_int(b, "n_ports", 0, MAX_COUNT, &M->n_ports));
@@ -465,8 +381,8 @@ int phs_model_load(const void* data, size_t size, phs_model** out, char* err, si
         return PHS_BADARG;
     }
     *out = NULL;
-    blob b = {0, NULL, err, err_size};
-    int status = parse((const unsigned char*)data, size, &b);
+    phs_blob b = {0, NULL, err, err_size};
+    int status = phs_blob_parse((const unsigned char*)data, size, &b);
     phs_model* M = NULL;
     if (status == PHS_OK) {
         M = phs_calloc(1, sizeof *M);

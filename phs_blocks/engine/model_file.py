@@ -49,3 +49,13 @@ def read(blob: bytes) -> dict[str, np.ndarray]:
         out[name] = np.frombuffer(blob, dtype="<f8" if kind == FLOAT64 else "<i8", count=size, offset=at).copy()
         at += 8 * size
     return out
+
+
+def signal_entries(index: int, spec) -> dict[str, object]:
+    """The entries ``signal.<index>.*`` of an input signal (an engine ``SignalSpec`` of a
+    closed-form kind): ``kind``, ``p`` (6 numbers) and, for a table, ``times`` and ``values``."""
+    out: dict[str, object] = {f"signal.{index}.kind": int(spec.kind), f"signal.{index}.p": list(spec.p)}
+    if spec.n_points:
+        out[f"signal.{index}.times"] = np.ctypeslib.as_array(spec.times, (spec.n_points,)).copy()
+        out[f"signal.{index}.values"] = np.ctypeslib.as_array(spec.values, (spec.n_points,)).copy()
+    return out

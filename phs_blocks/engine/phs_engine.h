@@ -80,6 +80,16 @@ PHS_API int phs_kernel_ports(int id, int nb, int npar, const double* par, int nl
 PHS_API int phs_kernel_dissipation(int id, int nb, int npar, const double* par, int na, int nl,
                                    const double* w, double* R, double* dR);
 
+/* -- the model file, as named arrays (also what a standalone FMU reads its data from) --------- */
+typedef struct phs_file phs_file;
+PHS_API int phs_file_open(const void* data, size_t size, phs_file** out, char* err, size_t err_size);
+PHS_API void phs_file_free(phs_file* file);
+/* Elements of the entry `name` (-1: none) and its type (1 float64, 2 int64). */
+PHS_API int64_t phs_file_count(const phs_file* file, const char* name, int* type);
+/* The entry's count elements (as doubles; integers converted) / as integers. */
+PHS_API int phs_file_reals(const phs_file* file, const char* name, double* out, int64_t count);
+PHS_API int phs_file_ints(const phs_file* file, const char* name, int64_t* out, int64_t count);
+
 /* -- the model ---------------------------------------------------------------------------- */
 typedef struct phs_model phs_model;
 
@@ -217,6 +227,12 @@ PHS_API int phs_integrator_set_state(phs_integrator* it, const void* buffer, int
 PHS_API void phs_failure_message(int method, int status, double t, char* err, size_t err_size);
 /* steps, rejected, f_evals, jacobians, factorisations */
 PHS_API int phs_integrator_stats(const phs_integrator* it, int64_t out[5]);
+/* The last accepted step's start: t_old and y_old (N); PHS_BADARG before the first step. */
+PHS_API int phs_integrator_last_step(const phs_integrator* it, double* t_old, double* y_old);
+/* The s-stage Radau IIA constants (s = 3, 5, 7): c (s), gamma, mu_re, mu_im ((s-1)/2), T, TI,
+ * dense, A (s, s), err (s). */
+PHS_API int phs_radau_tableau(int s, double* c, double* gamma, double* mu_re, double* mu_im, double* T, double* TI,
+                              double* err, double* dense, double* A);
 /* The evaluation workspace the integrator uses (NULL for a callback problem). */
 PHS_API phs_eval* phs_integrator_eval(phs_integrator* it);
 

@@ -675,7 +675,7 @@ int phs_radau_restart(phs_radau* r, double t, const double* y) {
 
 int64_t phs_radau_state_size(const phs_radau* r) {
     int64_t N = r->N, nd = 7 + 3 * N + N * r->s + r->pb->njac + (int64_t)r->nq * r->n;
-    return 8 * 4 + 8 * nd;
+    return 4 * 16 + 8 * nd; /* head and flags (16 int32), then the doubles */
 }
 
 static void put_state(const phs_radau* r, phs_bytes* b) {
@@ -759,4 +759,29 @@ void phs_radau_stats(const phs_radau* r, int64_t out[5]) {
     out[2] = r->pb->nfev;
     out[3] = r->pb->njev;
     out[4] = r->nlu;
+}
+
+int phs_radau_last_step(const phs_radau* r, double* t_old, double* y_old) {
+    if (!r->have_Q) {
+        return PHS_BADARG;
+    }
+    *t_old = r->t_old;
+    memcpy(y_old, r->y_old, (size_t)r->N * sizeof(double));
+    return PHS_OK;
+}
+
+int phs_radau_tableau(int s, double* c, double* gamma, double* mu_re, double* mu_im, double* T, double* TI,
+                      double* err, double* dense, double* A) {
+    phs_tableau tab;
+    PHS_CHECK(phs_tableau_get(s, &tab));
+    memcpy(c, tab.c, (size_t)s * sizeof(double));
+    *gamma = tab.gamma;
+    memcpy(mu_re, tab.mu_re, (size_t)((s - 1) / 2) * sizeof(double));
+    memcpy(mu_im, tab.mu_im, (size_t)((s - 1) / 2) * sizeof(double));
+    memcpy(T, tab.T, (size_t)(s * s) * sizeof(double));
+    memcpy(TI, tab.TI, (size_t)(s * s) * sizeof(double));
+    memcpy(err, tab.err, (size_t)s * sizeof(double));
+    memcpy(dense, tab.dense, (size_t)(s * s) * sizeof(double));
+    memcpy(A, tab.A, (size_t)(s * s) * sizeof(double));
+    return PHS_OK;
 }

@@ -193,7 +193,7 @@ static int64_t solver_size(const phs_stepper* st) {
 }
 
 int64_t phs_stepper_state_size(const phs_stepper* st) {
-    return 16 + 8 + 8 * ((int64_t)st->N + 2 * st->m) + solver_size(st);
+    return 16 + 8 + 8 * (1 + (int64_t)st->N + 2 * st->m) + solver_size(st);
 }
 
 int phs_stepper_get_state(const phs_stepper* st, void* buffer, int64_t size) {

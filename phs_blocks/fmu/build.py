@@ -19,7 +19,6 @@ import platform
 import re
 import shutil
 import sys
-import sysconfig
 import tempfile
 import zipfile
 from dataclasses import dataclass
@@ -42,7 +41,7 @@ PACKAGE = "phs_blocks"
 ENTRY = "fmu.slave"
 ENTRY3 = "fmu.slave3"
 #: Compiled extension modules: shipped with every package the FMU uses.
-EXTENSIONS = ("*.so", "*.pyd")
+EXTENSIONS = ("*.so", "*.pyd", "*.dylib", "*.dll")
 SCENARIO_FILE = "scenario.yaml"
 REQUIREMENTS_FILE = "requirements.txt"
 INPUTS_FILE = "inputs.csv"
@@ -58,15 +57,12 @@ class FmuNames:
 
 
 def compiled_engine(files: list[Path]) -> str:
-    """What the model description declares of the compiled engine the FMU carries: its
-    extension modules and the platform and Python they were built for (elsewhere the FMU runs
-    on the numpy path and logs a warning)."""
-    extensions = sorted(f.as_posix() for f in files if f.suffix in (".so", ".pyd"))
-    if not extensions:
-        return "none (the FMU runs on the numpy path)"
-    tag = sysconfig.get_config_var("EXT_SUFFIX") or ""
-    return f"{', '.join(extensions)} for {sys.platform} {platform.machine()}, CPython {sys.version_info.major}." \
-           f"{sys.version_info.minor} ({tag.strip('.')})"
+    """What the model description declares of the C engine the FMU carries: its library and the
+    platform it was built for (it loads in any CPython 3 there, through ctypes)."""
+    libraries = sorted(f.as_posix() for f in files if f.suffix in (".so", ".pyd", ".dylib", ".dll"))
+    if not libraries:
+        raise PhsBlocksError("the C engine's library is not built: reinstall phs_blocks with a C compiler at hand")
+    return f"{', '.join(libraries)} (plain C, any CPython 3) for {sys.platform} {platform.machine()}"
 
 
 def package_files(root: Path, entry: str = ENTRY) -> list[Path]:

@@ -49,7 +49,8 @@ import numpy as np
 from .. import __version__
 from ..core.errors import PhsBlocksError
 from ..scenario import Scenario
-from ..simulate import Stepper, StepperState, compiled
+from ..core.engine_model import python_groups
+from ..simulate import Stepper, StepperState
 from ..simulate.signals import Constant
 from .assembly import load_model
 from .interface import (
@@ -259,10 +260,11 @@ class ScenarioModel:
         rtol, magnitudes = settings
         system = self._base_system if scenario == self._base else scenario.build()
         solver = replace(scenario.simulation, rtol=rtol).solver()
-        reason = compiled.why_not_compiled(system.plan)
-        if reason and not self._engine_said:  # once per instance
+        python = python_groups(system.plan)
+        if python and not self._engine_said:  # once per instance
             self._engine_said = True
-            self.log(f"running on the numpy path (slower): {reason}", self._fmi.Status.warning)
+            self.log(f"block class(es) {', '.join(python)} run through Python callbacks (slower than a compiled "
+                     "kernel)", self._fmi.Status.ok)
         return Stepper(system, solver, dict(magnitudes), t0=self._start_time)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
