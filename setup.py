@@ -16,7 +16,10 @@ from setuptools.command.build_ext import build_ext
 try:
     from setuptools.command.bdist_wheel import bdist_wheel
 except ImportError:  # setuptools < 70
-    from wheel.bdist_wheel import bdist_wheel
+    try:
+        from wheel.bdist_wheel import bdist_wheel
+    except ImportError:  # an editable or legacy install without wheel: no wheel is tagged
+        bdist_wheel = None
 
 ENGINE = "phs_blocks/engine"
 SOURCES = sorted(os.path.join(ENGINE, f) for f in os.listdir(ENGINE) if f.endswith(".c"))
@@ -57,12 +60,16 @@ class BuildEngine(build_ext):
             raise SystemExit(f"{NO_COMPILER}\n(the build said: {err})") from None
 
 
-class AnyPython(bdist_wheel):
-    """The library does not link against Python: one wheel per platform serves every CPython 3."""
+COMMANDS = {"build_ext": BuildEngine}
+if bdist_wheel is not None:
+    class AnyPython(bdist_wheel):
+        """The library does not link against Python: one wheel per platform serves every CPython 3."""
 
-    def get_tag(self):
-        _, _, platform = super().get_tag()
-        return "py3", "none", platform
+        def get_tag(self):
+            _, _, platform = super().get_tag()
+            return "py3", "none", platform
+
+    COMMANDS["bdist_wheel"] = AnyPython
 
 
 if sys.platform == "win32":
@@ -75,4 +82,4 @@ else:
 ENGINE_LIBRARY = Extension("phs_blocks.engine._library", SOURCES, extra_compile_args=FLAGS, libraries=LIBS,
                            depends=[os.path.join(ENGINE, "phs_engine.h"), os.path.join(ENGINE, "internal.h")])
 
-setup(ext_modules=[ENGINE_LIBRARY], cmdclass={"build_ext": BuildEngine, "bdist_wheel": AnyPython})
+setup(ext_modules=[ENGINE_LIBRARY], cmdclass=COMMANDS)

@@ -572,6 +572,17 @@ def signal_at(spec: L.SignalSpec, t: float, left: bool = False) -> float:
     return float(lib.phs_signal_at(C.byref(spec), float(t), int(bool(left))))
 
 
+def sample(spec: L.SignalSpec, times) -> np.ndarray:
+    """The signal's values at ``times``."""
+    times = _f64(times)
+    out = np.empty(times.size)
+    clear()
+    status = lib.phs_signal_sample(C.byref(spec), times.size, dptr(times), dptr(out))
+    release()
+    _check(status, "sample")
+    return out
+
+
 def breakpoints(spec: L.SignalSpec, t_end: float) -> np.ndarray:
     count = int(lib.phs_signal_breakpoints(C.byref(spec), float(t_end), None, 0))
     if count < 0:

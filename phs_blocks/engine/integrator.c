@@ -153,6 +153,12 @@ static int kernels_set(const phs_model* M) {
 
 int phs_integrator_new(const phs_model* model, const phs_settings* settings, const double* atol, double t0,
                        const double* y0, const double* pieces, double first_step, phs_integrator** out) {
+    return phs_integrator_start(model, settings, atol, t0, y0, pieces, NULL, INFINITY, first_step, out);
+}
+
+int phs_integrator_start(const phs_model* model, const phs_settings* settings, const double* atol, double t0,
+                         const double* y0, const double* pieces, const phs_signal** callbacks, double segment_end,
+                         double first_step, phs_integrator** out) {
     if (out == NULL) {
         return PHS_BADARG;
     }
@@ -172,6 +178,8 @@ int phs_integrator_new(const phs_model* model, const phs_settings* settings, con
     if (status == PHS_OK && pieces != NULL) {
         memcpy(it->pp.pieces, pieces, (size_t)(6 * model->m) * sizeof(double));
     }
+    it->pp.callbacks = callbacks; /* before the first evaluation */
+    it->pp.segment_end = segment_end;
     if (status == PHS_OK) {
         status = settings->method == PHS_RADAU
                      ? phs_radau_new(&it->pb, settings->stages, settings->rtol, atol, settings->max_step, t0, y0,
@@ -422,11 +430,6 @@ int phs_integrator_stats(const phs_integrator* it, int64_t out[5]) {
         phs_dg_stats(it->dg, out);
     }
     return PHS_OK;
-}
-
-void phs_integrator_set_callbacks(phs_integrator* it, const phs_signal** callbacks, double segment_end) {
-    it->pp.callbacks = callbacks;
-    it->pp.segment_end = segment_end;
 }
 
 void phs_failure_message(int method, int status, double t, char* err, size_t err_size) {

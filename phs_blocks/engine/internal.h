@@ -290,8 +290,11 @@ const double* phs_dg_y(const phs_dg* d);
 void phs_dg_stats(const phs_dg* d, int64_t out[5]);
 int phs_dg_last_step(const phs_dg* d, double* t_old, double* y_old);
 
-/* Inputs of a run's segment given by callbacks (m entries, NULL for the pieces' inputs). */
-void phs_integrator_set_callbacks(phs_integrator* it, const phs_signal** callbacks, double segment_end);
+/* phs_integrator_new with inputs of a run's segment given by callbacks (m entries, NULL for the
+ * pieces' inputs; callbacks NULL: none), evaluated as left limits from segment_end on. */
+int phs_integrator_start(const phs_model* model, const phs_settings* settings, const double* atol, double t0,
+                         const double* y0, const double* pieces, const phs_signal** callbacks, double segment_end,
+                         double first_step, phs_integrator** out);
 
 
 /* -- byte buffers for snapshots -------------------------------------------------------------- */

@@ -82,6 +82,7 @@ _SIGNATURES = {
     "phs_eval_dg_rhs": (C.c_int, [_vp, _dp, _dp, _dp, _dp, _dp, _dp, _dp]),
     "phs_signal_check": (C.c_int, [C.POINTER(SignalSpec)]),
     "phs_signal_at": (C.c_double, [C.POINTER(SignalSpec), C.c_double, C.c_int]),
+    "phs_signal_sample": (C.c_int, [C.POINTER(SignalSpec), C.c_int64, _dp, _dp]),
     "phs_signal_breakpoints": (C.c_int64, [C.POINTER(SignalSpec), C.c_double, _dp, C.c_int64]),
     "phs_signal_piece": (C.c_int, [C.POINTER(SignalSpec), C.c_double, C.c_double, _dp]),
     "phs_segments": (C.c_int64, [C.POINTER(SignalSpec), C.c_int, C.c_double, C.c_double, _dp, C.c_int64]),

@@ -163,6 +163,8 @@ typedef struct {
 PHS_API int phs_signal_check(const phs_signal* s);
 /* The value at t (its left limit with left != 0). */
 PHS_API double phs_signal_at(const phs_signal* s, double t, int left);
+/* The values at n times (right-continuous). */
+PHS_API int phs_signal_sample(const phs_signal* s, int64_t n, const double* times, double* out);
 /* Breakpoints in (0, t_end), ascending: writes at most cap of them, returns how many there are
  * (or -1 when t_end is not finite). */
 PHS_API int64_t phs_signal_breakpoints(const phs_signal* s, double t_end, double* out, int64_t cap);

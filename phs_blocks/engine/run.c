@@ -78,7 +78,7 @@ int phs_run(const phs_model* model, const phs_settings* settings, const double* 
             local.max_steps = settings->max_steps - used;
         }
         phs_integrator* it = NULL;
-        status = phs_integrator_new(model, &local, atol, a, y, pieces, NAN, &it);
+        status = phs_integrator_start(model, &local, atol, a, y, pieces, any_callback ? callbacks : NULL, b, NAN, &it);
         if (status == PHS_FAILED) {
             phs_message(err, err_size, "the run cannot go on: the right-hand side is not finite at the initial "
                         "state of the segment from t = %.9g s", a);
@@ -87,9 +87,6 @@ int phs_run(const phs_model* model, const phs_settings* settings, const double* 
                         "out of range?", a);
         } else if (status != PHS_OK) {
             phs_message(err, err_size, "cannot start the integrator at t = %.9g s: %s", a, phs_status_text(status));
-        }
-        if (status == PHS_OK && any_callback) {
-            phs_integrator_set_callbacks(it, callbacks, b);
         }
         if (status == PHS_OK) {
             status = phs_integrator_run(it, b, b, nt, times, out, &k, time_tol * t_end, progress, ctx);

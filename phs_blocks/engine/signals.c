@@ -111,6 +111,16 @@ double phs_signal_at(const phs_signal* s, double t, int left) {
     }
 }
 
+int phs_signal_sample(const phs_signal* s, int64_t n, const double* times, double* out) {
+    if (s == NULL || n < 0 || (n && (times == NULL || out == NULL)) || phs_signal_check(s) != PHS_OK) {
+        return PHS_BADARG;
+    }
+    for (int64_t i = 0; i < n; i++) {
+        out[i] = phs_signal_at(s, times[i], 0);
+    }
+    return PHS_OK;
+}
+
 static int compare(const void* a, const void* b) {
     double x = *(const double*)a, y = *(const double*)b;
     return (x > y) - (x < y);

@@ -21,7 +21,7 @@ from ..core.engine_model import engine_model, python_groups, say_python_blocks
 from ..core.system import PortHamiltonianSystem
 from ..engine import RunFailure
 from ..engine import run as engine_run
-from ..engine.binding import segment_points
+from ..engine.binding import sample, segment_points
 from .base import SolverError, SolverSettings
 from .methods import builtin, engine_settings, resolve
 from .signals import Signal, engine_spec
@@ -125,7 +125,8 @@ def _simulate(system, signals, t_end, output_interval, settings, x0, progress) -
     if python:
         stats["python_blocks"] = python
     X = Y[:, :n]
-    U = np.array([[s.at(t) for s in signals] for t in times]).reshape(times.size, len(signals))
+    specs = [engine_spec(s, t_end) for s in signals]  # (spec, what it points into)
+    U = np.column_stack([sample(spec, times) for spec, _ in specs]) if specs else np.zeros((times.size, 0))
     with np.errstate(all="ignore"):
         try:
             E, H, Yout = system.observe(X)
