@@ -2,12 +2,14 @@
 """Simulation benchmark: the engine against a dense scipy baseline, its two paths, the growth with
 chambers, the geometrically exact beam, and a cold start.
 
-1. The paper scenario (10 s, 1 kV pulse, rtol 1e-6): phs_blocks (compiled and numpy paths)
-   against a straightforward dense baseline of the same equations: Definition 1 written out with
-   dense matrices (the test suite's independent reference model, tests/reference_hasel.py) and
+1. The paper scenario (10 s, 1 kV pulse, rtol 1e-6): phs_blocks' C engine against a
+   straightforward dense baseline of the same equations: Definition 1 written out with dense
+   matrices (the test suite's independent reference model, tests/reference_hasel.py) and
    integrated by scipy's solve_ivp BDF with its finite-difference Jacobian, piecewise across the
    pulse edges, with the same per-state absolute tolerances. Each side is timed integrating an
-   already built model; phs_blocks' model building (graph and assembly) is timed on its own.
+   already built model; phs_blocks' model building (graph and assembly) is timed on its own, and
+   ``Scenario.simulate()`` as a user calls it (loading the YAML, building, running, the result's
+   columns) end to end. The cost of one call into the engine through ctypes is timed too.
 2. 6, 12, 24 and 60 chambers at the paper's pitch and mesh rule: wall time and growth factor.
 3. The same pulse with the geometrically exact beam, against the linear beam on the same mesh,
    and 6 against 60 chambers.
@@ -55,7 +57,7 @@ PAPER_BEAM, TABLE1 = reference.PAPER_BEAM, reference.TABLE1
 PULSE = Pulse(1000.0, 0.5, 6.0)
 SIGNALS = [PULSE, Constant(0.0)]
 T_END, INTERVAL, RTOL = 10.0, 0.01, 1e-6
-STAGES = pb.scenario.SimulationSpec(T_END, INTERVAL, RTOL).solver().stages  # what scenarios use
+STAGES = pb.scenario.SimulationSpec(T_END, INTERVAL, RTOL).solver().radau_stages  # what scenarios use
 
 
 def layout(n: int) -> tuple[list[float], list[dict]]:
@@ -75,10 +77,36 @@ def build(nodes, chambers, beam_class=pb.EulerBernoulliBeam) -> pb.PortHamiltoni
     return pb.curling_actuator(beam, [pb.Chamber(**c) for c in chambers]).assemble()
 
 
-def engine(system, engine_name="compiled", method="radau"):
-    traj = simulate_system(system, SIGNALS, T_END, INTERVAL, SolverSettings(rtol=RTOL, stages=STAGES,
-                                                                            engine=engine_name, method=method))
-    return traj
+def engine(system, method="radau"):
+    return simulate_system(system, SIGNALS, T_END, INTERVAL, SolverSettings(rtol=RTOL, stages=STAGES, method=method))
+
+
+def scenario_simulate():
+    """What a user pays: load the shipped paper scenario and simulate it."""
+    from phs_blocks.cli import shipped_scenario
+
+    return pb.load_scenario(shipped_scenario()).simulate()
+
+
+def call_cost(system) -> tuple[float, float]:
+    """Seconds of one evaluation through the binding (ctypes, argument checks, results) and of a
+    ctypes call that does nothing in C (the engine's version), each the best of many."""
+    from phs_blocks.core.evaluate import evaluator
+    from phs_blocks.engine.library import lib
+
+    ev = evaluator(system.plan)
+    x, u = system.to_descriptor(system.x0), np.zeros(len(system.input_names))
+    best_eval = best_call = np.inf
+    for _ in range(20):
+        start = time.perf_counter()
+        for _ in range(200):
+            ev.point(x, u)
+        best_eval = min(best_eval, (time.perf_counter() - start) / 200)
+        start = time.perf_counter()
+        for _ in range(200):
+            lib.phs_engine_version()
+        best_call = min(best_call, (time.perf_counter() - start) / 200)
+    return best_eval, best_call
 
 
 def baseline(nodes, chambers, system) -> tuple[float, np.ndarray, dict]:
@@ -136,7 +164,7 @@ def cold_start(strict: bool) -> tuple[float, float, str]:
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        shutil.copytree(ROOT / "phs_blocks", tmp / "phs_blocks", ignore=shutil.ignore_patterns("__pycache__", "*.c"))
+        shutil.copytree(ROOT / "phs_blocks", tmp / "phs_blocks", ignore=shutil.ignore_patterns("__pycache__"))
         env = dict(os.environ, MPLCONFIGDIR=str(tmp / "mpl"), XDG_CACHE_HOME=str(tmp / "cache"),
                    PYTHONPATH=str(tmp), PYTHONDONTWRITEBYTECODE="1")
         if strict:
@@ -160,26 +188,29 @@ def main() -> None:
     nodes, chambers = layout(6)
     t_build, system = timed(args.repeat, lambda: build(nodes, chambers))
     t_compiled, traj = timed(args.repeat, lambda: engine(system))
-    t_numpy, traj_numpy = timed(args.repeat, lambda: engine(system, "numpy"))
+    t_user, _ = timed(args.repeat, scenario_simulate)
     base = [baseline(nodes, chambers, system) for _ in range(args.repeat)]
     t_base, tip_base, s_base = min(base, key=lambda r: r[0])
     tip = traj.x[:, system.index(f"beam.v[{len(nodes) - 1}]")]
     peak = np.max(np.abs(tip))
     s = traj.stats
     print(f"paper scenario, 10 s, rtol {RTOL:g} (minimum of {args.repeat} runs)")
-    print(f"  phs_blocks, compiled (Radau IIA, {STAGES} stages):   {t_compiled:7.3f} s  {s['steps']} steps, "
+    print(f"  phs_blocks, C engine (Radau IIA, {STAGES} stages):   {t_compiled:7.3f} s  {s['steps']} steps, "
           f"{s['f_evals']} f, {s['jacobians']} J")
-    print(f"  phs_blocks, numpy path:                          {t_numpy:7.3f} s  {traj_numpy.stats['steps']} steps")
     print(f"  dense baseline (solve_ivp BDF, FD Jacobian):     {t_base:7.3f} s  {s_base['steps']} steps, "
           f"{s_base['f_evals']} f")
     print(f"  building the model (graph + assembly):           {t_build:7.3f} s")
+    print(f"  Scenario.simulate() end to end (YAML to result): {t_user:7.3f} s")
     print(f"  speed-up over the baseline: {t_base / t_compiled:.1f}x (run), {t_base / (t_build + t_compiled):.1f}x "
-          f"(building + run); compiled over numpy {t_numpy / t_compiled:.1f}x")
+          f"(building + run), {t_base / t_user:.1f}x (Scenario.simulate as a user calls it)")
     print(f"  tip difference to the baseline {np.max(np.abs(tip - tip_base)) / peak:.1e} of the peak")
+    t_eval, t_call = call_cost(system)
+    print(f"  one evaluation through the binding {t_eval * 1e6:.1f} us (an empty ctypes call {t_call * 1e6:.2f} us); "
+          f"a run is one call into the engine")
 
     if "growth" not in skip:
         print()
-        print("growth with the number of chambers (compiled; same pitch and mesh rule)")
+        print("growth with the number of chambers (same pitch and mesh rule)")
         base_time = None
         for n in [int(k) for k in args.chambers.split(",")]:
             system_n = build(*layout(n))
@@ -190,7 +221,7 @@ def main() -> None:
 
     if "exact" not in skip:
         print()
-        print("geometrically exact beam, the same pulse (compiled)")
+        print("geometrically exact beam, the same pulse")
         system_ge = build(nodes, chambers, pb.GeometricallyExactBeam)
         t_ge, traj_ge = timed(args.repeat, lambda: engine(system_ge))
         print(f"  paper mesh: linear {t_compiled:.3f} s, geometrically exact {t_ge:.3f} s "
@@ -202,7 +233,7 @@ def main() -> None:
 
     if "dg" not in skip:
         print()
-        print(f"discrete gradient against Radau, the paper scenario, rtol {RTOL:g} (compiled evaluation)")
+        print(f"discrete gradient against Radau, the paper scenario, rtol {RTOL:g}")
         t_dg, traj_dg = timed(args.repeat, lambda: engine(system, method="discrete_gradient"))
         tip_dg = traj_dg.x[:, system.index(f"beam.v[{len(nodes) - 1}]")]
 

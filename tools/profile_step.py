@@ -1,117 +1,91 @@
 #!/usr/bin/env python3
-"""Where a step of the paper run goes: evaluation (kernels and the linear parts), Jacobian, LU
-factorisations, linear solves, and the rest (the integrator's own work, Python overhead).
+"""Where a step of the paper run goes in the C engine: block kernels, the evaluation's linear parts
+and Jacobian program, LU factorisations, linear solves, and the rest (Newton, error control,
+dense output).
 
-numpy path: cProfile of one run, grouped by function. Compiled path: instruction counts of the
-same run under valgrind's callgrind (repeatable on a busy machine), grouped the same way; needs
-valgrind on the PATH. Shares are of the run's total; per-step figures divide by the steps.
+Instruction counts under valgrind's callgrind (repeatable on a busy machine, unlike seconds):
+the run's integrators (started and stepped by phs_run) inclusive, split by the engine's functions. Kernels are what the evaluation
+(phs_point) calls through its kernel pointers; LU and solves are the band routines of band.c.
+Needs valgrind on the PATH. Shares are of that total; per step divides by the accepted steps.
 
-Usage: python tools/profile_step.py [--engine numpy|compiled|both]
+Usage: python tools/profile_step.py [--scenario NAME] [--t-end 10]
 """
 
 from __future__ import annotations
 
 import argparse
-import cProfile
-import pstats
+import re
 import shutil
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-SCENARIO = ROOT / "scenarios" / "paper-6-chambers-pulse.yaml"
-
-RUN = f"""
+RUN = """
+import sys
 import phs_blocks as pb
-from phs_blocks.simulate import SolverSettings, simulate_system
-sc = pb.load_scenario({str(SCENARIO)!r})
+from phs_blocks.cli import shipped_scenario
+from phs_blocks.simulate import simulate_system
+sc = pb.load_scenario(shipped_scenario(sys.argv[1]))
 system = sc.build()
-signals = sc.input_signals(system)
-simulate_system(system, signals, 1.0, 0.01, SolverSettings(rtol=1e-6, stages=7, engine=ENGINE))
-traj = simulate_system(system, signals, 10.0, 0.01, SolverSettings(rtol=1e-6, stages=7, engine=ENGINE))
-print("STEPS", traj.stats["steps"], traj.stats["wall_time"])
+traj = simulate_system(system, sc.input_signals(system), float(sys.argv[2]), sc.simulation.output_interval,
+                       sc.simulation.solver())
+print("STEPS", traj.stats["steps"], traj.stats["f_evals"], traj.stats["factorisations"])
 """
 
-#: the functions of each group (they do not call each other)
-NUMPY_GROUPS = {
-    "evaluation (kernels, linear parts)": ("integrator.py", "fun"),
-    "Jacobian": ("integrator.py", "jac"),
-    "LU factorisations": ("radau.py", "_factor"),
-    "linear solves": ("radau.py", "_solve"),
-}
-COMPILED_GROUPS = {
-    "evaluation (kernels, linear parts)": ("PlanProblem_fun",),
-    "Jacobian": ("PlanProblem_jac",),
-    "LU factorisations": ("_factorise", "_factor_mass"),
-    "linear solves": ("_solve_real", "_solve_pair", "_solve_mass"),
-}
+
+def costs(out: Path) -> tuple[dict[str, int], dict[str, int]]:
+    """``(exclusive, inclusive)`` instruction counts by function name of a callgrind output."""
+    tables = []
+    for inclusive in ("no", "yes"):
+        text = subprocess.run(["callgrind_annotate", f"--inclusive={inclusive}", "--threshold=100", str(out)],
+                              capture_output=True, text=True, check=True).stdout
+        table: dict[str, int] = {}
+        for line in text.splitlines():
+            m = re.match(r"\s*([\d,]+)\s+\([^)]*\)\s+\S*:([\w.]+)\s", line + " ")
+            if m:
+                table[m.group(2)] = table.get(m.group(2), 0) + int(m.group(1).replace(",", ""))
+        tables.append(table)
+    return tables[0], tables[1]
 
 
-def numpy_profile() -> None:
-    sc_globals: dict = {"ENGINE": "numpy"}
-    setup, run = RUN.split("traj = ")
-    exec(setup, sc_globals)
-    prof = cProfile.Profile()
-    prof.enable()
-    exec("traj = " + run.split("\n")[0], sc_globals)
-    prof.disable()
-    stats = pstats.Stats(prof).stats
-    total = sc_globals["traj"].stats["wall_time"]
-    shares = {group: sum(v[3] for (file, _, name), v in stats.items() if file.endswith(f) and name == fn)
-              for group, (f, fn) in NUMPY_GROUPS.items()}
-    report("numpy path (cProfile, wall time of the 10 s run)", shares, total, "s",
-           sc_globals["traj"].stats["steps"])
-
-
-def compiled_profile() -> None:
-    if shutil.which("valgrind") is None:
-        print("compiled path: valgrind not found, no instruction counts")
-        return
-    with tempfile.TemporaryDirectory() as tmp:
-        script = Path(tmp) / "run.py"
-        script.write_text(RUN.replace("ENGINE", '"compiled"'))
-        out = Path(tmp) / "cg.out"
-        subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", "--collect-atstart=no",
-                        "--toggle-collect=*RadauCore_5run*", sys.executable, str(script)],
-                       check=True, capture_output=True)
-        text = subprocess.run(["callgrind_annotate", "--inclusive=yes", str(out)], check=True,
-                              capture_output=True, text=True).stdout
-    inclusive = {}
-    for line in text.splitlines():
-        parts = line.split()
-        if len(parts) >= 2 and parts[0].replace(",", "").isdigit():
-            inclusive.setdefault(parts[-2] if parts[-1].startswith("[") else parts[-1], int(parts[0].replace(",", "")))
-    total = max(inclusive.values())
-    shares = {group: sum(v for name, v in inclusive.items() if any(n in name for n in names))
-              for group, names in COMPILED_GROUPS.items()}
-    # the wall time of the same run outside valgrind, shared out by instructions (an estimate)
-    plain = subprocess.run([sys.executable, "-c", RUN.replace("ENGINE", '"compiled"')], check=True,
-                           capture_output=True, text=True).stdout.split()
-    steps, wall = int(plain[-2]), float(plain[-1])
-    report(f"compiled path (callgrind instruction shares; wall time {wall * 1e3:.1f} ms, shared out by them)",
-           {k: v / total * wall for k, v in shares.items()}, wall, "s", steps)
-
-
-def report(title: str, shares: dict, total: float, unit: str, steps: int | None = None) -> None:
-    print(title)
-    rest = total - sum(shares.values())
-    for group, value in [*shares.items(), ("the rest (integrator, Python)", rest)]:
-        per_step = f"   {1e6 * value / steps:7.1f} us/step" if steps else ""
-        print(f"  {group:<38} {100 * value / total:5.1f} %{per_step}")
-    print(f"  total {total:.4g} {unit}" + (f" over {steps} steps" if steps else ""))
-
-
-def main() -> None:
+def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--engine", choices=["numpy", "compiled", "both"], default="both")
+    parser.add_argument("--scenario", default="paper-6-chambers-pulse")
+    parser.add_argument("--t-end", type=float, default=10.0)
     args = parser.parse_args()
-    if args.engine in ("numpy", "both"):
-        numpy_profile()
-    if args.engine in ("compiled", "both"):
-        compiled_profile()
+    if shutil.which("valgrind") is None or shutil.which("callgrind_annotate") is None:
+        print("valgrind (callgrind) is needed: apt install valgrind", file=sys.stderr)
+        return 2
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "callgrind.out"
+        done = subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", sys.executable, "-c",
+                               RUN, args.scenario, str(args.t_end)], capture_output=True, text=True)
+        if done.returncode != 0:
+            print(done.stderr[-2000:], file=sys.stderr)
+            return 1
+        steps, f_evals, factorisations = map(int, done.stdout.split("STEPS")[1].split())
+        exclusive, inclusive = costs(out)
+    # the run's integrators: their starts (the first evaluation, the starting step) and their steps
+    # (callgrind does not see phs_run itself, entered from libffi)
+    total = inclusive.get("phs_integrator_run", 0) + inclusive.get("phs_integrator_start", 0)
+    if not total:
+        print("the engine's integrators do not appear in the profile", file=sys.stderr)
+        return 1
+    kernels = inclusive.get("phs_point", 0) - exclusive.get("phs_point", 0)
+    evaluation = exclusive.get("phs_point", 0) + sum(exclusive.get(f, 0) for f in ("plan_fun", "plan_jac", "gather")) \
+        + inclusive.get("phs_plan_inputs", 0)
+    lu = inclusive.get("phs_band_factor", 0) + inclusive.get("phs_band_factor_c", 0)
+    solves = inclusive.get("phs_band_solve", 0) + inclusive.get("phs_band_solve_c", 0)
+    rest = total - kernels - evaluation - lu - solves
+    print(f"{args.scenario}, {args.t_end:g} s: {steps} steps, {f_evals} evaluations, {factorisations} "
+          f"factorisations; {total / steps / 1e3:,.0f} thousand instructions a step")
+    for name, value in (("block kernels", kernels), ("evaluation (linear parts, Jacobian program)", evaluation),
+                        ("LU factorisations", lu), ("linear solves", solves),
+                        ("the rest (Newton, error control, dense output)", rest)):
+        print(f"  {name:<48} {100 * value / total:5.1f} %   {value / steps / 1e3:8,.1f} k instructions a step")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
