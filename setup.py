@@ -1,4 +1,4 @@
-"""Compiled parts of phs_blocks, built by ``pip install`` (Cython, LAPACK from scipy).
+"""Compiled parts of phs_blocks, built by ``pip install`` (Cython; nothing else at build time).
 
 Everything else is in pyproject.toml. The extensions are optional: where they cannot be built,
 phs_blocks runs on its numpy path (and says so once).

@@ -1,5 +1,6 @@
 """phs_blocks: port-Hamiltonian models of soft actuators built from blocks with power ports."""
 
+from ._version import __version__
 from .blocks import (
     ChamberElectrics,
     EulerBernoulliBeam,
@@ -53,7 +54,6 @@ def build_fmu(model, output=None, **options):
     return build(model, output, **options)
 
 
-__version__ = "0.1.0"
 
 __all__ = [
     "Block",

@@ -14,6 +14,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Callable, Sequence
 
+from ._version import __version__
 from .core.errors import PhsBlocksError
 
 EXIT_USER_ERROR = 2
@@ -192,24 +193,13 @@ EXTENSIONS = ("phs_blocks.equilibrium", "phs_blocks.identify.synthetic", "phs_bl
               "phs_blocks.fmu.command", "phs_blocks.sweeps.command")
 
 
-def _version() -> str:
-    try:
-        from importlib.metadata import version
-
-        return version("phs_blocks")
-    except Exception:  # not installed (run from a source tree)
-        from . import __version__
-
-        return __version__
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="phs-blocks", epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter,
         description=wrap_help("Port-Hamiltonian models of soft actuators (curling HASEL chambers on an "
                               "Euler-Bernoulli strip): check and simulate scenarios, identify parameters from "
                               "measurements, export FMUs."))
-    parser.add_argument("--version", action="version", version=f"phs-blocks {_version()}")
+    parser.add_argument("--version", action="version", version=f"phs-blocks {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     p = sub.add_parser("scenarios", help="list the scenarios shipped with the package",
                        description=wrap_help("List the shipped scenarios; run one by name: phs-blocks simulate NAME."))

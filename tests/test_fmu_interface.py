@@ -39,7 +39,7 @@ def irregular_scenario() -> pb.Scenario:
     return pb.Scenario.from_dict(data)
 
 
-def test_paper_variables_follow_interfaces_md(paper):
+def test_paper_variables_are_the_documented_ones(paper):
     _, interface = paper
     assert [v.name for v in interface.inputs] == ["u_H", "tip_force"]
     assert [v.unit for v in interface.inputs] == ["V", "N"]

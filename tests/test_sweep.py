@@ -147,7 +147,7 @@ def test_cli_sweep_on_a_scheduler_writes_table_provenance_plots_and_runs(client,
 
 
 def test_workers_must_run_this_phs_blocks(client, monkeypatch):
-    monkeypatch.setattr(pb, "__version__", "0.0.0-other")
+    monkeypatch.setattr(cluster_module, "__version__", "0.0.0-other")
     with pytest.raises(SweepError, match="runs phs_blocks 0.1.0, this machine 0.0.0-other"):
         connect(client)
 

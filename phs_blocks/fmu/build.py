@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from .. import __version__
+from .._version import __version__
 from ..core.errors import PhsBlocksError
 from ..interconnect import Interconnection
 from ..scenario import Scenario, dump_yaml

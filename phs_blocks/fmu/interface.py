@@ -1,4 +1,4 @@
-"""The variables of a scenario's FMU (interfaces.md) and how parameter values become a scenario.
+"""The variables of a scenario's FMU (docs/fmu.md) and how parameter values become a scenario.
 
 Pure functions of a scenario: no pythonfmu here. The order of :attr:`Interface.variables` is the
 order of the value references (inputs, outputs, parameters).

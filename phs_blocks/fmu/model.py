@@ -46,7 +46,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from .. import __version__
+from .._version import __version__
 from ..core.errors import PhsBlocksError
 from ..scenario import Scenario
 from ..simulate import Stepper, StepperState, compiled

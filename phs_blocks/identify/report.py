@@ -22,7 +22,7 @@ def _number(x: float | None) -> float | None:
 
 
 def report_dict(result: IdentificationResult) -> dict:
-    """The content of ``report.json``: the fixed keys of interfaces.md (``params``,
+    """The content of ``report.json``: the fixed keys of docs/identification.md (``params``,
     ``std_errors``, ``correlation``, ``unidentifiable``, ``fit_identification``,
     ``fit_validation``) and the details behind them."""
     a = result.analysis

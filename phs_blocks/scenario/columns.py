@@ -1,7 +1,7 @@
-"""Result columns of a HASEL scenario (interfaces.md): tip, per-chamber angles, charges, voltages
-and drift currents, the states of the scenario's own blocks (``spring.delta``, momentum form),
-the energy audit, the conjugate output ``y_<input>`` of every input an ``expose`` adds, and the
-inputs."""
+"""Result columns of a HASEL scenario (docs/scenario-reference.md#results): tip, per-chamber
+angles, charges, voltages and drift currents, the states of the scenario's own blocks
+(``spring.delta``, momentum form), the energy audit, the conjugate output ``y_<input>`` of every
+input an ``expose`` adds, and the inputs."""
 
 from __future__ import annotations
 

@@ -317,7 +317,7 @@ class Scenario:
         settings: SolverSettings | None = None,
         x0: np.ndarray | None = None,
     ) -> Result:
-        """Run the scenario's inputs over its time span; columns as interfaces.md lists. With a
+        """Run the scenario's inputs over its time span; columns as docs/scenario-reference.md lists. With a
         ``controller`` section (and neither ``settings`` nor ``x0``), the closed loop
         (:func:`phs_blocks.scenario.controller.simulate_closed_loop`).
 

@@ -14,6 +14,7 @@ import os
 from dataclasses import dataclass, field
 from typing import Any
 
+from .._version import __version__
 from .errors import SweepError
 
 INSTALL_HINT = "pip install 'phs_blocks[sweep]'"
@@ -108,8 +109,6 @@ def connect(client: Any = None, workers: int | None = None) -> Cluster:
 
 
 def _check_workers(cluster: Cluster) -> None:
-    from .. import __version__
-
     client = cluster.client
     try:
         client.wait_for_workers(1, timeout=CONNECT_TIMEOUT)

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
+from .._version import __version__
 from ..scenario import Scenario, load_scenario
 from .cluster import Cluster, connect
 from .errors import SweepError
@@ -175,8 +176,6 @@ class SweepResult:
         """The sweep's definition and provenance (``sweep.json``): package version, the base
         scenario (its hash and mapping), how values were given and combined, the seed, every
         variant's values, hash and error, and the cluster that ran them."""
-        from .. import __version__
-
         p = self.plan
         return {
             "phs_blocks_version": __version__,
