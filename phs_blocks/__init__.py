@@ -27,7 +27,8 @@ from .core import (
     State,
 )
 from .interconnect import Chamber, Interconnection, curling_actuator, low_scale_actuator, mesh_nodes
-from .scenario import Scenario, ScenarioError, load_scenario
+from .core.errors import ScenarioError
+from .scenario import Scenario, load_scenario
 from .simulate import Constant, Pulse, Ramp, Result, Signal, Sine, Square, Step, Table
 from . import simulate as _simulation_package
 from .run import simulate as _simulate

@@ -1,10 +1,11 @@
-"""Exceptions for user errors.
+"""The package's exceptions and warnings, all of them (other modules import them from here).
 
 Every error a user can cause (a bad scenario, an invalid interconnection, a block that breaks
-the protocol, a parameter out of range, bad data) is a :class:`PhsBlocksError`. It carries a
-``path`` naming where the problem is (a key path such as ``chambers[2].start``, a port such as
-``beam.torque[3]``, a block parameter such as ``Chamber.R``, or ``file:line``) so that the
-command line can print one actionable line and exit with status 2.
+the protocol, a parameter out of range, bad data, a run that cannot continue) is a
+:class:`PhsBlocksError`. It carries a ``path`` naming where the problem is (a key path such as
+``chambers[2].start``, a port such as ``beam.torque[3]``, a block parameter such as
+``Chamber.R``, or ``file:line``) so that the command line can print one actionable line and exit
+with status 2.
 """
 
 from __future__ import annotations
@@ -54,3 +55,54 @@ class BlockError(InterconnectionError):
 
 class LayoutError(InterconnectionError):
     """Chambers that overlap, stick out of the beam or have no mesh node at their coupling point."""
+
+
+class SolverError(PhsBlocksError):
+    """The integrator could not continue (step size underflow, non-finite right-hand side)."""
+
+
+class EquilibriumError(PhsBlocksError):
+    """No equilibrium was found (the load may exceed what the structure can carry statically)."""
+
+
+class ScenarioError(PhsBlocksError):
+    """An invalid scenario: a key path, what is wrong with it and, if known, the file and line."""
+
+    def __init__(self, message: str, path: str | None = None, location: str | None = None) -> None:
+        super().__init__(message, path)
+        self.location = location
+
+    def __str__(self) -> str:
+        where = f"{self.location}: " if self.location else ""
+        return f"{where}{self.path}: {self.message}" if self.path else f"{where}{self.message}"
+
+    def __reduce__(self):
+        return (type(self), (self.message, self.path, self.location))
+
+
+class ControlError(PhsBlocksError):
+    """The closed loop cannot be set up (no controllable chamber, a family that does not rise)."""
+
+
+class ControlWarning(UserWarning):
+    """The closed loop ran, but the reference left what the actuator can hold at equilibrium."""
+
+
+class SweepError(PhsBlocksError):
+    """A sweep that cannot run: a name that sets nothing, malformed values, no cluster.
+
+    ``path`` names the offending parameter (as the user wrote it) or option.
+    """
+
+
+class DataError(PhsBlocksError):
+    """A data file that cannot be used: the path names the file, line or column."""
+
+
+class IdentificationError(PhsBlocksError):
+    """An identification that cannot be carried out with these data."""
+
+
+class IdentifiedParameterError(ParameterError):
+    """A parameter list that cannot be identified (unknown name, zero start value, overlap);
+    ``phs_blocks.identify.ParameterError``."""

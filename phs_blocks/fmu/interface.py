@@ -20,7 +20,7 @@ import numpy as np
 
 from ..core.errors import ParameterError
 from ..core.system import PortHamiltonianSystem
-from ..scenario.schema import ScenarioError
+from ..core.errors import ScenarioError
 from ..scenario.blocks import field_kind, parameter_fields
 from ..scenario.columns import probes
 from ..scenario.spec import BEAM_PARAMETERS, CHAMBER_PARAMETERS, NONNEGATIVE_PARAMETERS, TIP_FORCE, TIP_MOMENT, Scenario

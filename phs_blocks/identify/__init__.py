@@ -6,10 +6,12 @@
 ``phs-blocks identify`` (:mod:`.command`) is the command-line shell over :func:`identify`.
 """
 
-from .data import ConditionedInput, DataError, Experiment, MeasuredData, experiment, piecewise_linear, read_data
-from .fit import IdentificationError, IdentificationResult, Progress, Validation, fit_percent, identify
+from ..core.errors import DataError, IdentificationError
+from ..core.errors import IdentifiedParameterError as ParameterError
+from .data import ConditionedInput, Experiment, MeasuredData, experiment, piecewise_linear, read_data
+from .fit import IdentificationResult, Progress, Validation, fit_percent, identify
 from .identifiability import Identifiability, Ridge, analyse
-from .parameters import Parameter, ParameterError, apply_parameters, parse_parameters
+from .parameters import Parameter, apply_parameters, parse_parameters
 
 __all__ = [
     "identify",

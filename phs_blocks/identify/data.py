@@ -27,7 +27,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy import ndimage
 
-from ..core.errors import PhsBlocksError
+from ..core.errors import DataError, PhsBlocksError
 from ..scenario import Scenario, SimulationSpec
 from ..simulate import Table
 
@@ -43,10 +43,6 @@ _RESULT_COLUMN = re.compile(r"^(tip_rotation|tip_velocity|tip_angular_velocity|t
 NOISE_FACTOR = 3.0
 #: Samples in the median filter that knots are chosen on (for noisy inputs).
 MEDIAN_WINDOW = 5
-
-
-class DataError(PhsBlocksError):
-    """A data file that cannot be used: the path names the file, line or column."""
 
 
 @dataclass(frozen=True)

@@ -15,9 +15,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..core.errors import ParameterError, PhsBlocksError
-from ..scenario import ScenarioError
-from ..simulate import SolverError
+from ..core.errors import ParameterError, PhsBlocksError, ScenarioError, SolverError
 from .data import Experiment
 from .parameters import Parameter, apply_parameters, parameter_blocks
 

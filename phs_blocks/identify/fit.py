@@ -20,7 +20,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from scipy.optimize import least_squares
 
-from ..core.errors import PhsBlocksError
+from ..core.errors import IdentificationError
 from ..scenario import Scenario
 from .data import Experiment, MeasuredData, experiment, read_data
 from .evaluate import SimulationPool
@@ -33,10 +33,6 @@ MAX_ROUNDS = 3
 _TOLERANCES = dict(ftol=1e-8, xtol=1e-5, gtol=1e-8)
 #: Normalised residual norm given to a failed simulation (a fit of -900 %).
 FAILED_RESIDUAL = 10.0
-
-
-class IdentificationError(PhsBlocksError):
-    """An identification that cannot be carried out with these data."""
 
 
 def fit_percent(measured: np.ndarray, model: np.ndarray) -> float:

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..blocks import ChamberElectrics, HydraulicCoupling
 from ..core.block import Block
-from ..core import errors
+from ..core.errors import IdentifiedParameterError as ParameterError
 from ..core.errors import PhsBlocksError
 from ..interconnect.hasel import turns_across
 from ..scenario import Scenario
@@ -44,10 +44,6 @@ _ALIASES = {"L_i": "L_ind", "L": "L_ind", "R_i": "R", "r_i": "r", "eta_i": "eta"
 
 _ELECTRICS = {f.name for f in fields(ChamberElectrics)}
 _HYDRAULICS = {f.name for f in fields(HydraulicCoupling)}
-
-
-class ParameterError(errors.ParameterError):
-    """A parameter list that cannot be identified (unknown name, zero start value, overlap)."""
 
 
 @dataclass(frozen=True)

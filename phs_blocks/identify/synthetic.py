@@ -26,7 +26,8 @@ from ..scenario.yaml_io import load_yaml_text
 from ..simulate import Signal, output_times
 from ..simulate.result import write_atomic
 from .data import piecewise_linear
-from .parameters import ParameterError, apply_parameters, parse_parameters
+from ..core.errors import IdentifiedParameterError, ScenarioError
+from .parameters import apply_parameters, parse_parameters
 
 
 @dataclass(frozen=True)
@@ -80,7 +81,7 @@ def synthetic_data(
     if values:
         try:
             params = parse_parameters(list(values), scenario)
-        except ParameterError as err:
+        except IdentifiedParameterError as err:
             raise PhsBlocksError(err.message, "--set") from None
         scenario = apply_parameters(scenario, params, [values[p.name] for p in params])
     t_end = scenario.simulation.t_end if t_end is None else float(t_end)
@@ -114,7 +115,6 @@ def synthetic_data(
 def _check_span(scenario: Scenario, t_end: float, interval: float) -> None:
     """The sampled experiment is itself a scenario: validate its span as one (bounds on samples
     and steps), naming the options."""
-    from ..scenario import ScenarioError
 
     data = scenario.to_dict()
     data["simulation"].update(t_end=t_end, output_interval=interval)

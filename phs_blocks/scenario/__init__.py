@@ -1,6 +1,6 @@
 """Scenarios: YAML experiments, validated, built into systems and simulated."""
 
-from .schema import ScenarioError
+from ..core.errors import ScenarioError
 from .spec import BeamSpec, Scenario, SheetSpec, SimulationSpec, load_scenario
 from .yaml_io import dump_yaml, load_yaml
 

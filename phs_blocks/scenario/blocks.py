@@ -29,7 +29,7 @@ from typing import Any, Callable
 from .. import blocks as _blocks
 from ..core.block import Block
 from ..core.errors import InterconnectionError, ParameterError, PhsBlocksError
-from .schema import ScenarioError
+from ..core.errors import ScenarioError
 
 #: Built-in block classes a scenario names without a module.
 BUILT_IN: dict[str, type[Block]] = {name: getattr(_blocks, name) for name in _blocks.__all__}

@@ -27,16 +27,12 @@ import numpy as np
 
 from ..blocks import ChamberElectrics
 from ..blocks.chamber_geometry import coupling, passive_area
-from ..core.errors import PhsBlocksError
+from ..core.errors import ControlError
 from ..core.system import PortHamiltonianSystem
 from .columns import probes
 
 if TYPE_CHECKING:
     from .controller import ControllerSpec
-
-
-class ControlError(PhsBlocksError):
-    """The closed loop cannot be set up (no controllable chamber, a family that does not rise)."""
 
 
 # -- the plant as the controller sees it --------------------------------------------------------

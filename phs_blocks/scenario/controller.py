@@ -14,7 +14,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..blocks.controller import IdaPbcController
-from ..core.errors import ParameterError
+from ..core.errors import ControlWarning, ParameterError
 from ..core.system import PortHamiltonianSystem
 from ..simulate.closed_loop import simulate_sampled
 from ..simulate.result import Result
@@ -30,10 +30,6 @@ DEFAULT_GAINS: dict[str, dict[str, float]] = {
                 "k_I": 5.0, "model_lag": 0.05, "reference_filter": 15.0, "gain_lag": 0.1},
     "pi": {"Kp": 1.0e5, "Ki": 6.0e5, "Kt": 6.0},  # fmus/tip_controller.py
 }
-
-
-class ControlWarning(UserWarning):
-    """The closed loop ran, but the reference left what the actuator can hold at equilibrium."""
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any, Sequence
 from ..core.errors import ParameterError, PhsBlocksError
 from ..interconnect import Chamber
 from .blocks import parameter_fields
-from .schema import ScenarioError
+from ..core.errors import ScenarioError
 
 if TYPE_CHECKING:
     from .spec import Scenario

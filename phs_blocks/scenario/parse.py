@@ -16,7 +16,8 @@ from ..interconnect.assemble import check_block_hooks
 from ..interconnect.hasel import COUPLINGS, POSITION_TOL
 from ..simulate.signals import SIGNAL_KINDS, Constant, Pulse, Ramp, Signal, Sine, Square, Step, Table
 from .blocks import RESERVED, BlockSpec, field_kind, load_class, make_block, parameter_fields
-from .schema import Reader, ScenarioError, check_magnitude, is_number, is_sequence, suggest
+from ..core.errors import ScenarioError
+from .schema import Reader, check_magnitude, is_number, is_sequence, suggest
 from .spec import (
     CHAMBER_PARAMETERS,
     MAX_ELEMENTS,

@@ -19,7 +19,7 @@ from typing import Any, Iterable, Mapping
 
 import numpy as np
 
-from ..core.errors import PhsBlocksError
+from ..core.errors import PhsBlocksError, ScenarioError
 
 #: Largest magnitude of any number in a scenario (SI units).
 MAX_MAGNITUDE = 1e100
@@ -56,21 +56,6 @@ def check_magnitude(value: float, positive: bool = False) -> str | None:
     if positive and 0 < abs(value) < MIN_MAGNITUDE:
         return f"{value:g} is below the smallest supported magnitude {MIN_MAGNITUDE:g} (SI units)"
     return None
-
-
-class ScenarioError(PhsBlocksError):
-    """An invalid scenario: a key path, what is wrong with it and, if known, the file and line."""
-
-    def __init__(self, message: str, path: str | None = None, location: str | None = None) -> None:
-        super().__init__(message, path)
-        self.location = location
-
-    def __str__(self) -> str:
-        where = f"{self.location}: " if self.location else ""
-        return f"{where}{self.path}: {self.message}" if self.path else f"{where}{self.message}"
-
-    def __reduce__(self):
-        return (type(self), (self.message, self.path, self.location))
 
 
 class Reader:

@@ -368,7 +368,7 @@ class Scenario:
         from ..simulate.equilibrium import solve_equilibrium
         from ..simulate.run import Trajectory
         from .columns import result_columns
-        from .schema import ScenarioError
+        from ..core.errors import ScenarioError
 
         system = system or self.build()
         t_end = self.simulation.t_end

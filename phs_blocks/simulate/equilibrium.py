@@ -25,14 +25,10 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ..core.errors import PhsBlocksError
+from ..core.errors import EquilibriumError
 from ..core.system import PortHamiltonianSystem
 from . import compiled
 from .tolerances import state_scales
-
-
-class EquilibriumError(PhsBlocksError):
-    """No equilibrium was found (the load may exceed what the structure can carry statically)."""
 
 
 @dataclass

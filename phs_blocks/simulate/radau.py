@@ -29,16 +29,12 @@ from scipy.linalg import lapack
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ..core.errors import PhsBlocksError
+from ..core.errors import SolverError
 
 NEWTON_MAXITER = 7
 MIN_FACTOR = 0.2
 MAX_FACTOR = 10.0
 EPS = np.finfo(float).eps
-
-
-class SolverError(PhsBlocksError):
-    """The integrator could not continue (step size underflow, non-finite right-hand side)."""
 
 
 @dataclass(frozen=True)

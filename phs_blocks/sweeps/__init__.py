@@ -7,7 +7,7 @@ Nothing here imports dask until a sweep runs (dask.distributed is the ``sweep`` 
 ``phs-blocks sweep`` (:mod:`.command`) is the command-line shell over :func:`sweep`.
 """
 
-from .errors import SweepError
+from ..core.errors import SweepError
 from .metrics import METRICS
 from .run import SweepPlan, SweepResult, execute, plan, sweep
 from .table import SweepTable

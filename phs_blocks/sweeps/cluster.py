@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from .._version import __version__
-from .errors import SweepError
+from ..core.errors import SweepError
 
 INSTALL_HINT = "pip install 'phs_blocks[sweep]'"
 #: Seconds to wait for a scheduler to answer, and for its first worker to join.

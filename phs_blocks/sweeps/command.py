@@ -57,7 +57,7 @@ def register(subparsers) -> None:
 
 def parse_vary(items: list[str]) -> dict[str, str]:
     """``["K_f=2:4:5", ...]`` -> ``{"K_f": "2:4:5", ...}``."""
-    from .errors import SweepError
+    from ..core.errors import SweepError
 
     vary: dict[str, str] = {}
     for item in items:

@@ -24,9 +24,10 @@ from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
 from ..interconnect import Chamber
-from ..scenario import Scenario, ScenarioError
+from ..core.errors import ScenarioError
+from ..scenario import Scenario
 from ..scenario.spec import CHAMBER_PARAMETERS
-from .errors import SweepError
+from ..core.errors import SweepError
 
 Path = tuple[str | int, ...]
 

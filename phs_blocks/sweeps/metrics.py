@@ -21,7 +21,7 @@ import numpy as np
 from ..core.errors import PhsBlocksError
 from ..scenario import Scenario
 from ..simulate import Result
-from .errors import SweepError
+from ..core.errors import SweepError
 
 #: Band of the settling time, a fraction of the largest excursion of the tip from rest.
 SETTLING_BAND = 0.02

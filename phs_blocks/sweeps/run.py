@@ -19,7 +19,7 @@ from typing import Any, Callable, Mapping, Sequence
 from .._version import __version__
 from ..scenario import Scenario, load_scenario
 from .cluster import Cluster, connect
-from .errors import SweepError
+from ..core.errors import SweepError
 from .keys import Target, format_path, put, resolve
 from .metrics import HOLDS, Outcome, RunMetrics, StaticMetrics, describe_error, evaluate, metric_names, metric_units
 from .table import ERROR, SweepTable
