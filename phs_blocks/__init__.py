@@ -1,4 +1,8 @@
-"""phs_blocks: port-Hamiltonian models of soft actuators built from blocks with power ports."""
+"""phs_blocks: port-Hamiltonian models of soft actuators built from blocks with power ports.
+
+The public API: blocks, interconnections, scenarios, ``simulate``, ``sweep`` and ``build_fmu``
+(README.md; docs/ by topic).
+"""
 
 from ._version import __version__
 from .blocks import (
@@ -6,13 +10,13 @@ from .blocks import (
     EulerBernoulliBeam,
     GeometricallyExactBeam,
     HydraulicCoupling,
-    IdaPbcController,
     LumpedSheet,
     PointMass,
     RotaryInertia,
     SpringDamper,
     TorsionalSpringDamper,
 )
+from .control import IdaPbcController
 from .core import (
     Block,
     BlockError,
@@ -26,37 +30,19 @@ from .core import (
     ShapeError,
     State,
 )
-from .interconnect import Chamber, Interconnection, curling_actuator, low_scale_actuator, mesh_nodes
 from .core.errors import ScenarioError
+from .fmu import build_fmu
+from .interconnect import Chamber, Interconnection, curling_actuator, low_scale_actuator, mesh_nodes
 from .scenario import Scenario, load_scenario
 from .simulate import Constant, Pulse, Ramp, Result, Signal, Sine, Square, Step, Table
-from . import simulate as _simulation_package
-from .run import simulate as _simulate
-
-
-class _SimulatePackage(type(_simulation_package)):
-    """``phs_blocks.simulate`` is the simulation subpackage and, called, :func:`phs_blocks.run.simulate`."""
-
-    def __call__(self, model, inputs=None, t_end=None, **settings) -> Result:
-        return _simulate(model, inputs, t_end, **settings)
-
-    __call__.__doc__ = _simulate.__doc__
-
-
-_simulation_package.__class__ = _SimulatePackage
 from .sweeps import SweepResult, sweep
 
-
-def build_fmu(model, output=None, **options):
-    """Build the co-simulation FMU of a scenario or an interconnection
-    (:func:`phs_blocks.fmu.build.build_fmu`; needs pythonfmu)."""
-    from .fmu.build import build_fmu as build
-
-    return build(model, output, **options)
-
-
+# ``pb.simulate`` is the function that runs any model; the simulation subpackage stays
+# ``phs_blocks.simulate`` for imports (``from phs_blocks.simulate import state_scales``).
+from .scenario.simulate_model import simulate  # noqa: E402  (after the subpackage is imported)
 
 __all__ = [
+    "__version__",
     "Block",
     "State",
     "Reference",

@@ -10,15 +10,17 @@ import argparse
 import importlib
 import os
 import sys
-from importlib import resources
-from pathlib import Path
-from typing import Callable, Sequence
+from typing import TYPE_CHECKING, Callable, Sequence
 
 from ._version import __version__
 from .core.errors import PhsBlocksError
 
+if TYPE_CHECKING:
+    from .scenario import Scenario
+
+# The commands import what they run when they run (``phs-blocks --help`` loads no numpy).
+
 EXIT_USER_ERROR = 2
-DEFAULT_SCENARIO = "paper-6-chambers-pulse"
 
 EXAMPLES = """\
 examples:
@@ -45,43 +47,14 @@ def wrap_help(text: str, width: int = 88) -> str:
     return textwrap.fill(text, width)
 
 
-def shipped_scenario(name: str = DEFAULT_SCENARIO) -> Path:
-    """Path of a scenario shipped inside the package."""
-    return Path(str(resources.files("phs_blocks") / "scenarios" / f"{name}.yaml"))
-
-
-def shipped_scenarios() -> list[str]:
-    """Names of the scenarios shipped inside the package."""
-    folder = resources.files("phs_blocks") / "scenarios"
-    return sorted(p.name[: -len(".yaml")] for p in folder.iterdir() if p.name.endswith(".yaml"))
-
-
-def resolve_scenario(text: str | None) -> Path:
-    """A scenario argument as a path: a file if there is one, else a shipped scenario's name
-    (with or without ``.yaml``); no argument: the shipped paper scenario."""
-    if not text:
-        return shipped_scenario()
-    path = Path(text)
-    if path.exists():
-        return path
-    name = path.name[: -len(".yaml")] if path.name.endswith(".yaml") else path.name
-    if path.parent == Path(".") and name in shipped_scenarios():
-        return shipped_scenario(name)
-    from .scenario.schema import suggest
-
-    hint = suggest(name, shipped_scenarios())
-    extra = f"; did you mean the shipped {hint!r}?" if hint else " (`phs-blocks scenarios` lists the shipped ones)"
-    raise PhsBlocksError(f"file not found, and no shipped scenario has that name{extra}", text)
-
-
-def _scenario(path: str | None):
-    from .scenario import load_scenario
+def _scenario(path: str | None) -> Scenario:
+    from .scenario import load_scenario, resolve_scenario
 
     return load_scenario(resolve_scenario(path))
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
-    from .scenario import load_yaml
+    from .scenario import DEFAULT_SCENARIO, load_yaml, shipped_scenario, shipped_scenarios
 
     names = shipped_scenarios()
     width = max(len(n) for n in names)
@@ -95,7 +68,7 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    from .core.checks import structure_report
+    from .core.structure_checks import structure_report
     from .core.system import describe_layout
     from .simulate import state_scales
 
@@ -113,7 +86,7 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from .reporting import check_output_folder, write_run
+    from .run_files import check_output_folder, write_run
 
     sc = _scenario(args.scenario)
     if args.method:
@@ -189,7 +162,7 @@ def _progress(t_end: float, quiet: bool) -> Callable[[float], None] | None:
 
 
 #: Subcommands living in their own modules: each has ``register(subparsers)``.
-EXTENSIONS = ("phs_blocks.equilibrium", "phs_blocks.identify.synthetic", "phs_blocks.identify.command",
+EXTENSIONS = ("phs_blocks.equilibrium_command", "phs_blocks.identify.synthetic", "phs_blocks.identify.command",
               "phs_blocks.fmu.command", "phs_blocks.sweeps.command")
 
 
@@ -244,6 +217,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         if getattr(args, "scenario", None):  # every command takes a file or a shipped name
+            from .scenario.shipped import resolve_scenario
+
             args.scenario = str(resolve_scenario(args.scenario))
         return args.func(args)
     except PhsBlocksError as err:

@@ -11,6 +11,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 
 import phs_blocks as pb  # noqa: E402
+from phs_blocks.simulate import state_scales  # noqa: E402
 from reference_hasel import PAPER_BEAM, PAPER_ETA, PAPER_NODES, TABLE1  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -84,7 +85,7 @@ def irregular_system() -> pb.PortHamiltonianSystem:
 def random_state(system: pb.PortHamiltonianSystem, seed: int, spread: float = 1.0) -> np.ndarray:
     """A momentum-form state with every component near its natural scale."""
     rng = np.random.default_rng(seed)
-    scales = pb.simulate.state_scales(system, {name: 1000.0 for name in system.input_names})
+    scales = state_scales(system, {name: 1000.0 for name in system.input_names})
     xt = system.x0 + spread * scales * rng.uniform(-1, 1, system.n_states)
     return system.from_descriptor(xt)
 

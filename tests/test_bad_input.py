@@ -11,7 +11,7 @@ import phs_blocks as pb
 from conftest import PAPER_SCENARIO
 from phs_blocks.cli import main
 from phs_blocks.scenario import SimulationSpec, dump_yaml
-from phs_blocks.scenario.spec import MAX_ELEMENTS, MAX_OUTPUTS, MAX_STEPS
+from phs_blocks.scenario.sections import MAX_ELEMENTS, MAX_OUTPUTS, MAX_STEPS
 from phs_blocks.scenario.yaml_io import load_yaml_text
 
 
@@ -266,7 +266,7 @@ def test_synthesize_writes_what_identify_reads_and_says_when_it_replaces(tmp_pat
     u = dict(data.inputs)["u_H"]
     assert u[0] == 0.0 and u[np.searchsorted(data.time, 1.0)] == 1000.0  # the scenario's pulse, sampled
     # noise-free data are what the model gives when driven by the file's own (interpolated) input
-    driven = sc.replace(inputs=(("u_H", pb.simulate.Table(tuple(zip(data.time, u)))), sc.inputs[1]),
+    driven = sc.replace(inputs=(("u_H", pb.Table(tuple(zip(data.time, u)))), sc.inputs[1]),
                         simulation=SimulationSpec(t_end=2.0, output_interval=0.05))
     tip = driven.simulate()["tip_deflection"]  # the same to the integration tolerance (rtol 1e-6)
     assert np.max(np.abs(data.tip - tip)) <= 2e-6 * np.max(np.abs(tip))

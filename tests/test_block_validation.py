@@ -374,7 +374,7 @@ def test_the_semidefiniteness_check_dense_and_banded():
     matrices (after reordering), against eigenvalues computed here."""
     import scipy.sparse as sp
 
-    from phs_blocks.core.validation import semidefinite
+    from phs_blocks.core.block_checks import semidefinite
 
     n = 3000
     rng = np.random.default_rng(0)

@@ -120,7 +120,7 @@ def test_every_shipped_scenario_runs(tmp_path, capsys, path):
 
 
 def test_profile_plot_data_equal_the_nodal_deflections():
-    from phs_blocks.plots import profile_figure
+    from phs_blocks.run_figures import profile_figure
 
     data = paper_data()
     data["simulation"]["t_end"] = 1.0
@@ -329,7 +329,7 @@ def test_sigint_during_a_run_leaves_a_whole_set_or_nothing(tmp_path):
 
 
 def test_energy_plot_title_fits_and_the_residual_is_also_relative(tmp_path):
-    from phs_blocks.plots import run_figures, energy_figure
+    from phs_blocks.run_figures import run_figures, energy_figure
 
     data = paper_data()
     data["simulation"]["t_end"] = 1.0

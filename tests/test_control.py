@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 import phs_blocks as pb
-from phs_blocks.blocks.controller import IdaPbcController
-from phs_blocks.core.validation import check_block
-from phs_blocks.scenario.controller import (ControlError, ControllerSpec, ControlWarning, equilibrium_family,
-                                            plant_of, simulate_closed_loop)
+from phs_blocks.control import ControllerSpec, IdaPbcController, equilibrium_family
+from phs_blocks.core.block_checks import check_block
+from phs_blocks.core.errors import ControlError, ControlWarning
+from phs_blocks.scenario import controller_plant, simulate_closed_loop
 from phs_blocks.scenario.yaml_io import load_yaml
 from phs_blocks.simulate.signals import Constant, Step
 
@@ -32,7 +32,7 @@ def paper(theory="linear", tip_force=None) -> pb.Scenario:
 def linear():
     sc = paper()
     system = sc.build()
-    family = equilibrium_family(sc, plant_of(sc, system, ()), 1000.0, 17)
+    family = equilibrium_family(controller_plant(sc, system), 1000.0, 17)
     return sc, system, family
 
 
@@ -200,8 +200,9 @@ def test_low_scale_model_cannot_be_tip_controlled():
 
 
 def test_pi_law_is_the_controller_fmus(linear):
-    """The in-process PI law gives, sample by sample, the voltage of fmus/tip_controller.py's
-    do_step (re-implemented here from its docstring) on the tips the run measured."""
+    """The in-process PI law gives, sample by sample, the voltage of the PI law's docstring
+    (phs_blocks.control.pi, which the PI controller FMU runs), re-implemented here, on the tips
+    the run measured."""
     res = simulate_closed_loop(linear[0], ControllerSpec(kind="pi", reference=Step(2e-3, 0.05)), t_end=0.6,
                                system=linear[1], family=linear[2])
     Kp, Ki, Kt, h, integral = 1.0e5, 6.0e5, 6.0, 0.005, 0.0
@@ -217,7 +218,7 @@ def test_pi_law_is_the_controller_fmus(linear):
 
 
 def test_shipped_control_scenarios_use_the_documented_defaults():
-    from phs_blocks.scenario.controller import DEFAULT_GAINS
+    from phs_blocks.control import DEFAULT_GAINS
 
     for name, theory in (("paper-6-chambers-tip-control", "linear"),
                          ("paper-6-chambers-tip-control-exact", "geometrically_exact")):
@@ -257,7 +258,7 @@ def test_ida_pbc_fmu_pair_in_libcosim_matches_the_in_process_loop(tmp_path):
 
     root = Path(__file__).resolve().parents[1]
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(root), os.environ.get("PYTHONPATH")])))
-    done = subprocess.run([sys.executable, str(root / "tools" / "fmu_ida_pbc_loop.py"), "--out", str(tmp_path),
+    done = subprocess.run([sys.executable, str(root / "tests" / "fmu_harness" / "ida_pbc_loop.py"), "--out", str(tmp_path),
                            "--t-end", "1.0", "--json", str(tmp_path / "m.json")], capture_output=True, text=True,
                           env=env, timeout=600)
     assert done.returncode == 0, done.stderr
@@ -274,7 +275,7 @@ def test_ida_pbc_fmu_pair_in_libcosim_matches_the_in_process_loop(tmp_path):
 
     ssd = read_ssd(str(tmp_path / "closed_loop_ida_pbc.ssp"), validate=True)
     assert len(ssd.system.connections) == 1 + 4 * 6 + 1
-    done = subprocess.run([sys.executable, str(root / "tools" / "fmu_ida_pbc_loop.py"), "--out", str(tmp_path / "s"),
+    done = subprocess.run([sys.executable, str(root / "tests" / "fmu_harness" / "ida_pbc_loop.py"), "--out", str(tmp_path / "s"),
                            "--fmus", str(tmp_path), "--t-end", "1.0", "--system", "ssp", "--json",
                            str(tmp_path / "s.json")], capture_output=True, text=True, env=env, timeout=600)
     assert done.returncode == 0, done.stderr
@@ -355,10 +356,10 @@ def test_a_shape_section_round_trips():
     sc = pb.Scenario.from_dict(data)
     assert sc.controller.shape == (0.01, 0.012, 0.014, 0.016, 0.018, 0.02)
     assert pb.Scenario.from_dict(sc.to_dict()) == sc
-    from phs_blocks.scenario.controller import law_data
+    from phs_blocks.fmu.controller_law import controller_data
 
     with pytest.raises(ControlError, match="shape control runs in process"):
-        law_data(sc)
+        controller_data(sc)
 
 
 CONTROLLER_IN_A_BARE_HOST = """
@@ -396,12 +397,12 @@ def test_ida_pbc_fmu_carries_its_law_and_runs_where_phs_blocks_is_not_installed(
     import zipfile
 
     from conftest import bare_environment
-    from phs_blocks.scenario.controller import law_data, law_from_data
+    from phs_blocks.fmu.controller_law import controller_data, ida_pbc_law
 
     root = Path(__file__).resolve().parents[1]
     scenario = SCENARIOS / "paper-6-chambers-tip-control.yaml"
-    done = subprocess.run([sys.executable, str(root / "fmus" / "build_fmus.py"), "--controller-only", "--ida-pbc",
-                           str(scenario), "--out", str(tmp_path)], capture_output=True, text=True, timeout=600)
+    done = subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", str(scenario), "--controller", "-o",
+                           str(tmp_path / "ida_pbc_controller.fmu")], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     fmu = tmp_path / "ida_pbc_controller.fmu"
     with zipfile.ZipFile(fmu) as z:
@@ -410,7 +411,7 @@ def test_ida_pbc_fmu_carries_its_law_and_runs_where_phs_blocks_is_not_installed(
                            str(tmp_path / "requirements.txt")], capture_output=True, text=True,
                           env=bare_environment(), timeout=600)
     assert done.returncode == 0, done.stderr
-    data = law_data(pb.load_scenario(scenario))
+    data = controller_data(pb.load_scenario(scenario))
     n = len(data["numbers"])
     chambers = [pb.Chamber(**c) for c in data["chambers"]]
     steps = []
@@ -425,7 +426,7 @@ def test_ida_pbc_fmu_carries_its_law_and_runs_where_phs_blocks_is_not_installed(
                           cwd=tmp_path, timeout=300)
     assert done.returncode == 0, done.stdout + done.stderr
     fmu_out = json.loads((tmp_path / "out.json").read_text())
-    law = law_from_data(data)
+    law = ida_pbc_law(data)
     for (t, values), (u_fmu, xi_fmu, r_fmu) in zip(steps, fmu_out):
         measured = [[values[f"{kind}_{i}"] for i in data["numbers"]] for kind in ("theta", "l_p", "i_L", "V")]
         u, rec = law.command(t, *measured, values["tip_deflection"])

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import phs_blocks as pb
-from phs_blocks.cli import shipped_scenario
+from phs_blocks.scenario import shipped_scenario
 from phs_blocks.scenario.yaml_io import load_yaml
 
 L, E, I = 0.12, 2.66e7, 5e-14

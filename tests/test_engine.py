@@ -8,7 +8,7 @@ import pytest
 
 import phs_blocks as pb
 from conftest import random_state
-from phs_blocks.simulate import Constant, Pulse, SolverSettings, Step, compiled, simulate_system
+from phs_blocks.simulate import Constant, Pulse, SolverSettings, Step, compiled, segments, simulate_system
 from phs_blocks.simulate.integrator import EngineWarning
 
 
@@ -41,10 +41,10 @@ def test_compiled_evaluation_equals_the_numpy_evaluation(system):
 
 
 def test_input_pieces_equal_the_signals():
-    signals = [Pulse(1000.0, 0.1, 0.4), Step(-3.0, 0.2, 1.0), pb.simulate.Ramp(2.0, 0.1, 0.3),
-               pb.simulate.Sine(5.0, 3.0, 1.0, 0.2), pb.simulate.Table(((0.0, 1.0), (0.25, -2.0), (0.5, 4.0))),
-               pb.simulate.Square(2.0, 0.15, 0.3, -1.0)]
-    for a, b in pb.simulate.segments(signals, 0.6):
+    signals = [Pulse(1000.0, 0.1, 0.4), Step(-3.0, 0.2, 1.0), pb.Ramp(2.0, 0.1, 0.3),
+               pb.Sine(5.0, 3.0, 1.0, 0.2), pb.Table(((0.0, 1.0), (0.25, -2.0), (0.5, 4.0))),
+               pb.Square(2.0, 0.15, 0.3, -1.0)]
+    for a, b in segments(signals, 0.6):
         p = compiled.pieces(signals, a, b)
         for t in np.linspace(a, b, 7)[1:]:
             left = t == b

@@ -1,7 +1,7 @@
 """FMUs of scenarios, built with ``phs-blocks fmu build`` and run in fmpy and OSP libcosim.
 
 Every FMU is built once per session, in a subprocess, and loaded only in fresh subprocesses
-(the scripts in tools/): building imports the FMU's modules, and a pythonfmu FMU loaded in the
+(the harness scripts in tests/fmu_harness/): building imports the FMU's modules, and a pythonfmu FMU loaded in the
 interpreter that built it would run those.
 """
 
@@ -28,9 +28,8 @@ from phs_blocks.scenario.yaml_io import load_yaml_text
 pytest.importorskip("pythonfmu")
 pytest.importorskip("fmpy")
 
-TOOLS = ROOT / "tools"
 HARNESS = ROOT / "tests" / "fmu_harness"
-ENV = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
+ENV = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), str(HARNESS), os.environ.get("PYTHONPATH")])))
 
 
 def run(*args: str, cwd: Path | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
@@ -64,7 +63,7 @@ def fmus(tmp_path_factory) -> dict[str, Path]:
     run("-m", "phs_blocks.cli", "fmu", "build", "-o", folder / "actuator.fmu")
     irregular = irregular_scenario_yaml(folder)
     run("-m", "phs_blocks.cli", "fmu", "build", irregular, "-o", folder / "irregular.fmu")
-    run(ROOT / "fmus" / "build_fmus.py", "--controller-only", "--out", folder)
+    run("-m", "phs_blocks.cli", "fmu", "build", "--controller", "pi", "-o", folder / "tip_controller.fmu")
     if importlib.util.find_spec("pythonfmu3") is not None:
         run("-m", "phs_blocks.cli", "fmu", "build", "--fmi-version", "3", "-o", folder / "actuator3.fmu")
     return {"paper": folder / "actuator.fmu", "irregular": folder / "irregular.fmu", "fmi3": folder / "actuator3.fmu",
@@ -133,6 +132,13 @@ def test_cli_reports_bad_input_in_one_line_and_writes_nothing(tmp_path):
     done = subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", "-o",
                            str(tmp_path / "no" / "x.fmu")], capture_output=True, text=True, env=ENV)
     assert done.returncode == 2 and "no such folder" in done.stderr
+    for args, expected in ((["--controller"], "has no controller section"),          # the paper scenario
+                           (["paper-6-chambers-tip-control", "--controller", "pi"], "not 'pi'"),
+                           (["--controller", "pi", "--fmi-version", "3"], "controller FMUs are FMI 2.0")):
+        done = subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", *args, "-o",
+                               str(tmp_path / "c.fmu")], capture_output=True, text=True, env=ENV)
+        assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1, done.stderr
+        assert expected in done.stderr
     assert list(tmp_path.iterdir()) == []
 
 
@@ -186,7 +192,7 @@ SIDE_BY_SIDE = """
 import json, sys
 import numpy as np
 from fmpy import extract, read_model_description
-from phs_blocks.fmu.hosts import fmpy_instance
+from hosts import fmpy_instance
 paths, out = sys.argv[1:3], sys.argv[3]
 fmus = []
 for k, path in enumerate(paths):
@@ -223,7 +229,7 @@ ONE_AND_ALL = """
 import json, sys
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
-from phs_blocks.fmu.hosts import fmpy_instance
+from hosts import fmpy_instance
 md = read_model_description(sys.argv[1])
 messages = []
 fmu = fmpy_instance(extract(sys.argv[1]), md, "one", logger=lambda i, s, m: messages.append(m))
@@ -279,7 +285,7 @@ def test_closed_loop_in_libcosim_follows_the_reference(fmus, tmp_path):
     results = {}
     for case, flags in (("anti_windup", []), ("none", ["--no-anti-windup"])):
         out = tmp_path / case
-        run(TOOLS / "fmu_closed_loop.py", "--fmus", fmus["folder"], "--out", out, "--t-end", "6.5",
+        run(HARNESS / "pi_loop.py", "--fmus", fmus["folder"], "--out", out, "--t-end", "6.5",
             "--json", out / "m.json", *flags, *(["--no-plot"] if case == "none" else []))
         results[case] = json.loads((out / "m.json").read_text())
     m = results["anti_windup"]
@@ -298,7 +304,7 @@ def test_closed_loop_in_libcosim_follows_the_reference(fmus, tmp_path):
     from fmpy.ssp.ssd import read_ssd
 
     out = tmp_path / "ssp"
-    run(TOOLS / "fmu_closed_loop.py", "--fmus", fmus["folder"], "--out", out, "--t-end", "2", "--system", "ssp",
+    run(HARNESS / "pi_loop.py", "--fmus", fmus["folder"], "--out", out, "--t-end", "2", "--system", "ssp",
         "--no-plot")
     ssd = read_ssd(str(tmp_path / "anti_windup" / "closed_loop.ssp"), validate=True)
     controller = next(e for e in ssd.system.elements if e.name == "controller")
@@ -434,12 +440,12 @@ def test_a_missing_requirement_is_named_with_logging_off(fmus, tmp_path):
         pytest.skip("needs a C compiler")
     from fmpy import extract
 
-    from phs_blocks.fmu.hosts import compile_c_host, run_c_host
+    from fmu_harness.hosts import compile_c_host, run_c_host
 
     unzipdir = Path(extract(str(fmus["paper"]), unzipdir=tmp_path / "fmu"))
     slave = unzipdir / "resources" / ((unzipdir / "resources" / "slavemodule.txt").read_text().strip() + ".py")
     slave.write_text("import phs_no_such_package  # a requirement the host lacks\n" + slave.read_text())
-    host = compile_c_host(ROOT / "fmus" / "c_host" / "fmu_host.c", tmp_path / "fmu_host")
+    host = compile_c_host(HARNESS / "c_host" / "fmu_host.c", tmp_path / "fmu_host")
     done = run_c_host(host, unzipdir, t_end=0.1, runs=1, timeout=120)
     assert done.returncode == 1 and "fmi2Instantiate failed" in done.stderr
     assert "has no package 'phs_no_such_package'" in done.stderr and "requirements.txt" in done.stderr
@@ -508,16 +514,12 @@ def test_fmi3_fmu_is_valid_matches_fmi2_and_restores_its_state(fmus, tmp_path):
 
 
 @pytest.mark.parametrize("script, args, expected", [
-    ("tools/fmu_closed_loop.py", ["--t-end", "-1"], "--t-end -1"),
-    ("tools/fmu_closed_loop.py", ["--fmus", "/no/such/folder"], "no /no/such/folder/actuator.fmu"),
-    ("tools/fmu_crash_runs.py", ["--runs", "0"], "--runs 0"),
-    ("tools/benchmark_fmu.py", ["--step", "nan"], "--step nan"),
-    ("fmus/build_fmus.py", ["--bogus"], "unrecognized arguments: --bogus"),
-    ("fmus/build_fmus.py", ["--ida-pbc", "/no/such.yaml"], "--ida-pbc /no/such.yaml"),
-    ("tools/fmu_ida_pbc_loop.py", ["--t-end", "-1"], "--t-end -1"),
-    ("tools/fmu_ida_pbc_loop.py", ["--scenario", "/no/such.yaml"], "--scenario /no/such.yaml"),
+    ("tests/fmu_harness/pi_loop.py", ["--t-end", "-1"], "--t-end -1"),
+    ("tests/fmu_harness/pi_loop.py", ["--fmus", "/no/such/folder"], "no /no/such/folder/actuator.fmu"),
+    ("tests/fmu_harness/ida_pbc_loop.py", ["--t-end", "-1"], "--t-end -1"),
+    ("tests/fmu_harness/ida_pbc_loop.py", ["--scenario", "/no/such.yaml"], "--scenario /no/such.yaml"),
 ])
-def test_fmu_scripts_answer_bad_arguments_in_one_line(script, args, expected, tmp_path):
+def test_fmu_harness_scripts_answer_bad_arguments_in_one_line(script, args, expected, tmp_path):
     done = subprocess.run([sys.executable, str(ROOT / script), *args], capture_output=True, text=True, env=ENV,
                           cwd=tmp_path, timeout=120)
     assert done.returncode == 2 and done.stdout == ""
@@ -570,7 +572,7 @@ def test_the_fmu_carries_the_compiled_engine_and_falls_back_without_it(fmus, tmp
 def test_fmu_of_a_geometrically_exact_scenario_outputs_the_tip_position(tmp_path):
     """The curl scenario (shortened) with a tip moment: tip_x, tip_y, the angles across the
     chambers and the tip moment's conjugate output equal the in-process run."""
-    from phs_blocks.cli import shipped_scenario
+    from phs_blocks.scenario import shipped_scenario
 
     data = load_yaml_text(shipped_scenario("paper-6-chambers-curl").read_text())
     data["simulation"] = dict(data["simulation"], t_end=0.6, output_interval=0.01)
@@ -592,7 +594,7 @@ INFINITE_STEP = """
 import json, sys, time
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
-from phs_blocks.fmu.hosts import fmpy_instance
+from hosts import fmpy_instance
 path, out = sys.argv[1:3]
 md = read_model_description(path)
 messages = []

@@ -14,12 +14,8 @@ from conftest import PAPER_SCENARIO, irregular_chamber_dicts
 import phs_blocks as pb
 from phs_blocks.fmu.build import code_digest, fmu_names, package_files, requirements
 from phs_blocks.fmu.description import finish_model_description
-from phs_blocks.fmu.interface import (
-    apply_parameters,
-    check_value,
-    fmu_interface,
-    input_magnitudes,
-)
+from phs_blocks.fmu.interface import apply_parameters, fmu_interface
+from phs_blocks.fmu.variables import check_value, input_magnitudes
 
 
 @pytest.fixture(scope="module")
@@ -207,7 +203,7 @@ def test_slave_holds_inputs_through_rounding_noise(tmp_path):
 
 
 def test_fmpy_input_table_is_flat_between_jumps():
-    from phs_blocks.fmu.hosts import fmpy_input, input_events
+    from fmu_harness.hosts import fmpy_input, input_events
 
     sc = pb.load_scenario(PAPER_SCENARIO)  # u_H: 1 kV from 0.5 s to 6 s
     table = fmpy_input(sc, ["u_H", "tip_force"], 6.0, 0.01)

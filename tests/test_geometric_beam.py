@@ -182,7 +182,7 @@ def test_small_motion_equals_the_linear_beam():
     from reference_hasel import PAPER_BEAM, PAPER_ETA, PAPER_NODES, TABLE1
 
     chambers = [pb.Chamber(**dict(TABLE1, start=0.02 * k, eta=PAPER_ETA[k])) for k in range(6)]
-    signals = [pb.simulate.Pulse(100.0, 0.5, 6.0), Constant(0.0)]
+    signals = [pb.Pulse(100.0, 0.5, 6.0), Constant(0.0)]
     tips = []
     for cls, nodes in ((pb.EulerBernoulliBeam, PAPER_NODES), (pb.GeometricallyExactBeam,
                                                                pb.mesh_nodes(0.12, chambers, 0.0025))):

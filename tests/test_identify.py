@@ -19,7 +19,7 @@ from conftest import ROOT
 import phs_blocks as pb
 from phs_blocks.cli import main as cli
 from phs_blocks.identify import experiment, fit_percent, identify, parse_parameters, read_data
-from phs_blocks.identify.evaluate import Evaluator, SimulationPool, single_threaded_blas
+from phs_blocks.identify.simulation_pool import Evaluator, SimulationPool, single_threaded_blas
 from phs_blocks.identify.parameters import apply_parameters
 from phs_blocks.scenario import SimulationSpec, dump_yaml
 from phs_blocks.simulate import Table
@@ -201,7 +201,7 @@ def test_make_synthetic_data_tool(scenario, tmp_path, capsys):
     u = dict(data.inputs)["u_H"]
     assert u[np.searchsorted(data.time, 1.0)] == 900.0 and u[0] == 0.0
     clean = synthetic_data(scenario, {"K_f": 2.5, "chambers[1].alpha": 25.0},
-                           {"u_H": pb.simulate.Pulse(900.0, 0.5, 2.0)}, t_end=3, interval=0.05)
+                           {"u_H": pb.Pulse(900.0, 0.5, 2.0)}, t_end=3, interval=0.05)
     residual = data.tip - clean.clean_tip
     assert np.std(residual) == pytest.approx(0.02 * np.max(np.abs(clean.clean_tip)), rel=0.3)
     assert make_data([str(tmp_path / "s.yaml"), "-o", str(tmp_path / "e.csv"), "--set", "K_F=2"]) == 2

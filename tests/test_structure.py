@@ -6,6 +6,7 @@ import scipy.sparse as sp
 
 import phs_blocks as pb
 from conftest import random_state
+from phs_blocks.simulate import state_scales
 
 
 def dense(a):
@@ -42,7 +43,7 @@ def test_grad_H_matches_finite_differences(system, seed):
     x = random_state(system, seed)
     g = system.grad_H(x)
     H0 = system.H(x)
-    scales = np.abs(system.from_descriptor(pb.simulate.state_scales(system, {n: 1000.0 for n in system.input_names})))
+    scales = np.abs(system.from_descriptor(state_scales(system, {n: 1000.0 for n in system.input_names})))
     for i in range(system.n_states):
         h = 1e-5 * scales[i]
         e = np.zeros(system.n_states)
@@ -58,7 +59,7 @@ def test_jacobian_matches_finite_differences(system, seed):
     x = random_state(system, seed)
     u = np.linspace(700.0, 1300.0, len(system.input_names))
     A = dense(system.jacobian(x, u))
-    scales = np.abs(system.from_descriptor(pb.simulate.state_scales(system, {n: 1000.0 for n in system.input_names})))
+    scales = np.abs(system.from_descriptor(state_scales(system, {n: 1000.0 for n in system.input_names})))
     f0 = system.rhs(0.0, x, u)
     for i in range(system.n_states):
         h = 1e-6 * scales[i]

@@ -163,7 +163,7 @@ def test_an_unreachable_scheduler_exits_2(tmp_path, capsys, monkeypatch):
 
 def test_identification_simulations_on_the_cluster_equal_local_ones(client, short):
     from phs_blocks.identify import experiment, parse_parameters
-    from phs_blocks.identify.evaluate import Evaluator, SimulationPool
+    from phs_blocks.identify.simulation_pool import Evaluator, SimulationPool
     from phs_blocks.identify.data import MeasuredData
 
     run = short.simulate()

@@ -32,6 +32,7 @@ from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "fmu_harness"))  # the FMU hosts
 from timing import best_of  # noqa: E402
 
 
@@ -54,10 +55,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--repeat {args.repeat}: give at least 1")
 
     import phs_blocks as pb
-    from phs_blocks.cli import shipped_scenario
+    from phs_blocks.scenario import shipped_scenario
     from fmpy import simulate_fmu
 
-    from phs_blocks.fmu.hosts import build_in_subprocess, run_fmpy
+    from hosts import build_in_subprocess, run_fmpy
 
     scenario = pb.load_scenario(shipped_scenario())
     t_end = scenario.simulation.t_end
@@ -104,7 +105,7 @@ def bare_loop(fmu: Path, t_end: float, step: float, repeat: int) -> float:
 
     from fmpy import extract, read_model_description
 
-    from phs_blocks.fmu.hosts import fmpy_instance
+    from hosts import fmpy_instance
 
     md = read_model_description(str(fmu))
     unzipped = extract(str(fmu))

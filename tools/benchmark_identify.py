@@ -31,7 +31,7 @@ import phs_blocks as pb  # noqa: E402
 from make_synthetic_data import synthetic_data, write_csv  # noqa: E402
 from timing import best_of  # noqa: E402
 from phs_blocks.identify import experiment, identify, parse_parameters, read_data  # noqa: E402
-from phs_blocks.identify.evaluate import Evaluator, SimulationPool  # noqa: E402
+from phs_blocks.identify.simulation_pool import Evaluator, SimulationPool  # noqa: E402
 from phs_blocks.identify.parameters import apply_parameters  # noqa: E402
 from phs_blocks.scenario import SimulationSpec  # noqa: E402
 from phs_blocks.simulate import Table  # noqa: E402

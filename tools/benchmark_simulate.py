@@ -121,7 +121,7 @@ COLD = """
 import time
 start = time.perf_counter()
 import phs_blocks as pb
-from phs_blocks.cli import shipped_scenario
+from phs_blocks.scenario import shipped_scenario
 result = pb.load_scenario(shipped_scenario()).simulate()
 print(time.perf_counter() - start, result.info["engine"], result["tip_deflection"].max())
 """

@@ -2,8 +2,9 @@
 
     python tools/control_comparison.py [--out DIR] [--json OUT.json] [--no-plot]
 
-Both laws run sampled (zero-order hold, 5 ms; the PI law is ``fmus/tip_controller.py``'s, gains
-Kp 1e5 V/m, Ki 6e5 V/(m s), Kt 6 1/s) on the paper's actuator (one voltage, 0-1000 V):
+Both laws run sampled (zero-order hold, 5 ms; the PI law is ``phs_blocks.control.pi``'s, which
+the PI controller FMU runs too, gains Kp 1e5 V/m, Ki 6e5 V/(m s), Kt 6 1/s) on the paper's
+actuator (one voltage, 0-1000 V):
 
 * ``step``: a 2 mm tip step at 0.1 s, 4 s;
 * ``load``: hold 1.5 mm, a -0.2 mN tip load from 1 s on, 4 s;
@@ -72,7 +73,8 @@ def main(argv=None) -> int:
     parser.add_argument("--no-plot", action="store_true")
     args = parser.parse_args(argv)
     sys.path.insert(0, str(ROOT))
-    from phs_blocks.scenario.controller import ControllerSpec, simulate_closed_loop
+    from phs_blocks.control import ControllerSpec
+    from phs_blocks.scenario import simulate_closed_loop
     from phs_blocks.simulate.signals import Constant, Step
 
     nominal = scenario()

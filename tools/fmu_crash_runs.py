@@ -4,14 +4,14 @@
                                    [--fmusim PATH] [--json OUT.json]
 
 For each FMU binary asked for (phs_blocks' own, and pythonfmu's / pythonfmu3's to compare),
-builds ``actuator.fmu`` and ``tip_controller.fmu`` (``fmus/build_fmus.py``) and the FMI 3.0
+builds ``actuator.fmu`` and ``tip_controller.fmu`` (``phs-blocks fmu build [--controller pi]``) and the FMI 3.0
 ``actuator3.fmu`` (or takes them from ``--fmus DIR/<binary>/``) and runs, ``--runs`` times
 each, one process per run:
 
-* ``c_host`` (``c_host3``): ``fmus/c_host/fmu_host.c`` (``fmu_host3.c``), a C program, two
+* ``c_host`` (``c_host3``): ``tests/fmu_harness/c_host/fmu_host.c`` (``fmu_host3.c``), a C program, two
   instantiations one after the other, then it unloads the binary and returns from main;
 * ``fmpy`` (``fmpy3``): ``fmpy simulate`` of the FMU as it comes (its scenario's inputs), 1 s;
-* ``closed_loop``: ``tools/fmu_closed_loop.py --t-end 1`` (actuator + controller in libcosim);
+* ``closed_loop``: ``tests/fmu_harness/pi_loop.py --t-end 1`` (actuator + controller in libcosim);
 * ``fmusim``: the Reference-FMUs' ``fmusim`` at PATH, when given (FMI 2.0 and 3.0).
 
 A run counts as a crash when its process ends by a signal or with an abort (status 134), or
@@ -29,6 +29,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+#: The FMU hosts and harness scripts of the test suite, which this script runs too.
+HARNESS = ROOT / "tests" / "fmu_harness"
 BINARIES = ("phs_blocks", "pythonfmu")
 
 
@@ -41,9 +43,10 @@ class Parser(argparse.ArgumentParser):
 
 def build(folder: Path, binary: str) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
-    for command in ([str(ROOT / "fmus" / "build_fmus.py"), "--out", str(folder), "--binary", binary],
-                    ["-m", "phs_blocks.cli", "fmu", "build", "--fmi-version", "3", "--binary", binary, "-o",
-                     str(folder / "actuator3.fmu")]):
+    cli = ["-m", "phs_blocks.cli", "fmu", "build", "--binary", binary]
+    for command in (cli + ["-o", str(folder / "actuator.fmu")],
+                    cli + ["--controller", "pi", "-o", str(folder / "tip_controller.fmu")],
+                    cli + ["--fmi-version", "3", "-o", str(folder / "actuator3.fmu")]):
         done = subprocess.run([sys.executable, *command], capture_output=True, text=True, check=False)
         if done.returncode != 0:
             raise RuntimeError(f"building the {binary} FMUs failed: {done.stderr.strip()[-400:]}")
@@ -63,7 +66,7 @@ def hosts(fmus: Path, binary: str, work: Path, fmusim: str | None) -> dict[str, 
 
     from fmpy import extract
 
-    from phs_blocks.fmu.hosts import compile_c_host, libpython, run_c_host
+    from hosts import compile_c_host, libpython, run_c_host  # the test harness's hosts (HARNESS)
 
     import sysconfig
 
@@ -76,7 +79,7 @@ def hosts(fmus: Path, binary: str, work: Path, fmusim: str | None) -> dict[str, 
     for version, name in ((2, "actuator.fmu"), (3, "actuator3.fmu")):
         actuator = fmus / name
         suffix = "" if version == 2 else "3"
-        host = compile_c_host(ROOT / "fmus" / "c_host" / f"fmu_host{suffix}.c", work / f"fmu_host{suffix}")
+        host = compile_c_host(HARNESS / "c_host" / f"fmu_host{suffix}.c", work / f"fmu_host{suffix}")
         unzipdir = Path(extract(str(actuator), unzipdir=work / f"actuator{suffix}_{binary}"))
 
         def c_host(host=host, unzipdir=unzipdir):
@@ -93,7 +96,7 @@ def hosts(fmus: Path, binary: str, work: Path, fmusim: str | None) -> dict[str, 
         runs[f"c_host{suffix}"], runs[f"fmpy{suffix}"] = c_host, fmpy
 
     def closed_loop():
-        done = subprocess.run([sys.executable, str(ROOT / "tools" / "fmu_closed_loop.py"), "--fmus", str(fmus),
+        done = subprocess.run([sys.executable, str(HARNESS / "pi_loop.py"), "--fmus", str(fmus),
                                "--out", str(work / "closed_loop"), "--t-end", "1", "--no-plot"],
                               capture_output=True, text=True, timeout=300, check=False)
         return done.returncode, done.stderr
@@ -127,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--fmusim {args.fmusim}: no such program")
     if args.fmus and not Path(args.fmus).is_dir():
         parser.error(f"--fmus {args.fmus}: no such folder")
-    sys.path.insert(0, str(ROOT))
+    sys.path[:0] = [str(ROOT), str(HARNESS)]
     counts: dict[str, dict[str, dict]] = {}
     with tempfile.TemporaryDirectory(prefix="fmu_crash_runs_") as tmp:
         for binary in args.binary:

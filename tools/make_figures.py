@@ -23,8 +23,8 @@ def curl_figure(out: Path) -> Path:
     import matplotlib.pyplot as plt
 
     import phs_blocks as pb
-    from phs_blocks.cli import shipped_scenario
-    from phs_blocks.plots import _chamber_spans
+    from phs_blocks.scenario import shipped_scenario
+    from phs_blocks.run_figures import _chamber_spans
 
     sc = pb.load_scenario(shipped_scenario("paper-6-chambers-curl"))
     result = sc.simulate()

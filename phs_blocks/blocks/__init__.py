@@ -1,11 +1,10 @@
 """Port-Hamiltonian blocks: the beam, the chamber's electrics and hydraulics, the lumped sheet,
-attachments to a node (point mass, rotary inertia, spring-dampers to the frame), and the
-IDA-PBC controller's states."""
+and attachments to a node (point mass, rotary inertia, spring-dampers to the frame). (The IDA-PBC
+controller's states are a block of :mod:`phs_blocks.control`.)"""
 
 from .attachments import PointMass, RotaryInertia, SpringDamper, TorsionalSpringDamper
 from .beam import EulerBernoulliBeam
 from .chamber_electrics import ChamberElectrics
-from .controller import IdaPbcController
 from .geometric_beam import GeometricallyExactBeam
 from .hydraulic_coupling import HydraulicCoupling
 from .lumped_sheet import LumpedSheet
@@ -15,7 +14,6 @@ __all__ = [
     "GeometricallyExactBeam",
     "ChamberElectrics",
     "HydraulicCoupling",
-    "IdaPbcController",
     "LumpedSheet",
     "PointMass",
     "RotaryInertia",

@@ -36,7 +36,7 @@ node while its ports stay free. Kinetic local variables appear only in ``mass_ma
 ``structure``, never in the stiffness or the nonlinear energy.
 
 Every block is checked against this protocol when it is added to an
-:class:`~phs_blocks.interconnect.Interconnection` (:mod:`phs_blocks.core.validation`), and its
+:class:`~phs_blocks.interconnect.Interconnection` (:mod:`phs_blocks.core.block_checks`), and its
 nonlinear hooks once at the assembled rest state.
 
 The nonlinear hooks are evaluated *batched*: the assembler stacks the parameters of all blocks

@@ -22,11 +22,13 @@ from typing import Any, Mapping, Sequence
 from ..core.errors import PhsBlocksError
 from ..core.system import PortHamiltonianSystem
 from ..interconnect import Interconnection
-from ..scenario import load_scenario
 from ..scenario.parse import parse_simulation
 from ..scenario.schema import suggest
-from ..scenario.spec import SimulationSpec
+from ..scenario.sections import SimulationSpec
+from ..scenario.simulate_model import to_signal
+from ..scenario.spec import load_scenario
 from ..simulate.signals import Constant, Signal
+from .variables import ENERGY_TEXT, Interface, Output, Variable, block_parameters, nominal_parameter, state_output
 
 #: The interconnection inside the FMU's resources folder.
 ASSEMBLY_FILE = "assembly.pkl"
@@ -129,8 +131,6 @@ def make_assembly(model: Interconnection, inputs: Sequence[str] | Mapping[str, A
     PhsBlocksError
         For an unknown input or output (with a hint) or invalid settings.
     """
-    from ..run import _signal
-
     if not isinstance(model, Interconnection):
         raise PhsBlocksError(f"expected a Scenario or an Interconnection, got {type(model).__name__}", "model")
     model = copy.deepcopy(model)
@@ -138,7 +138,7 @@ def make_assembly(model: Interconnection, inputs: Sequence[str] | Mapping[str, A
     if inputs is None:
         chosen = {name: Constant(0.0) for name in exposed}
     elif isinstance(inputs, Mapping):
-        chosen = {name: _signal(value, f"inputs.{name}") for name, value in inputs.items()}
+        chosen = {name: to_signal(value, f"inputs.{name}") for name, value in inputs.items()}
     elif isinstance(inputs, str):
         raise PhsBlocksError("give a list of input names (or a mapping name -> signal), not a string", "inputs")
     else:
@@ -178,8 +178,6 @@ def make_assembly(model: Interconnection, inputs: Sequence[str] | Mapping[str, A
 def assembly_interface(assembly: Assembly, system: PortHamiltonianSystem):
     """The FMU variables of an assembly: its inputs, the outputs chosen, every real-valued field
     of every block as parameter ``block.field``, and ``<input>_nominal`` per input."""
-    from .interface import ENERGY_TEXT, Interface, Output, Variable, block_parameters, nominal_parameter, state_output
-
     graph = assembly.model.graph
     inputs = []
     for name, unit in zip(system.input_names, system.input_units):

@@ -33,7 +33,8 @@ from ..scenario import Scenario, dump_yaml
 from .assembly import ASSEMBLY_FILE, make_assembly, pickled_modules, user_top_modules, write_assembly
 from .description import finish_model_description, finish_model_description3
 from .binary import BINARIES, BRIDGE, SOURCES, compile_binary, compiler, libpython_hint, platform_folder
-from .interface import fmu_interface, input_table, variable_bounds
+from .interface import fmu_interface, input_table
+from .variables import variable_bounds
 from .user_code import UserCode, collect, module_path
 
 #: The package's import name (the FMU carries a renamed copy).
@@ -364,7 +365,7 @@ def build_fmu(model: Scenario | Interconnection, output: str | Path | None = Non
                                  f"what it imports, not files next to it): {type(err).__name__}: "
                                  f"{' '.join(str(err).split())}", "fmu build") from None
         finally:
-            _forget(names, stage, user)
+            forget_imports(names, stage, user)
         native = native_binary(Path(tmp), binary, fmi_version)
         annotations = {
             "scenario": subject.name,
@@ -515,7 +516,7 @@ def finish_fmu(built: Path, target: Path, identifier: str, units: dict[str, str]
     return target
 
 
-def _forget(names: FmuNames, stage: Path, user: UserCode | None = None) -> None:
+def forget_imports(names: FmuNames, stage: Path, user: UserCode | None = None) -> None:
     """Undo what building did to this interpreter: pythonfmu imports the slave module (and so
     the package copy and the carried user modules) to write the model description."""
     private = [names.package] + [m.private for m in (user.modules if user else ())]

@@ -1,4 +1,4 @@
-"""``phs-blocks fmu build [SCENARIO] [-o FILE.fmu]``."""
+"""``phs-blocks fmu build [SCENARIO] [-o FILE.fmu] [--controller [pi|ida_pbc]]``."""
 
 from __future__ import annotations
 
@@ -9,9 +9,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``fmu`` command to the ``phs-blocks`` parser."""
     fmu = subparsers.add_parser("fmu", help="export scenarios as FMI 2.0 or 3.0 co-simulation FMUs")
     sub = fmu.add_subparsers(dest="fmu_command", required=True)
-    p = sub.add_parser("build", help="build the FMU of a scenario (needs pythonfmu)")
+    p = sub.add_parser(
+        "build", help="build the FMU of a scenario, or of its controller (needs pythonfmu)",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n  phs-blocks fmu build -o actuator.fmu\n"
+               "  phs-blocks fmu build paper-6-chambers-tip-control --controller -o ida_pbc_controller.fmu\n"
+               "  phs-blocks fmu build --controller pi -o tip_controller.fmu")
     p.add_argument("scenario", nargs="?", help="scenario YAML (default: the shipped paper scenario)")
     p.add_argument("-o", "--output", help="FMU file to write (default: ./<scenario name>.fmu)")
+    p.add_argument("--controller", nargs="?", const="section", choices=("section", "pi", "ida_pbc"), metavar="KIND",
+                   help="build the scenario's controller instead of its actuator: the kind of its controller "
+                        "section, or pi / ida_pbc (pi without a section: the default gains)")
     p.add_argument("--binary", choices=("auto", "phs_blocks", "pythonfmu"), default="auto",
                    help="the FMU's binary: phs_blocks' own, compiled now (auto: when a C compiler is found), "
                         "or pythonfmu's prebuilt one")
@@ -22,12 +30,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def cmd_build(args: argparse.Namespace) -> int:
     """Build the FMU and print what it holds."""
-    from ..cli import shipped_scenario
-    from ..scenario import load_scenario
+    from ..core.errors import PhsBlocksError
+    from ..scenario import load_scenario, shipped_scenario
     from .build import build_fmu
     from .interface import fmu_interface
 
     scenario = load_scenario(args.scenario if args.scenario else shipped_scenario())
+    if args.controller:
+        from .controller_build import build_controller_fmu
+
+        if args.fmi_version != 2:
+            raise PhsBlocksError("controller FMUs are FMI 2.0", "--fmi-version")
+        kind = None if args.controller == "section" else args.controller
+        path = build_controller_fmu(scenario, args.output or f"{kind or 'controller'}.fmu", kind=kind,
+                                    binary=args.binary)
+        print(f"wrote {path}: the {kind or scenario.controller.kind} controller of scenario {scenario.name}")
+        return 0
     path = build_fmu(scenario, args.output, binary=args.binary, fmi_version=args.fmi_version)
     interface = fmu_interface(scenario, scenario.build())
     print(f"wrote {path}: scenario {scenario.name} (sha256 {scenario.digest()[:12]}), "

@@ -3,28 +3,31 @@
 Pure functions of a scenario: no pythonfmu here. The order of :attr:`Interface.variables` is the
 order of the value references (inputs, outputs, parameters).
 
-Parameters carry the names of model.md. A chamber parameter exists shared (``K_f``: every
-chamber) and per chamber (``K_f_3``: chamber 3, numbered from 1 in the order the scenario lists
-the chambers). A parameter counts as *set* when its value differs from its start value, so a
-master that writes every start value back changes nothing, and the order of the writes does not
-matter: chamber ``i`` takes ``K_f_i`` if set, else ``K_f`` if set, else the scenario's value.
+Parameters carry the names of model.md, by the scenario's one naming rule
+(:mod:`phs_blocks.scenario.names`, also that of sweeps and identification): a chamber parameter
+exists shared (``K_f``: every chamber) and per chamber (``K_f_3``: chamber 3, numbered from 1 in
+the order the scenario lists the chambers); a block's as ``spring.k``. A parameter counts as
+*set* when its value differs from its start value, so a master that writes every start value
+back changes nothing, and the order of the writes does not matter: chamber ``i`` takes ``K_f_i``
+if set, else ``K_f`` if set, else the scenario's value.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
-from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from ..core.errors import ParameterError
 from ..core.system import PortHamiltonianSystem
-from ..core.errors import ScenarioError
-from ..scenario.blocks import field_kind, parameter_fields
 from ..scenario.columns import probes
-from ..scenario.spec import BEAM_PARAMETERS, CHAMBER_PARAMETERS, NONNEGATIVE_PARAMETERS, TIP_FORCE, TIP_MOMENT, Scenario
+from ..scenario.names import apply_values, resolve_name
+from ..scenario.sections import BEAM_PARAMETERS, CHAMBER_PARAMETERS, TIP_FORCE, TIP_MOMENT
+from ..scenario.spec import Scenario
+from ..scenario.user_blocks import parameter_fields
 from ..simulate.signals import Constant, Pulse, Square, Step
+from .assembly import Assembly, assembly_interface
+from .variables import (ENERGY_TEXT, Interface, Output, Parameter, Variable, block_parameters, nominal_parameter,
+                        state_output)
 
 #: Signals whose value only jumps (a step held over each communication step is exact).
 PIECEWISE_CONSTANT = (Constant, Step, Pulse, Square)
@@ -32,80 +35,6 @@ PIECEWISE_CONSTANT = (Constant, Step, Pulse, Square)
 #: Chamber parameters the FMU exposes. ``L_e`` and ``L_v`` are left out: they move the
 #: coupling point ``start + L_e + L_v/2``, which must stay on a mesh node.
 CHAMBER_FMU_PARAMETERS: tuple[str, ...] = tuple(p for p in CHAMBER_PARAMETERS if p not in ("L_e", "L_v"))
-
-#: The energy audit's outputs.
-ENERGY_TEXT = {"H": "total energy (Hamiltonian)",
-               "E_supplied": "energy supplied through the ports since the start",
-               "E_dissipated": "energy dissipated since the start"}
-
-#: Outputs read from the descriptor state (others need the efforts: a system evaluation).
-STATE_SOURCES = frozenset({"x", "linear", "E_supplied", "E_dissipated"})
-
-
-@dataclass(frozen=True)
-class Variable:
-    """One FMU variable.
-
-    Attributes
-    ----------
-    name : str
-    causality : {"input", "output", "parameter"}
-    unit : str
-        phs_blocks unit string (``"1"`` for none), mapped to FMI units by :mod:`.description`.
-    description : str
-    start : float or None
-        Start value of inputs and parameters.
-    """
-
-    name: str
-    causality: str
-    unit: str
-    description: str
-    start: float | None = None
-
-
-@dataclass(frozen=True)
-class Output(Variable):
-    """An output: ``source`` is ``"x"`` (descriptor state ``index``), ``"linear"``
-    (``offset + sum(coefficients * x[index])``, ``index`` a tuple), ``"e"`` (effort ``index``),
-    ``"y"`` (conjugate output ``index``), ``"H"``, ``"E_supplied"`` or ``"E_dissipated"``."""
-
-    source: str = "x"
-    index: int | tuple[int, ...] = -1
-    coefficients: tuple[float, ...] = ()
-    offset: float = 0.0
-
-
-@dataclass(frozen=True)
-class Parameter(Variable):
-    """A parameter: ``target`` is ``"beam"`` (BeamSpec ``field``), ``"chamber"`` (Chamber
-    ``field`` of chamber ``chamber``, 0-based, or of all chambers when None), ``"block"`` (the
-    dataclass field ``field`` of the block called ``block``, named ``block.field``) or
-    ``"nominal"`` (the typical magnitude of input ``field``, for the absolute tolerances)."""
-
-    target: str = "chamber"
-    field: str = ""
-    chamber: int | None = None
-    block: str | None = None
-
-
-@dataclass(frozen=True)
-class Interface:
-    """All variables of one scenario's FMU, in value-reference order."""
-
-    inputs: tuple[Variable, ...]
-    outputs: tuple[Output, ...]
-    parameters: tuple[Parameter, ...]
-
-    @property
-    def variables(self) -> tuple[Variable, ...]:
-        return self.inputs + self.outputs + self.parameters
-
-    def parameter(self, name: str) -> Parameter:
-        for p in self.parameters:
-            if p.name == name:
-                return p
-        raise KeyError(name)
 
 
 def fmu_interface(scenario: Scenario, system: PortHamiltonianSystem) -> Interface:
@@ -121,9 +50,7 @@ def fmu_interface(scenario: Scenario, system: PortHamiltonianSystem) -> Interfac
     -------
     Interface
     """
-    if not isinstance(scenario, Scenario):  # an interconnection built from Python
-        from .assembly import assembly_interface
-
+    if isinstance(scenario, Assembly):  # an interconnection built from Python
         return assembly_interface(scenario, system)
     signals = scenario.signals
     inputs = []
@@ -236,130 +163,24 @@ def _parameters(scenario: Scenario, voltages: list[str], signals: Mapping, units
     return tuple(out)
 
 
-def nominal_parameter(name: str, unit: str, start: float) -> Parameter:
-    """``<input>_nominal``: the typical largest magnitude of an input (absolute tolerances)."""
-    return Parameter(f"{name}_nominal", "parameter", unit,
-                     f"typical largest |{name}|: sets the absolute tolerances of the states it drives "
-                     "(start: the largest value of its signal)", start, target="nominal", field=name)
-
-
-def block_parameters(block: str, cls: type, values: Mapping[str, object]) -> list[Parameter]:
-    """The FMU parameters ``block.field`` of a block: every field whose value is a real number
-    (not a bool; an int only where the field is declared float)."""
-    out = []
-    for name, value in values.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-            continue
-        if isinstance(value, (int, np.integer)) and field_kind(cls, name) != "float":
-            continue
-        out.append(Parameter(f"{block}.{name}", "parameter", "1",
-                             f"parameter {name} of block {block} ({cls.__name__}); checked by the block "
-                             "when the FMU initialises", float(value), target="block", field=name, block=block))
-    return out
-
-
-def state_output(system: PortHamiltonianSystem, i: int) -> Output:
-    """The output of state ``i`` by its name, in the momentum form (a momentum is ``M v`` of the
-    velocities the integrator carries)."""
-    name, unit = system.state_names[i], system.state_units[i]
-    kinetic = [int(k) for k in np.asarray(system.plan.kinetic).ravel()]
-    if i not in kinetic:
-        return Output(name, "output", unit, f"state {name}", source="x", index=i)
-    mass = system.plan.mass
-    row = np.asarray(mass.toarray() if hasattr(mass, "toarray") else mass, float)[kinetic.index(i)]
-    nonzero = np.flatnonzero(row)
-    return Output(name, "output", unit, f"state {name} (momentum)", source="linear",
-                  index=tuple(kinetic[j] for j in nonzero), coefficients=tuple(float(row[j]) for j in nonzero))
-
-
-def check_value(parameter: Parameter, value: float) -> str | None:
-    """Why ``value`` is not acceptable for ``parameter``, or None (a block's parameter: the
-    block checks its values itself, when the FMU initialises)."""
-    if not math.isfinite(value):
-        return f"{parameter.name} = {value!r} is not finite"
-    if parameter.target == "block":
-        return None
-    if parameter.target == "nominal" or parameter.field in NONNEGATIVE_PARAMETERS:
-        if value < 0:
-            return f"{parameter.name} = {value:g} must not be negative"
-    elif value <= 0:
-        return f"{parameter.name} = {value:g} must be positive"
-    return None
-
-
 def apply_parameters(scenario: Scenario, interface: Interface, values: Mapping[str, float]) -> Scenario:
-    """The scenario with the parameters in ``values`` (name -> value) applied.
+    """The scenario with the parameters in ``values`` (name -> value) applied, validated once.
 
     Values equal to their start are not applied (see the module docstring for the precedence
-    of shared and per-chamber values). The result is validated by the scenario parser.
+    of shared and per-chamber values); the names are resolved by the scenario's naming rule
+    (:func:`phs_blocks.scenario.names.resolve_name`).
 
     Raises
     ------
     ScenarioError
-        If the new values break a rule of the scenario format (e.g. ``L_p`` <= ``L_v``).
+        If the new values break a rule of the scenario format (e.g. ``L_p`` <= ``L_v``), at the
+        key path (``chambers[2].K_f``, ``blocks.spring.k``).
     """
-    if not isinstance(scenario, Scenario):  # an interconnection built from Python
+    if isinstance(scenario, Assembly):  # an interconnection built from Python
         return scenario.with_parameters(interface, values)
-
-    def changed(p: Parameter) -> bool:
-        return p.name in values and values[p.name] != p.start
-
-    block_changes = {p.name: float(values[p.name]) for p in interface.parameters
-                     if p.target == "block" and changed(p)}
-    if block_changes:  # the blocks check their values (ScenarioError at blocks.<name>.<field>)
-        scenario = scenario.with_values(block_changes)
-
-    beam_changes = {p.field: float(values[p.name]) for p in interface.parameters
-                    if p.target == "beam" and changed(p)}
-    shared = {p.field: float(values[p.name]) for p in interface.parameters
-              if p.target == "chamber" and p.chamber is None and changed(p)}
-    own: dict[int, dict[str, float]] = {}
-    for p in interface.parameters:
-        if p.target == "chamber" and p.chamber is not None and changed(p):
-            own.setdefault(p.chamber, {})[p.field] = float(values[p.name])
-    if not (beam_changes or shared or own):
-        return scenario
-    chamber_fields = {f.name for f in fields(type(scenario.chambers[0]))}
-    chambers = []
-    for i, c in enumerate(scenario.chambers):
-        try:  # a Chamber checks its values itself
-            chambers.append(replace(c, **{k: v for k, v in {**shared, **own.get(i, {})}.items() if k in chamber_fields}))
-        except ParameterError as err:
-            raise ScenarioError(err.message, f"chambers[{i}].{(err.path or '').rsplit('.', 1)[-1]}") from None
-    chambers = tuple(chambers)
-    beam = replace(scenario.beam, **beam_changes) if beam_changes else scenario.beam
-    updated = scenario.replace(chambers=chambers, beam=beam)
-    Scenario.from_dict(updated.to_dict())  # the parser's rules (raises ScenarioError)
-    return updated
-
-
-def input_magnitudes(interface: Interface, values: Mapping[str, float]) -> dict[str, float]:
-    """Typical largest magnitude of each voltage input (the ``<input>_nominal`` parameters)."""
-    return {p.field: float(values.get(p.name, p.start)) for p in interface.parameters if p.target == "nominal"}
-
-
-#: Outputs bounded by physics: energy dissipated never decreases from 0, a film length is positive.
-_OUTPUT_MIN = {"E_dissipated": 0.0}
-_OUTPUT_MIN_PREFIXES = ("l_p_",)
-
-
-def variable_bounds(interface: Interface) -> dict[str, dict[str, str]]:
-    """``min``/``nominal`` attributes of the model description, where physics gives them.
-
-    Every parameter but a block's is non-negative (``min="0"``; those that must be positive are
-    refused at 0 when set) with its start magnitude as ``nominal``; ``E_dissipated`` and the film lengths
-    ``l_p_i`` have ``min="0"``.
-    """
-    out: dict[str, dict[str, str]] = {}
-    for p in interface.parameters:
-        attrs = {"min": "0"} if p.target != "block" else {}
-        if p.start:
-            attrs["nominal"] = repr(abs(float(p.start)))
-        out[p.name] = attrs
-    for o in interface.outputs:
-        if o.name in _OUTPUT_MIN or o.name.startswith(_OUTPUT_MIN_PREFIXES):
-            out[o.name] = {"min": repr(_OUTPUT_MIN.get(o.name, 0.0))}
-    return out
+    changed = [(resolve_name(p.name, scenario), float(values[p.name])) for p in interface.parameters
+               if p.target != "nominal" and p.name in values and values[p.name] != p.start]
+    return apply_values(scenario, changed) if changed else scenario
 
 
 def input_table(scenario: Scenario, names, t_end: float, step: float) -> np.ndarray:

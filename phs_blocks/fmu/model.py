@@ -52,15 +52,8 @@ from ..scenario import Scenario
 from ..simulate import Stepper, StepperState, compiled
 from ..simulate.signals import Constant
 from .assembly import load_model
-from .interface import (
-    PIECEWISE_CONSTANT,
-    STATE_SOURCES,
-    Interface,
-    apply_parameters,
-    check_value,
-    fmu_interface,
-    input_magnitudes,
-)
+from .interface import PIECEWISE_CONSTANT, apply_parameters, fmu_interface
+from .variables import STATE_SOURCES, Interface, check_value, input_magnitudes
 
 #: The scenario file inside the FMU's resources folder.
 SCENARIO_FILE = "scenario.yaml"

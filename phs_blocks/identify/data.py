@@ -27,7 +27,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy import ndimage
 
-from ..core.errors import DataError, PhsBlocksError
+from ..core.errors import DataError
 from ..scenario import Scenario, SimulationSpec
 from ..simulate import Table
 

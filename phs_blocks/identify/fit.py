@@ -23,7 +23,7 @@ from scipy.optimize import least_squares
 from ..core.errors import IdentificationError
 from ..scenario import Scenario
 from .data import Experiment, MeasuredData, experiment, read_data
-from .evaluate import SimulationPool
+from .simulation_pool import SimulationPool
 from .identifiability import MAX_UNCERTAINTY, RESOLUTION, Identifiability, analyse
 from .parameters import Parameter, apply_parameters, parse_parameters
 

@@ -23,7 +23,8 @@ from ..core.errors import PhsBlocksError
 from ..interconnect.hasel import turns_across
 from ..scenario import Scenario
 from ..scenario.names import resolve_name
-from ..scenario.spec import BEAM_PARAMETERS, CHAMBER_PARAMETERS
+from ..scenario.sections import BEAM_PARAMETERS, CHAMBER_PARAMETERS
+from ..scenario.user_blocks import parameter_fields
 
 #: Chamber parameters that can be identified: every physical one except those that fix where the
 #: chamber couples to the beam (the mesh needs a node there, so they cannot vary continuously).
@@ -85,8 +86,6 @@ def parameter_names(scenario: Scenario) -> list[str]:
     names = list(BEAM_PARAMETERS) + list(CHAMBER_IDENTIFIABLE)
     names += [f"{k}_{i + 1}" for i in range(n) for k in CHAMBER_IDENTIFIABLE]
     names += [f"chambers[{i}].{k}" for i in range(n) for k in CHAMBER_IDENTIFIABLE]
-    from ..scenario.blocks import parameter_fields
-
     for spec in scenario.blocks:
         names += [f"{spec.name}.{k}" for k in parameter_fields(spec.block_class())]
     return names

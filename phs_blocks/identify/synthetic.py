@@ -21,7 +21,7 @@ import numpy as np
 
 from ..core.errors import PhsBlocksError
 from ..scenario import Scenario, SimulationSpec, load_scenario
-from ..scenario.spec import TIP_FORCE
+from ..scenario.sections import TIP_FORCE
 from ..scenario.yaml_io import load_yaml_text
 from ..simulate import Signal, output_times
 from ..simulate.result import write_atomic
@@ -203,7 +203,7 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.is_dir():
         raise PhsBlocksError("is a folder; give a file name", str(out))
-    from ..reporting import check_output_folder
+    from ..run_files import check_output_folder
 
     try:
         check_output_folder(out.parent)

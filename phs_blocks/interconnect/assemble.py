@@ -18,7 +18,7 @@ from ..core.block import entries
 from ..core.errors import InterconnectionError
 from ..core.plan import build_plan
 from ..core.system import PortHamiltonianSystem, ScaleSource
-from ..core.validation import check_hooks
+from ..core.block_checks import check_hooks
 
 if TYPE_CHECKING:
     from .graph import Interconnection

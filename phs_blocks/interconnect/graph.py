@@ -19,7 +19,7 @@ import networkx as nx
 from ..core.block import Block, Port, Reference, State
 from ..core.errors import InterconnectionError
 from ..core.system import PortHamiltonianSystem
-from ..core.validation import check_block
+from ..core.block_checks import check_block
 
 
 class Interconnection:
@@ -46,7 +46,7 @@ class Interconnection:
         """Add ``block`` under ``name``; returns the name.
 
         The block is checked against the block protocol first
-        (:func:`~phs_blocks.core.validation.check_block`).
+        (:func:`~phs_blocks.core.block_checks.check_block`).
 
         Raises
         ------

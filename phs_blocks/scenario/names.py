@@ -15,12 +15,11 @@ from __future__ import annotations
 import difflib
 import re
 from dataclasses import dataclass, fields, replace
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
-from ..core.errors import ParameterError, PhsBlocksError
+from ..core.errors import ParameterError, PhsBlocksError, ScenarioError
 from ..interconnect import Chamber
-from .blocks import parameter_fields
-from ..core.errors import ScenarioError
+from .user_blocks import parameter_fields
 
 if TYPE_CHECKING:
     from .spec import Scenario
@@ -195,6 +194,24 @@ def apply_values(scenario: "Scenario", pairs: Sequence[tuple[Target, Any]]) -> "
     if blocks:
         changes["blocks"] = tuple(b.with_values(**blocks[b.name]) if b.name in blocks else b for b in scenario.blocks)
     return scenario.replace(**changes) if changes else scenario
+
+
+def with_values(scenario: "Scenario", values: Mapping[str, Any]) -> "Scenario":
+    """``scenario`` with the physical parameters named in ``values`` changed, validated.
+
+    Names (the module docstring's rule): beam parameters (``E``, ``rho``, ``A``, ``I``, ``a_M``,
+    ``a_K``); a chamber parameter alone sets every chamber (``K_f``), with a 1-based suffix one
+    chamber (``K_f_3``, like the ``theta_3`` column) or as a key path, 0-based
+    (``chambers[2].K_f``, the same chamber); a user block's as ``block.parameter`` (``spring.k``).
+
+    Raises
+    ------
+    PhsBlocksError
+        For an unknown name (with a hint) or two names that set the same thing.
+    ScenarioError
+        For a value the scenario's rules refuse, at its key path.
+    """
+    return apply_values(scenario, [(resolve_name(name, scenario), value) for name, value in values.items()])
 
 
 def _is_shared(name: str, pairs) -> bool:

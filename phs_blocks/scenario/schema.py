@@ -19,7 +19,7 @@ from typing import Any, Iterable, Mapping
 
 import numpy as np
 
-from ..core.errors import PhsBlocksError, ScenarioError
+from ..core.errors import ScenarioError
 
 #: Largest magnitude of any number in a scenario (SI units).
 MAX_MAGNITUDE = 1e100

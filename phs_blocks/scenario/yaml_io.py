@@ -1,21 +1,29 @@
-"""YAML in and out: numbers as numbers, and the line of every key for error messages.
+"""Reading and writing scenarios: YAML with numbers as numbers and the line of every key, and the
+mapping of the YAML format a scenario is written as (:func:`scenario_to_dict`).
 
 YAML 1.1 (PyYAML) reads ``2.66e7`` or ``5e-6`` as strings because they have no dot; scenarios
 are full of such numbers, so the loader resolves every decimal or exponent form as a float.
 Mappings and lists remember the line of each key or item (1-based) so that validation errors
-can point at ``file:line``.
+can point at ``file:line``. Validation itself is :mod:`.parse`'s.
 """
 
 from __future__ import annotations
 
 import re
+from dataclasses import asdict, fields
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
 
+from ..control import ControllerSpec
 from ..core.errors import PhsBlocksError
+from ..interconnect import Chamber
+from ..simulate.signals import SIGNAL_KINDS, Signal
+
+if TYPE_CHECKING:
+    from .spec import Scenario
 
 _FLOAT = re.compile(
     r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
@@ -142,3 +150,85 @@ _Dumper.add_representer(np.ndarray, lambda d, v: d.represent_list(v.tolist()))
 def dump_yaml(data: Any) -> str:
     """YAML text that :func:`load_yaml_text` reads back to the same values."""
     return yaml.dump(data, Dumper=_Dumper, sort_keys=False, default_flow_style=None, width=100)
+
+
+# -- a scenario as the mapping of the YAML format ---------------------------------------------
+def scenario_to_dict(scenario: Scenario, relative_to: str | Path | None = None) -> dict[str, Any]:
+    """The scenario as a mapping in the YAML format (tables inline); :meth:`Scenario.from_dict`
+    reads it back to the same scenario.
+
+    ``relative_to``: the folder the mapping will be written to; a user block module found
+    in the scenario's folder is then named by its file relative to it
+    (``"../my_blocks.py:Spring"``), so the written file finds it.
+    """
+    out: dict[str, Any] = {"name": scenario.name}
+    if scenario.description:
+        out["description"] = scenario.description
+    if scenario.beam is not None:
+        b = scenario.beam
+        beam: dict[str, Any] = {"length": b.length}
+        if b.width is not None and b.thickness is not None:
+            beam.update(width=b.width, thickness=b.thickness)
+            if not np.isclose(b.A, b.width * b.thickness, rtol=1e-15):
+                beam["area"] = b.A
+            if not np.isclose(b.I, b.width * b.thickness**3 / 12, rtol=1e-15):
+                beam["inertia"] = b.I
+        else:
+            beam.update(area=b.A, inertia=b.I)
+        beam.update(density=b.rho, youngs_modulus=b.E, rayleigh={"a_M": b.a_M, "a_K": b.a_K})
+        if b.theory != "linear":
+            beam["theory"] = b.theory
+        if b.nodes is not None:
+            beam["nodes"] = list(b.nodes)
+        else:
+            beam["max_element_length"] = b.max_element_length
+        out["beam"] = beam
+    if scenario.sheet is not None:
+        out["sheet"] = {"inertia": list(scenario.sheet.inertia), "damping": list(scenario.sheet.damping)}
+    out["chambers"] = [
+        {f.name: getattr(c, f.name) for f in fields(Chamber) if f.name != "coupling" or c.coupling != "absolute"}
+        for c in scenario.chambers
+    ]
+    if scenario.blocks:
+        out["blocks"] = {b.name: b.to_dict(relative_to) for b in scenario.blocks}
+    if scenario.connections:
+        out["connections"] = [list(pair) for pair in scenario.connections]
+    if scenario.expose:
+        out["expose"] = dict(scenario.expose)
+    out["inputs"] = {name: signal_to_dict(s) for name, s in scenario.inputs}
+    sim = {"t_end": scenario.simulation.t_end, "output_interval": scenario.simulation.output_interval,
+           "rtol": scenario.simulation.rtol}
+    if scenario.simulation.stages:
+        sim["stages"] = scenario.simulation.stages
+    if np.isfinite(scenario.simulation.max_step):
+        sim["max_step"] = scenario.simulation.max_step
+    if scenario.simulation.method != "radau":
+        sim["method"] = scenario.simulation.method
+    out["simulation"] = sim
+    if scenario.controller is not None:
+        out["controller"] = controller_to_dict(scenario.controller)
+    return out
+
+
+def signal_to_dict(signal: Signal) -> dict[str, Any]:
+    """A signal as its scenario mapping ``{kind: ..., ...}``."""
+    kind = next(k for k, cls in SIGNAL_KINDS.items() if type(signal) is cls)
+    data = asdict(signal)
+    if kind == "table":
+        data = {"points": [list(p) for p in signal.points]}
+    return {"kind": kind, **{k: (float(v) if isinstance(v, (int, float)) else v) for k, v in data.items()}}
+
+
+def controller_to_dict(controller: ControllerSpec) -> dict[str, Any]:
+    """A ``controller`` section as its mapping (only the gains that were given)."""
+    out: dict[str, Any] = {"kind": controller.kind, "reference": signal_to_dict(controller.reference),
+                           "gains": dict(controller.gains), "period": controller.period,
+                           "limits": {"u_min": controller.u_min, "u_max": controller.u_max}}
+    if controller.inputs:
+        out["inputs"] = list(controller.inputs)
+    if controller.family_points != 17:
+        out["family_points"] = controller.family_points
+    if controller.shape:
+        out["shape"] = list(controller.shape)
+        del out["reference"]
+    return out

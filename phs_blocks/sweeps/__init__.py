@@ -9,7 +9,7 @@ Nothing here imports dask until a sweep runs (dask.distributed is the ``sweep`` 
 
 from ..core.errors import SweepError
 from .metrics import METRICS
-from .run import SweepPlan, SweepResult, execute, plan, sweep
+from .study import SweepPlan, SweepResult, execute, plan, sweep
 from .table import SweepTable
 
 __all__ = ["sweep", "plan", "execute", "SweepResult", "SweepPlan", "SweepTable", "SweepError", "METRICS"]

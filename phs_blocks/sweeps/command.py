@@ -72,11 +72,11 @@ def parse_vary(items: list[str]) -> dict[str, str]:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from ..cli import shipped_scenario
+    from ..scenario.shipped import shipped_scenario
     from ..core.errors import PhsBlocksError
     from ..scenario import load_scenario
     from .files import write_sweep
-    from .run import execute, plan
+    from .study import execute, plan
 
     if args.workers is not None and args.workers < 1:
         raise PhsBlocksError(f"must be at least 1, got {args.workers}", "--workers")

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from ..simulate.result import write_atomic
-from .run import SweepResult
+from .study import SweepResult
 
 
 def write_sweep(result: SweepResult, out: str | Path, plots: bool = True,
@@ -18,7 +18,7 @@ def write_sweep(result: SweepResult, out: str | Path, plots: bool = True,
     out = Path(out)
     figures = []
     if plots:
-        from .plots import sweep_figures
+        from .figures import sweep_figures
 
         figures = sweep_figures(result)
     provenance = {**(extra or {}), **result.provenance()}

@@ -26,7 +26,7 @@ from typing import Any, Mapping
 from ..interconnect import Chamber
 from ..core.errors import ScenarioError
 from ..scenario import Scenario
-from ..scenario.spec import CHAMBER_PARAMETERS
+from ..scenario.sections import CHAMBER_PARAMETERS
 from ..core.errors import SweepError
 
 Path = tuple[str | int, ...]

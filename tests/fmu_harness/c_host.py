@@ -3,7 +3,7 @@ it with the in-process simulation.
 
     python tests/fmu_harness/c_host.py FILE.fmu [--t-end 1.5] [--runs N] [--json OUT.json]
 
-Compiles ``fmus/c_host/fmu_host.c`` (``fmu_host3.c`` for an FMI 3.0 FMU), runs it on the FMU (u_H = 1 kV from 0.5 s on) with
+Compiles ``c_host/fmu_host.c`` (``fmu_host3.c`` for an FMI 3.0 FMU), runs it on the FMU (u_H = 1 kV from 0.5 s on) with
 ``N`` instantiations one after the other in one process, and compares each run's tip
 deflection with the in-process simulation of the same input. The C host unloads the binary
 and returns from ``main``: the exit status shows a crash at unload.
@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
+HERE = Path(__file__).resolve().parent
 STEP, T_ON, VALUE = 0.01, 0.5, 1000.0
 
 
@@ -34,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     from fmpy import extract
 
     import phs_blocks as pb
-    from phs_blocks.fmu.hosts import compile_c_host, run_c_host
+    from hosts import compile_c_host, run_c_host
     from phs_blocks.scenario.yaml_io import load_yaml_text
     from phs_blocks.simulate import Pulse
 
@@ -42,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
         unzipdir = Path(extract(args.fmu, unzipdir=Path(tmp) / "fmu"))
         fmi3 = 'fmiVersion="3.0"' in (unzipdir / "modelDescription.xml").read_text()
         source = "fmu_host3.c" if fmi3 else "fmu_host.c"
-        host = compile_c_host(ROOT / "fmus" / "c_host" / source, Path(tmp) / "fmu_host")
+        host = compile_c_host(HERE / "c_host" / source, Path(tmp) / "fmu_host")
         done = run_c_host(host, unzipdir, value=VALUE, t_on=T_ON, t_end=args.t_end, step=STEP, runs=args.runs)
         scenario = pb.Scenario.from_dict(load_yaml_text((unzipdir / "resources" / "scenario.yaml").read_text()))
     rows = np.array([[float(v) for v in line.split()] for line in done.stdout.splitlines()]).reshape(-1, 3)

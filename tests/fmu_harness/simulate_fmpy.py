@@ -37,8 +37,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     import phs_blocks as pb
-    from phs_blocks.cli import shipped_scenario
-    from phs_blocks.fmu.hosts import build_in_subprocess, compare, run_fmpy
+    from phs_blocks.scenario import shipped_scenario
+    from hosts import build_in_subprocess, compare, run_fmpy
 
     scenario = pb.load_scenario(args.scenario or shipped_scenario())
     t_end = args.t_end or scenario.simulation.t_end

@@ -44,7 +44,7 @@ class Host:
         self.messages: list[tuple[str, int, str]] = []
 
     def instance(self, name: str):
-        from phs_blocks.fmu.hosts import fmpy_instance
+        from hosts import fmpy_instance
 
         return fmpy_instance(self.unzipdir, self.md, name,
                              lambda who, status, text: self.messages.append((who, status, text)))

@@ -27,12 +27,13 @@ from pathlib import Path
 from typing import Any, Callable
 
 from .. import blocks as _blocks
+from ..control import IdaPbcController
 from ..core.block import Block
-from ..core.errors import InterconnectionError, ParameterError, PhsBlocksError
-from ..core.errors import ScenarioError
+from ..core.errors import InterconnectionError, ParameterError, PhsBlocksError, ScenarioError
 
 #: Built-in block classes a scenario names without a module.
-BUILT_IN: dict[str, type[Block]] = {name: getattr(_blocks, name) for name in _blocks.__all__}
+BUILT_IN: dict[str, type[Block]] = {**{name: getattr(_blocks, name) for name in _blocks.__all__},
+                                    "IdaPbcController": IdaPbcController}
 
 #: Block names the HASEL graph uses itself.
 RESERVED = re.compile(r"^(beam|sheet|chamber\d+)$")

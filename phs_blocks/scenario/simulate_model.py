@@ -22,14 +22,17 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .core.errors import PhsBlocksError
-from .core.system import PortHamiltonianSystem
-from .interconnect import Interconnection
-from .scenario import Scenario
-from .scenario.parse import parse_signal, parse_simulation
-from .scenario.schema import suggest
-from .simulate import Result, SolverSettings, simulate_system
-from .simulate.signals import Constant, Signal
+from ..core.errors import PhsBlocksError
+from ..core.system import PortHamiltonianSystem
+from ..interconnect import Interconnection
+from ..simulate import Result, SolverSettings, simulate_system
+from ..simulate.signals import Constant, Signal
+from . import simulation
+from .parse import parse_simulation
+from .schema import suggest
+from .sections import SimulationSpec
+from .signal_section import parse_signal
+from .spec import Scenario
 
 #: Output instants of a run without ``output_interval``: ``t_end / DEFAULT_OUTPUTS`` apart.
 DEFAULT_OUTPUTS = 1000
@@ -112,7 +115,7 @@ def simulate(
     return Result(traj.time, columns, units, info)
 
 
-def _settings(settings: Mapping[str, Any], t_end: Any, base: Mapping[str, Any] | None):
+def _settings(settings: Mapping[str, Any], t_end: Any, base: Mapping[str, Any] | None) -> SimulationSpec:
     """The simulation spec from keyword settings over ``base`` (a scenario's section)."""
     data = dict(base or {})
     if t_end is not None:
@@ -132,11 +135,13 @@ def _signals(inputs: Mapping[str, Any], names: list[str], defaults: Mapping[str,
             extra = f"; did you mean {hint!r}?" if hint else ""
             raise PhsBlocksError(f"the model has no input {name!r}{extra} (inputs: {', '.join(names) or 'none'})",
                                  f"inputs.{name}")
-        out[name] = _signal(value, f"inputs.{name}")
+        out[name] = to_signal(value, f"inputs.{name}")
     return out
 
 
-def _signal(value: Any, path: str) -> Signal:
+def to_signal(value: Any, path: str) -> Signal:
+    """``value`` as a signal: a :class:`~phs_blocks.simulate.Signal`, a signal mapping of the
+    scenario format or a finite number (a constant); errors name ``path``."""
     if isinstance(value, Signal):
         return value
     if isinstance(value, Mapping):
@@ -149,7 +154,8 @@ def _signal(value: Any, path: str) -> Signal:
                          f"{type(value).__name__}", path)
 
 
-def _run_scenario(sc: Scenario, inputs: Mapping[str, Any], t_end, settings, run) -> Result:
+def _run_scenario(sc: Scenario, inputs: Mapping[str, Any], t_end: Any, settings: Mapping[str, Any],
+                  run: Mapping[str, Any]) -> Result:
     system = sc.build()
     signals = _signals(inputs, system.input_names, sc.signals)
     spec = _settings(settings, t_end, sc.to_dict()["simulation"])
@@ -157,4 +163,4 @@ def _run_scenario(sc: Scenario, inputs: Mapping[str, Any], t_end, settings, run)
     changed = sc.replace(inputs=used, simulation=spec)
     x0 = None if run.get("x0") is None else system.state_vector(run["x0"], "x0")
     solver: SolverSettings = replace(spec.solver(), engine=run.get("engine", "auto"))
-    return changed.simulate(progress=run.get("progress"), system=system, settings=solver, x0=x0)
+    return simulation.simulate(changed, run.get("progress"), system, settings=solver, x0=x0)

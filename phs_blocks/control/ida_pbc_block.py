@@ -19,7 +19,7 @@ States, one ``delta[i]`` per controlled chamber angle (rad), ``delta_tip`` (m) a
 ``R_c = diag(1/k_D, ..., 1/k_D, a_t/k_t, 0)``, ``G_c = I``: ``x_c' = (J_c - R_c) grad H_c + G_c u_c``,
 ``y_c = G_c^T grad H_c``. The static part of the law (the energy-shaping feedforward, the
 proportional term and the quasi-static inversion from torque to voltage) lives in
-:mod:`phs_blocks.scenario.control_law`; docs/control.md derives both.
+:mod:`phs_blocks.control.ida_pbc`; docs/control.md derives both.
 
 :meth:`IdaPbcController.step` advances the states over one sampling period by the implicit
 midpoint rule, which is the discrete gradient of the quadratic ``H_c``: the controller's own

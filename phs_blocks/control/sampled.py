@@ -2,7 +2,7 @@
 inputs it drives until the next sample (zero-order hold), as a digital controller (and an FMU
 controller in a co-simulation) does.
 
-The plant is integrated by a :class:`~phs_blocks.simulate.stepper.Stepper` (the same engine and
+The plant is integrated by a :class:`~phs_blocks.simulate.Stepper` (the same engine and
 error control as a simulation); the inputs the law does not drive follow their signals, with the
 integration split at their breakpoints. The plant's energy audit (``H``, ``E_supplied``,
 ``E_dissipated``) is integrated along, so the closed loop's audit is the plant's plus the law's.
@@ -11,14 +11,16 @@ integration split at their breakpoints. The plant's energy audit (``H``, ``E_sup
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Mapping, Protocol, Sequence
+from typing import Callable, Mapping, Protocol, Sequence
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
+from ..core.errors import ControlError
 from ..core.system import PortHamiltonianSystem
-from .run import TIME_TOL, SolverSettings, Trajectory
-from .signals import Signal
-from .stepper import Stepper
+from ..simulate import SolverSettings, Stepper, Trajectory
+from ..simulate.run import TIME_TOL
+from ..simulate.signals import Signal
 
 
 class SampledLaw(Protocol):
@@ -50,6 +52,7 @@ def simulate_sampled(
     input_magnitudes: Mapping[str, float] | None = None,
     x0: np.ndarray | None = None,
     delay: int = 0,
+    progress: Callable[[float], None] | None = None,
 ) -> SampledTrajectory:
     """Run ``system`` under ``law`` sampled every ``period`` s over ``[0, t_end]``.
 
@@ -64,11 +67,13 @@ def simulate_sampled(
         output is held from its own sample on) or 1 (from the next sample on, the driven inputs
         at 0 over the first period: what a Jacobi co-simulation of plant and controller FMUs,
         as libcosim runs them, does).
+    x0 : ndarray, optional
+        Initial state (momentum form; default the rest state).
+    progress : callable, optional
+        Called with the simulated time after every sample.
     """
     if not (np.isfinite(period) and period > 0 and np.isfinite(t_end) and t_end >= period):
-        raise ValueError(f"need 0 < period ({period:g} s) <= t_end ({t_end:g} s)")
-    from threadpoolctl import threadpool_limits
-
+        raise ControlError(f"need 0 < period ({period:g} s) <= t_end ({t_end:g} s)", "controller.period")
     n_steps = int(np.floor(t_end / period * (1 + 1e-12)))
     times = period * np.arange(n_steps + 1)
     driven = np.asarray(law.driven, int)
@@ -82,7 +87,7 @@ def simulate_sampled(
     records: dict[str, list[float]] = {}
     u = np.zeros(len(system.input_names))
     if delay not in (0, 1):
-        raise ValueError(f"delay must be 0 or 1 period, got {delay!r}")
+        raise ControlError(f"delay must be 0 or 1 period, got {delay!r}", "delay")
     pending = np.zeros(driven.size)
     with threadpool_limits(limits=1, user_api="blas"):
         for k, t in enumerate(times):
@@ -109,6 +114,8 @@ def simulate_sampled(
                     U[k] = u
                 stepper.set_inputs(u)
                 stepper.advance(float(b))
+            if progress is not None:
+                progress(float(t_next))
     ev = system.evaluate(X, U)
     stats = dict(steps=stepper.steps, samples=int(times.size), period=float(period))
     return SampledTrajectory(times, X, ev.e, ev.H, audit[:, 0], audit[:, 1], U, ev.y, stats,

@@ -20,7 +20,7 @@ from .metrics import metric_units
 from .values import Distribution
 
 if TYPE_CHECKING:
-    from .run import SweepResult
+    from .study import SweepResult
 
 #: Metrics the figures show, when the table has them.
 HEADLINE = ("peak_tip_deflection", "peak_time", "settling_time", "E_dissipated")

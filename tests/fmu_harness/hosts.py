@@ -1,4 +1,4 @@
-"""Run an FMU of a scenario in a co-simulation host: fmpy, OSP libcosim through libcosimpy, or
+"""Test harness: run an FMU of a scenario in a co-simulation host: fmpy, OSP libcosim through libcosimpy, or
 a small C host (:func:`compile_c_host`, :func:`run_c_host`).
 
 Both drive the FMU's inputs with the scenario's own input signals, so that a run can be
@@ -9,7 +9,8 @@ communication steps at their jumps; other signals are held over each communicati
 several FMUs from.
 
 Load an FMU in a fresh process when it was built in this one (pythonfmu runs the module code
-the build imported); the scripts in ``tools/`` and ``tests/fmu_harness/`` do.
+the build imported); the scripts next to this module do. The tests and the FMU scripts of
+``tools/`` import it from here.
 """
 
 from __future__ import annotations
@@ -23,9 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..scenario import Scenario
-from ..simulate.signals import Constant, Signal
-from .interface import PIECEWISE_CONSTANT, input_table
+from phs_blocks.fmu.interface import PIECEWISE_CONSTANT, input_table
+from phs_blocks.scenario import Scenario
+from phs_blocks.simulate.signals import Constant, Signal
 
 OSP_NAMESPACE = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
 
@@ -332,7 +333,7 @@ def write_osp_system_structure(
 
 
 def compile_c_host(source: str | Path, target: str | Path) -> Path:
-    """Compile a C FMI host (``fmus/c_host/fmu_host.c`` in a checkout) with ``cc``.
+    """Compile a C FMI host (``c_host/fmu_host.c`` next to this module) with ``cc``.
 
     Raises
     ------

@@ -25,10 +25,10 @@ def parse_settings(text: str | None) -> dict[str, float]:
 
 
 def cmd_equilibrium(args: argparse.Namespace) -> int:
-    from .cli import _scenario
-    from .reporting import check_output_folder, write_equilibrium
+    from .run_files import check_output_folder, write_equilibrium
+    from .scenario import load_scenario, resolve_scenario
 
-    sc = _scenario(args.scenario)
+    sc = load_scenario(resolve_scenario(args.scenario))
     values = parse_settings(args.set)
     out = check_output_folder(args.out)
     if sc.beam is None:

@@ -1,11 +1,11 @@
-"""Closed loop in OSP libcosim: the actuator FMU driven by the tip-position controller FMU.
+"""Test harness: closed loop in OSP libcosim, the actuator FMU driven by the PI tip controller FMU.
 
-    python tools/fmu_closed_loop.py [--scenario SCENARIO] [--out DIR] [--t-end 7.5] [--system osp|ssp]
-                                    [--no-anti-windup] [--json OUT.json] [--no-plot]
+    python tests/fmu_harness/pi_loop.py [--scenario SCENARIO] [--out DIR] [--t-end 7.5] [--system osp|ssp]
+                                        [--no-anti-windup] [--json OUT.json] [--no-plot]
 
 Builds ``actuator.fmu`` (the scenario's FMU; default: the shipped paper scenario) and
-``tip_controller.fmu`` (``fmus/tip_controller.py``, PI with anti-windup, output limited to
-the amplifier's 0-1000 V) in a separate process, then writes, in DIR:
+``tip_controller.fmu`` (``phs-blocks fmu build --controller pi``: PI with anti-windup, output
+limited to the amplifier's 0-1000 V) in a separate process, then writes, in DIR:
 
 * ``OspSystemStructure.xml``: the two simulators (actuator every 10 ms, controller every 20 ms),
   their connections (``actuator.tip_deflection -> controller.measurement``,
@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 ACTUATOR_STEP = 0.01
 CONTROLLER_STEP = 0.02
 #: (time s, reference m)
@@ -52,12 +52,12 @@ def build(scenario: str | None, out: Path) -> tuple[Path, Path]:
     """Build both FMUs in a fresh interpreter (this one loads them)."""
     import subprocess
 
-    command = [sys.executable, str(ROOT / "fmus" / "build_fmus.py"), "--out", str(out)]
-    if scenario:
-        command += ["--scenario", scenario]
-    done = subprocess.run(command, capture_output=True, text=True, check=False)
-    if done.returncode != 0:
-        raise RuntimeError(f"building the FMUs failed: {done.stderr.strip()}")
+    cli = [sys.executable, "-m", "phs_blocks.cli", "fmu", "build"]
+    for command in (cli + [*([scenario] if scenario else []), "-o", str(out / "actuator.fmu")],
+                    cli + ["--controller", "pi", "-o", str(out / "tip_controller.fmu")]):
+        done = subprocess.run(command, capture_output=True, text=True, check=False)
+        if done.returncode != 0:
+            raise RuntimeError(f"building the FMUs failed: {done.stderr.strip()}")
     return out / "actuator.fmu", out / "tip_controller.fmu"
 
 
@@ -86,7 +86,7 @@ def run(structure: Path, scenario_file: Path, t_end: float) -> dict[str, np.ndar
     from libcosimpy.CosimManipulator import CosimManipulator
     from libcosimpy.CosimObserver import CosimObserver
 
-    from phs_blocks.fmu.hosts import nanoseconds, slave_references
+    from hosts import nanoseconds, slave_references
 
     log_output_level(CosimLogLevel.WARNING)
     if structure.suffix == ".ssp":
@@ -167,7 +167,8 @@ def main(argv: list[str] | None = None) -> int:
     if out.exists() and not out.is_dir():
         parser.error(f"--out {out}: not a folder")
     sys.path.insert(0, str(ROOT))
-    from phs_blocks.fmu.hosts import write_osp_system_structure
+    from hosts import write_osp_system_structure
+
     from phs_blocks.fmu.ssp import write_ssp
 
     out.mkdir(parents=True, exist_ok=True)

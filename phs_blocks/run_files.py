@@ -68,7 +68,7 @@ def write_run(scenario, result: Result, out: str | Path, plots: bool = True, ani
     out = Path(out)
     figures = []
     if plots:
-        from .plots import run_figures
+        from .run_figures import run_figures
 
         figures = run_figures(scenario, result)
     created = _missing_parents(out)
@@ -83,7 +83,7 @@ def write_run(scenario, result: Result, out: str | Path, plots: bool = True, ani
             fig.savefig(stage / name, dpi=120)
             names.append(name)
         if animate and result.centreline is not None:
-            from .plots import shape_animation
+            from .run_figures import shape_animation
 
             frames = np.unique(np.linspace(0, result.time.size - 1, min(result.time.size, 200)).round().astype(int))
             shape_animation(scenario, _arc_nodes(scenario), result.centreline[frames], result.time[frames],
@@ -130,7 +130,7 @@ def write_equilibrium(scenario, result: Result, out: str | Path, plots: bool = T
     if plots and result.centreline is not None:
         import matplotlib.pyplot as plt
 
-        from .plots import shape_figure
+        from .run_figures import shape_figure
 
         fig = shape_figure(scenario, _arc_nodes(scenario), result.centreline, result.time, labels=["equilibrium"])
         fig.savefig(out / "shape.png", dpi=120)

@@ -1,9 +1,11 @@
-"""The IDA-PBC closed loop as an FMU pair in OSP libcosim, against the same loop in process.
+"""Test harness: the IDA-PBC closed loop as an FMU pair in OSP libcosim, against the same loop in
+process.
 
-    python tools/fmu_ida_pbc_loop.py [--scenario SCENARIO] [--out DIR] [--fmus DIR] [--t-end 3]
-                                     [--system osp|ssp] [--json OUT.json]
+    python tests/fmu_harness/ida_pbc_loop.py [--scenario SCENARIO] [--out DIR] [--fmus DIR] [--t-end 3]
+                                             [--system osp|ssp] [--json OUT.json]
 
-Builds (in a separate process) ``actuator.fmu`` and ``ida_pbc_controller.fmu`` from a scenario
+Builds (in a separate process, ``phs-blocks fmu build`` and ``phs-blocks fmu build
+--controller``) ``actuator.fmu`` and ``ida_pbc_controller.fmu`` from a scenario
 with an ``ida_pbc`` controller section (default: the shipped paper-6-chambers-tip-control),
 writes ``OspSystemStructure.xml`` (both simulators stepping at the controller's period; the
 actuator's ``tip_deflection``, ``theta_i``, ``l_p_i``, ``i_L_i``, ``V_i`` to the controller, its
@@ -27,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DEFAULT = ROOT / "phs_blocks" / "scenarios" / "paper-6-chambers-tip-control.yaml"
 
 
@@ -44,7 +46,7 @@ def run_libcosim(structure: Path, t_end: float, period: float, watched: dict) ->
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
 
-    from phs_blocks.fmu.hosts import nanoseconds, slave_references
+    from hosts import nanoseconds, slave_references
 
     log_output_level(CosimLogLevel.WARNING)
     if structure.suffix == ".ssp":
@@ -83,10 +85,11 @@ def main(argv: list[str] | None = None) -> int:
     if not (math.isfinite(args.t_end) and args.t_end > 0):
         parser.error(f"--t-end {args.t_end:g}: give a positive end time")
     sys.path.insert(0, str(ROOT))
+    from hosts import write_osp_system_structure
+
     import phs_blocks as pb
-    from phs_blocks.fmu.hosts import write_osp_system_structure
     from phs_blocks.fmu.ssp import write_ssp
-    from phs_blocks.scenario.controller import simulate_closed_loop
+    from phs_blocks.scenario import simulate_closed_loop
 
     sc = pb.load_scenario(args.scenario)
     if sc.controller is None or sc.controller.kind != "ida_pbc":
@@ -95,11 +98,14 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     folder = Path(args.fmus) if args.fmus else out
     if not args.fmus:
-        done = subprocess.run([sys.executable, str(ROOT / "fmus" / "build_fmus.py"), "--scenario", args.scenario,
-                               "--ida-pbc", args.scenario, "--out", str(out)], capture_output=True, text=True)
-        if done.returncode != 0:
-            print(f"{parser.prog}: building the FMUs failed: {done.stderr.strip().splitlines()[-1]}", file=sys.stderr)
-            return 2
+        cli = [sys.executable, "-m", "phs_blocks.cli", "fmu", "build", args.scenario]
+        for command in (cli + ["-o", str(out / "actuator.fmu")],
+                        cli + ["--controller", "-o", str(out / "ida_pbc_controller.fmu")]):
+            done = subprocess.run(command, capture_output=True, text=True)
+            if done.returncode != 0:
+                print(f"{parser.prog}: building the FMUs failed: {done.stderr.strip().splitlines()[-1]}",
+                      file=sys.stderr)
+                return 2
     spec = sc.controller
     law = json.loads(_law_json(folder / "ida_pbc_controller.fmu"))
     driven, numbers = law["inputs"], law["numbers"]

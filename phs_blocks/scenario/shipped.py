@@ -1,0 +1,46 @@
+"""The scenarios shipped inside the package, and a scenario argument as a path: a file if there
+is one, else a shipped scenario's name (``paper-6-chambers-pulse``)."""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+from ..core.errors import PhsBlocksError
+from .schema import suggest
+
+#: The scenario that runs when none is named: the paper's actuator, a 1 kV pulse.
+DEFAULT_SCENARIO = "paper-6-chambers-pulse"
+
+
+def shipped_scenario(name: str = DEFAULT_SCENARIO) -> Path:
+    """Path of a scenario shipped inside the package."""
+    return Path(str(resources.files("phs_blocks") / "scenarios" / f"{name}.yaml"))
+
+
+def shipped_scenarios() -> list[str]:
+    """Names of the scenarios shipped inside the package."""
+    folder = resources.files("phs_blocks") / "scenarios"
+    return sorted(p.name[: -len(".yaml")] for p in folder.iterdir() if p.name.endswith(".yaml"))
+
+
+def resolve_scenario(text: str | None) -> Path:
+    """A scenario argument as a path: a file if there is one, else a shipped scenario's name
+    (with or without ``.yaml``); no argument: the shipped paper scenario.
+
+    Raises
+    ------
+    PhsBlocksError
+        For neither a file nor a shipped name (with a did-you-mean hint).
+    """
+    if not text:
+        return shipped_scenario()
+    path = Path(text)
+    if path.exists():
+        return path
+    name = path.name[: -len(".yaml")] if path.name.endswith(".yaml") else path.name
+    if path.parent == Path(".") and name in shipped_scenarios():
+        return shipped_scenario(name)
+    hint = suggest(name, shipped_scenarios())
+    extra = f"; did you mean the shipped {hint!r}?" if hint else " (`phs-blocks scenarios` lists the shipped ones)"
+    raise PhsBlocksError(f"file not found, and no shipped scenario has that name{extra}", text)
