@@ -399,7 +399,6 @@ def test_ida_pbc_fmu_carries_its_law_and_runs_where_phs_blocks_is_not_installed(
     from conftest import bare_environment
     from phs_blocks.fmu.controller_law import controller_data, ida_pbc_law
 
-    root = Path(__file__).resolve().parents[1]
     scenario = SCENARIOS / "paper-6-chambers-tip-control.yaml"
     done = subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", str(scenario), "--controller", "-o",
                            str(tmp_path / "ida_pbc_controller.fmu")], capture_output=True, text=True, timeout=600)

@@ -28,7 +28,7 @@ def paper() -> pb.Scenario:
 
 # -- names --------------------------------------------------------------------------------
 def test_one_naming_rule_suffix_and_index_name_the_same_chamber(paper):
-    base = paper.to_dict()
+    base = paper
     assert resolve("K_f_3", base).paths == resolve("chambers[2].K_f", base).paths == (("chambers", 2, "K_f"),)
     assert resolve("eta_1", base).paths == (("chambers", 0, "eta"),)
     every = tuple(("chambers", i, "eta") for i in range(6))
@@ -58,7 +58,7 @@ def test_named_values_land_where_the_names_say(paper):
     ("Kf", "did you mean 'K_f'"),
     ("K_f_7", "run from 1 to 6"),
     ("K_f_0", "run from 1 to 6"),
-    ("chambers[6].K_f", "chambers has 6 items"),
+    ("chambers[6].K_f", "has 6 chambers (chambers[0] .. chambers[5])"),
     ("inputs.u_H.amplitud", "did you mean 'amplitude'"),
     ("inputs.u_X.amplitude", "no inputs.u_X"),
     ("beam.nodes", "is a list"),
@@ -68,12 +68,12 @@ def test_named_values_land_where_the_names_say(paper):
 ])
 def test_a_name_that_sets_nothing_is_an_error_naming_it(paper, key, reason):
     with pytest.raises(SweepError, match=re.escape(reason)) as err:
-        resolve(key, paper.to_dict())
+        resolve(key, paper)
     assert err.value.path == key
 
 
 def test_a_default_key_the_scenario_accepts_is_a_name(paper):
-    assert resolve("simulation.max_step", paper.to_dict()).paths == (("simulation", "max_step"),)
+    assert resolve("simulation.max_step", paper).paths == (("simulation", "max_step"),)
     (variant,) = plan(paper, {"beam.area": [2e-5]}).variants
     assert variant.beam.A == 2e-5 and variant.beam.I == paper.beam.I
 
@@ -86,8 +86,8 @@ def test_two_names_of_one_value_are_refused(paper):
 def test_beam_names_on_the_low_scale_model():
     sc = pb.load_scenario(ROOT / "scenarios" / "low-scale-4-chambers.yaml")
     with pytest.raises(SweepError, match="no beam"):
-        resolve("E", sc.to_dict())
-    assert resolve("sheet.inertia[1]", sc.to_dict()).paths == (("sheet", "inertia", 1),)
+        resolve("E", sc)
+    assert resolve("sheet.inertia[1]", sc).paths == (("sheet", "inertia", 1),)
 
 
 # -- values and combinations --------------------------------------------------------------

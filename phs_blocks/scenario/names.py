@@ -1,4 +1,5 @@
-"""One naming rule for a scenario's physical parameters: ``with_values``, identify and the FMU.
+"""The one naming rule for a scenario's parameters: ``with_values``, sweeps, identification and
+the FMU's parameters all resolve names here.
 
 * beam: ``E``, ``rho``, ``A``, ``I``, ``a_M``, ``a_K`` (model.md's names);
 * a chamber parameter alone sets every chamber: ``K_f``;
@@ -7,7 +8,8 @@
 * a parameter of a block the scenario adds (``blocks:``): ``spring.k``.
 
 Where a shared name and a per-chamber name are given together, the per-chamber value wins for
-its chamber (as in the FMU).
+its chamber (as in the FMU). :attr:`Target.paths` says where the YAML format keeps what a name
+sets (a sweep also takes any other key path of the format, ``inputs.u_H.amplitude``).
 """
 
 from __future__ import annotations
@@ -27,8 +29,24 @@ if TYPE_CHECKING:
 #: Beam parameter names (fields of BeamSpec).
 BEAM_NAMES = ("E", "rho", "A", "I", "a_M", "a_K")
 
-#: Chamber parameter names (numeric fields of Chamber).
+#: Where the YAML format keeps the beam's parameters.
+BEAM_KEYS: dict[str, tuple[str, ...]] = {
+    "E": ("beam", "youngs_modulus"),
+    "rho": ("beam", "density"),
+    "A": ("beam", "area"),
+    "I": ("beam", "inertia"),
+    "a_M": ("beam", "rayleigh", "a_M"),
+    "a_K": ("beam", "rayleigh", "a_K"),
+}
+
+#: Chamber parameter names a name alone sets in every chamber (every field of Chamber but its input).
 CHAMBER_NAMES = tuple(f.name for f in fields(Chamber) if f.name != "input")
+
+#: Names of one chamber (``K_f_3``, ``chambers[2].K_f``): every field of Chamber.
+CHAMBER_FIELDS = tuple(f.name for f in fields(Chamber))
+
+#: Chamber fields that hold text (an input's name, the coupling), not numbers.
+TEXT_FIELDS = frozenset({"input", "coupling"})
 
 _KEY_PATH = re.compile(r"^chambers\[(\d+)\]\.([A-Za-z_][A-Za-z0-9_]*)$")
 _SUFFIX = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*?)_(\d+)$")
@@ -78,6 +96,17 @@ class Target:
         """Identity of what is set, for overlaps (``K_f_3`` and ``chambers[2].K_f`` are one)."""
         return (self.kind, self.field, self.block, self.chambers)
 
+    @property
+    def paths(self) -> tuple[tuple[str | int, ...], ...]:
+        """Where the YAML format (:meth:`Scenario.to_dict`) keeps what the name sets, one key path
+        per value: ``("chambers", 2, "K_f")``, ``("beam", "youngs_modulus")``,
+        ``("blocks", "spring", "k")``."""
+        if self.kind == "beam":
+            return (BEAM_KEYS[self.field],)
+        if self.kind == "chamber":
+            return tuple(("chambers", i, self.field) for i in self.chambers)
+        return (("blocks", str(self.block), self.field),)
+
 
 def resolve_name(name: str, scenario: "Scenario") -> Target:
     """The target of a parameter name for ``scenario``.
@@ -86,6 +115,22 @@ def resolve_name(name: str, scenario: "Scenario") -> Target:
     ------
     PhsBlocksError
         For an unknown name (with a did-you-mean hint) or a chamber that does not exist.
+    """
+    target = find_name(name, scenario)
+    if target is None:
+        raise PhsBlocksError(unknown_name(name, scenario), name)
+    return target
+
+
+def find_name(name: str, scenario: "Scenario") -> Target | None:
+    """The target of a parameter name for ``scenario``, or None for a name the rule does not know
+    (a sweep then reads it as a key path).
+
+    Raises
+    ------
+    PhsBlocksError
+        For a name of the rule that sets nothing here: a chamber that does not exist, a beam name
+        on the low-scale model, a parameter a block does not have.
     """
     n = len(scenario.chambers)
     if not isinstance(name, str):
@@ -96,10 +141,11 @@ def resolve_name(name: str, scenario: "Scenario") -> Target:
             index, field = int(match.group(1)), match.group(2)
         else:
             field, index = match.group(1), int(match.group(2)) - 1
-        if field in CHAMBER_NAMES:
+        if field in CHAMBER_FIELDS:
             if not 0 <= index < n:
                 raise PhsBlocksError(f"the scenario has {n} chamber{'s' if n != 1 else ''} (chambers[0] .. "
-                                     f"chambers[{n - 1}]), 1-based {field}_1 .. {field}_{n}", name)
+                                     f"chambers[{n - 1}]), 1-based {field}_1 .. {field}_{n} (numbers run from 1 "
+                                     f"to {n})", name)
             return Target(name, "chamber", field, (index,))
     if name in BEAM_NAMES:
         if scenario.beam is None:
@@ -119,7 +165,7 @@ def resolve_name(name: str, scenario: "Scenario") -> Target:
             extra = f"; did you mean '{block}.{hint[0]}'?" if hint else ""
             raise PhsBlocksError(f"block {block!r} has no parameter {field!r}{extra} "
                                  f"(its parameters: {', '.join(known) or 'none'})", name)
-    raise PhsBlocksError(unknown_name(name, scenario), name)
+    return None
 
 
 def all_names(scenario: "Scenario") -> list[str]:
@@ -176,7 +222,8 @@ def apply_values(scenario: "Scenario", pairs: Sequence[tuple[Target, Any]]) -> "
             beam[target.field] = _number(value, target.name)
         elif target.kind == "chamber":
             for i in target.chambers:
-                chambers.setdefault(i, {})[target.field] = _number(value, target.name)
+                chambers.setdefault(i, {})[target.field] = (str(value) if target.field in TEXT_FIELDS
+                                                            else _number(value, target.name))
         else:
             blocks.setdefault(target.block, {})[target.field] = value
     changes: dict[str, Any] = {}

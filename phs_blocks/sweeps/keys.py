@@ -2,17 +2,20 @@
 
 A name resolves to one or more key paths of the scenario's mapping (:meth:`Scenario.to_dict`,
 the YAML format), so a variant is the base mapping with those values put in and validated like
-any scenario. Accepted names:
+any scenario. The names are the scenario's one naming rule (:mod:`phs_blocks.scenario.names`,
+as for ``with_values``, identification and the FMU):
 
 * model.md's beam names ``E``, ``rho``, ``A``, ``I``, ``a_M``, ``a_K``;
 * a chamber parameter alone (``K_f``, ``eta``, ...): every chamber's, set to one value; the
   same as ``chambers[*].K_f``;
-* one chamber's, in either spelling of the one naming rule: ``chambers[2].K_f`` (0-based list
-  index, as in key paths) or ``K_f_3`` (1-based suffix, as ``theta_3`` and the FMU's ``K_f_3``):
-  both name the third chamber;
-* any key path of the scenario: ``inputs.u_H.amplitude``, ``simulation.t_end``,
-  ``beam.rayleigh.a_K``, ``beam.thickness``, ``sheet.inertia[0]``;
-* a user block's parameter (``spring.k``, for ``blocks: {spring: ...}``).
+* one chamber's, in either spelling: ``chambers[2].K_f`` (0-based list index, as in key paths)
+  or ``K_f_3`` (1-based suffix, as ``theta_3`` and the FMU's ``K_f_3``): both name the third
+  chamber;
+* a user block's parameter (``spring.k``, for ``blocks: {spring: ...}``);
+
+and, beyond the rule, any key path of the scenario: ``inputs.u_H.amplitude``,
+``simulation.t_end``, ``beam.rayleigh.a_K``, ``beam.thickness``, ``sheet.inertia[0]``,
+``chambers[*].eta``.
 """
 
 from __future__ import annotations
@@ -20,32 +23,14 @@ from __future__ import annotations
 import copy
 import difflib
 import re
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any, Mapping
 
-from ..interconnect import Chamber
-from ..core.errors import ScenarioError
+from ..core.errors import PhsBlocksError, ScenarioError, SweepError
 from ..scenario import Scenario
-from ..scenario.sections import CHAMBER_PARAMETERS
-from ..core.errors import SweepError
+from ..scenario.names import BEAM_KEYS, CHAMBER_FIELDS, CHAMBER_NAMES, find_name
 
 Path = tuple[str | int, ...]
-
-#: model.md's beam names and where the scenario format keeps them.
-BEAM_KEYS: dict[str, Path] = {
-    "E": ("beam", "youngs_modulus"),
-    "rho": ("beam", "density"),
-    "A": ("beam", "area"),
-    "I": ("beam", "inertia"),
-    "a_M": ("beam", "rayleigh", "a_M"),
-    "a_K": ("beam", "rayleigh", "a_K"),
-}
-
-#: Chamber parameters a name alone sets in every chamber (not where a chamber sits).
-SHARED_CHAMBER_KEYS = (*CHAMBER_PARAMETERS, "eta")
-
-_CHAMBER_FIELDS = tuple(f.name for f in fields(Chamber))
-_SUFFIXED = re.compile(r"^(?P<field>[A-Za-z_][A-Za-z0-9_]*?)_(?P<number>\d+)$")
 _SEGMENT = re.compile(r"^(?P<name>[A-Za-z_][A-Za-z0-9_]*)(?P<indices>(?:\[(?:\d+|\*)\])*)$")
 _INDEX = re.compile(r"\[(\d+|\*)\]")
 
@@ -81,8 +66,8 @@ def format_path(path: Path) -> str:
     return out
 
 
-def resolve(key: str, base: Mapping[str, Any]) -> Target:
-    """The :class:`Target` of ``key`` in the scenario mapping ``base``.
+def resolve(key: str, scenario: Scenario, base: Mapping[str, Any] | None = None) -> Target:
+    """The :class:`Target` of ``key`` in ``scenario`` (``base``: its mapping, if at hand).
 
     Raises
     ------
@@ -93,22 +78,12 @@ def resolve(key: str, base: Mapping[str, Any]) -> Target:
     if not isinstance(key, str) or not key.strip():
         raise SweepError(f"a parameter name must be a non-empty string, got {key!r}", "vary")
     key = key.strip()
-    chambers = base.get("chambers", [])
-    if key in BEAM_KEYS:
-        if "beam" not in base:
-            raise SweepError(f"{key!r} is a beam parameter and this scenario has no beam "
-                             "(the low-scale model: vary sheet.inertia or sheet.damping)", key)
-        paths: tuple[Path, ...] = (BEAM_KEYS[key],)
-    elif key in SHARED_CHAMBER_KEYS:
-        paths = tuple(("chambers", i, key) for i in range(len(chambers)))
-    elif (match := _SUFFIXED.match(key)) and match.group("field") in _CHAMBER_FIELDS:
-        field, number = match.group("field"), int(match.group("number"))
-        if not 1 <= number <= len(chambers):
-            raise SweepError(f"chamber numbers in {field}_<i> run from 1 to {len(chambers)} ({field}_1 is "
-                             f"chambers[0].{field}), got {number}", key)
-        paths = (("chambers", number - 1, field),)
-    else:
-        paths = _key_paths(key, base)
+    base = scenario.to_dict() if base is None else base
+    try:
+        named = find_name(key, scenario)
+    except PhsBlocksError as err:
+        raise SweepError(err.message, key) from None
+    paths = named.paths if named is not None else _key_paths(key, base)
     for path in paths:
         _check_leaf(key, path, base)
     present = [_get(base, p) for p in paths if _has(base, p)]
@@ -198,9 +173,9 @@ def _unknown(key: str, base: Mapping[str, Any]) -> str:
 def candidate_names(base: Mapping[str, Any]) -> list[str]:
     """Every name that sets a value of ``base`` (for hints)."""
     names = list(BEAM_KEYS) if "beam" in base else []
-    names += list(SHARED_CHAMBER_KEYS)
+    names += list(CHAMBER_NAMES)
     chambers = base.get("chambers", [])
-    names += [f"{k}_{i + 1}" for i in range(len(chambers)) for k in _CHAMBER_FIELDS]
+    names += [f"{k}_{i + 1}" for i in range(len(chambers)) for k in CHAMBER_FIELDS]
 
     def walk(node: Any, path: Path) -> None:
         if isinstance(node, Mapping):

@@ -88,7 +88,7 @@ def plan(
     if not isinstance(vary, Mapping) or not vary:
         raise SweepError("give at least one parameter to vary, e.g. vary={'K_f': [2, 3, 4]}", "vary")
     base = scenario.to_dict()
-    targets = tuple(resolve(key, base) for key in vary)
+    targets = tuple(resolve(key, scenario, base) for key in vary)
     _check_overlaps(targets)
     axes = tuple(parse_values(t.key, spec, t.text) for t, spec in zip(targets, vary.values()))
     if hold not in HOLDS:
