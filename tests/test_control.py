@@ -172,6 +172,26 @@ def test_controller_section_in_yaml_round_trips_and_runs(tmp_path):
     assert res["u_H"].max() <= 800 and res["tip_deflection"][-1] > 0.3e-3
 
 
+def test_settings_and_initial_state_keep_the_controller():
+    """Solver settings or an initial state given to a controlled scenario's run change that closed
+    loop's run; they do not drop the controller (as Scenario.simulate once did)."""
+    from phs_blocks.simulate import SolverSettings
+
+    data = copy.deepcopy(dict(load_yaml(SCENARIOS / "paper-6-chambers-tip-control.yaml")))
+    data["simulation"] = dict(data["simulation"], t_end=0.05)
+    sc = pb.Scenario.from_dict(data)
+    system = sc.build()
+    x0 = system.x0.copy()
+    tip = system.index(f"beam.v[{sc.beam.block(sc.chambers).n_free_nodes}]")
+    x0[tip] = 1e-4
+    loose = sc.simulate(settings=SolverSettings(rtol=1e-4, stages=5), x0=x0)
+    assert "closed_loop_residual" in loose.names and loose["tip_deflection"][0] == pytest.approx(1e-4)
+    assert loose.info["controller"] == "ida_pbc"
+    again = pb.simulate(sc, rtol=1e-4, stages=5, x0=x0)
+    assert np.array_equal(again["u_H"], loose["u_H"]) and "reference" in again.names
+    assert not np.array_equal(sc.simulate()["u_H"], loose["u_H"])   # the settings were used
+
+
 @pytest.mark.parametrize("controller, path, message", [
     ({"reference": {"kind": "constant", "value": 1e-3}, "gains": {"k_Q": 1}}, "controller.gains.k_Q",
      "no gain 'k_Q'"),
