@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Mapping
+from typing import Any, Mapping
 
 import numpy as np
 import scipy.sparse as sp
@@ -85,7 +85,7 @@ def hermite_deflection(nodes: np.ndarray, q: np.ndarray, zeta: np.ndarray) -> np
     return N1 * v[..., el] + N2 * psi[..., el] + N3 * v[..., el + 1] + N4 * psi[..., el + 1]
 
 
-def check_nodes(beam: Block) -> tuple[float, ...]:
+def check_nodes(beam: Any) -> tuple[float, ...]:
     """A clamped-free beam's ``nodes`` as floats: finite, from 0, strictly increasing.
 
     Raises

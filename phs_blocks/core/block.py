@@ -50,7 +50,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 from types import SimpleNamespace
-from typing import Any, ClassVar, Literal, Mapping, Sequence
+from typing import Any, ClassVar, Literal, Mapping, Sequence, cast
 
 import numpy as np
 import scipy.sparse as sp
@@ -211,7 +211,7 @@ class Block:
     def stack(cls, blocks: Sequence["Block"]) -> SimpleNamespace:
         """Parameters of several blocks of this class as arrays along a leading axis."""
         return SimpleNamespace(
-            **{f.name: np.array([getattr(b, f.name) for b in blocks]) for f in fields(cls)}
+            **{f.name: np.array([getattr(b, f.name) for b in blocks]) for f in fields(cast(Any, cls))}
         )
 
     @classmethod

@@ -14,7 +14,7 @@ if set, else ``K_f`` if set, else the scenario's value.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -37,7 +37,7 @@ PIECEWISE_CONSTANT = (Constant, Step, Pulse, Square)
 CHAMBER_FMU_PARAMETERS: tuple[str, ...] = tuple(p for p in CHAMBER_PARAMETERS if p not in ("L_e", "L_v"))
 
 
-def fmu_interface(scenario: Scenario, system: PortHamiltonianSystem) -> Interface:
+def fmu_interface(scenario: Scenario | Assembly, system: PortHamiltonianSystem) -> Interface:
     """The FMU variables of ``scenario`` (``system`` is its assembled system).
 
     Parameters
@@ -147,8 +147,8 @@ def _parameters(scenario: Scenario, voltages: list[str], signals: Mapping, units
             out.append(Parameter(f"{name}_{i + 1}", "parameter", unit, f"{text}, chamber {i + 1}",
                                  float(getattr(c, name)), target="chamber", field=name, chamber=i))
     for spec in scenario.blocks:
-        values = {**parameter_fields(spec.block_class()), **spec.values}
-        out += block_parameters(spec.name, spec.block_class(), values)
+        block_values = {**parameter_fields(spec.block_class()), **spec.values}
+        out += block_parameters(spec.name, spec.block_class(), block_values)
     t_end = scenario.simulation.t_end
     exposed = scenario.exposed_inputs
     for name in voltages:
@@ -183,7 +183,7 @@ def apply_parameters(scenario: Scenario, interface: Interface, values: Mapping[s
     return apply_values(scenario, changed) if changed else scenario
 
 
-def input_table(scenario: Scenario, names, t_end: float, step: float) -> np.ndarray:
+def input_table(scenario: Scenario | Assembly, names: Sequence[str], t_end: float, step: float) -> np.ndarray:
     """fmpy's structured input array for the FMU inputs ``names``.
 
     Each jump appears twice (left and right value at the same time), which fmpy treats as an

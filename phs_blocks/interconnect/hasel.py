@@ -117,16 +117,16 @@ def check_layout(length: float, chambers: Sequence[Chamber], nodes: Sequence[flo
                 f"chambers[{b}].start",
             )
     if nodes is not None:
-        nodes = np.asarray(nodes, float)
+        mesh = np.asarray(nodes, float)
         for i, c in enumerate(chambers):
             if c.coupling == "relative":
                 for where, z in (("start", c.start), ("end", c.end)):
-                    if np.min(np.abs(nodes - z)) > tol:
+                    if np.min(np.abs(mesh - z)) > tol:
                         raise LayoutError(
                             f"no mesh node at the chamber's {where} {z:g} m (a relative coupling takes the "
                             "rotation across the chamber); add it to the nodes or generate the mesh with "
                             "max_element_length", f"chambers[{i}]")
-            elif np.min(np.abs(nodes - c.coupling_point)) > tol:
+            elif np.min(np.abs(mesh - c.coupling_point)) > tol:
                 raise LayoutError(
                     f"no mesh node at the coupling point {c.coupling_point:g} m (start + L_e + L_v/2); "
                     "add it to the nodes or generate the mesh with max_element_length",
@@ -160,8 +160,8 @@ class Site:
     """Where a chamber meets the structure: at one rotation (``angle``, its torque ``port``), or,
     coupled relatively, across two (``start_*`` and ``end_*``)."""
 
-    port: str | None = None
-    angle: str | None = None
+    port: str = ""
+    angle: str = ""
     start_port: str | None = None
     start_angle: str | None = None
 
@@ -182,7 +182,7 @@ def _attach_chambers(model: Interconnection, chambers: Sequence[Chamber], sites:
         model.add(f"chamber{i}.electrics", c.electrics(relative=site.relative))
     for i, (c, site) in enumerate(zip(chambers, sites), start=1):
         hyd, el = f"chamber{i}.hydraulics", f"chamber{i}.electrics"
-        if site.relative:
+        if site.start_port is not None and site.start_angle is not None:  # relative
             model.connect(f"{hyd}.rotation_start", site.start_port)
             model.connect(f"{hyd}.rotation_end", site.port)
             for block in (hyd, el):

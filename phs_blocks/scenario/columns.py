@@ -5,7 +5,7 @@ input an ``expose`` adds, and the inputs."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -17,10 +17,10 @@ if TYPE_CHECKING:
     from .spec import Scenario
 
 
-def probes(scenario: "Scenario", system: PortHamiltonianSystem) -> dict[str, tuple[str, int, str]]:
+def probes(scenario: "Scenario", system: PortHamiltonianSystem) -> dict[str, tuple[str, Any, str]]:
     """``{column: (source, index, unit)}``: ``source`` is ``"x"`` (descriptor state) or ``"e"``
     (effort: V = Q/C, i_L = phi/L_ind)."""
-    out: dict[str, tuple[str, int, str]] = {}
+    out: dict[str, tuple[str, Any, str]] = {}
     if scenario.beam is not None:
         n = len(scenario.beam.mesh(scenario.chambers)) - 1
         out["tip_deflection"] = ("x", system.index(f"beam.v[{n}]"), "m")

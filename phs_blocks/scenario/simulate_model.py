@@ -121,7 +121,7 @@ def _settings(settings: Mapping[str, Any], t_end: Any, base: Mapping[str, Any] |
     if t_end is not None:
         data["t_end"] = t_end
         if "output_interval" not in settings and base is None:
-            if isinstance(t_end, numbers.Real) and math.isfinite(t_end) and t_end > 0:
+            if isinstance(t_end, numbers.Real) and math.isfinite(t_end) and float(t_end) > 0:
                 data["output_interval"] = float(t_end) / DEFAULT_OUTPUTS
     data.update(settings)
     return parse_simulation(data)

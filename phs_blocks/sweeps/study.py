@@ -46,7 +46,7 @@ class SweepPlan:
     variants: tuple[Scenario | None, ...]
     errors: tuple[str, ...]
     metrics: tuple[str, ...]
-    runner: Callable[[Scenario], Any]
+    runner: RunMetrics | StaticMetrics
 
     @property
     def keys(self) -> tuple[str, ...]:
@@ -107,7 +107,7 @@ def plan(
     if all(v is None for v in variants):
         raise SweepError(f"every variant is invalid; variant 0: {errors[0]}", "vary")
     own = metrics is not None and not isinstance(metrics, str)
-    chosen = tuple(metrics) if own else names
+    chosen = tuple(metrics) if metrics is not None and own else names
     runner = (StaticMetrics(chosen, hold, keep_result=keep_results) if static
               else RunMetrics(chosen, keep_result=keep_results))
     return SweepPlan(scenario, targets, axes, combine, samples, seed, tuple(values), tuple(variants),
@@ -187,7 +187,8 @@ class SweepResult:
             "combine": p.combine,
             "samples": p.samples if p.monte_carlo else None,
             "seed": p.seed,
-            "mode": ({"static": True, "hold": p.runner.hold} if p.static else {"static": False}),
+            "mode": ({"static": True, "hold": p.runner.hold} if isinstance(p.runner, StaticMetrics)
+                     else {"static": False}),
             "metrics": metric_units(p.metrics, p.static),
             "variants": [
                 {"values": dict(zip(p.keys, values)), "hash": v.digest() if v is not None else None,

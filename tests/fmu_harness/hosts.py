@@ -302,7 +302,10 @@ def write_osp_system_structure(
     """
     path = Path(path)
     ET.register_namespace("", OSP_NAMESPACE)
-    q = lambda tag: f"{{{OSP_NAMESPACE}}}{tag}"
+
+    def q(tag: str) -> str:
+        return f"{{{OSP_NAMESPACE}}}{tag}"
+
     root = ET.Element(q("OspSystemStructure"), version="0.1")
     ET.SubElement(root, q("StartTime")).text = "0.0"
     ET.SubElement(root, q("BaseStepSize")).text = repr(float(base_step))
