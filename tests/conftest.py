@@ -18,6 +18,19 @@ ROOT = Path(__file__).resolve().parents[1]
 PAPER_SCENARIO = ROOT / "scenarios" / "paper-6-chambers-pulse.yaml"
 
 
+#: The slow tiers (markers registered in pyproject.toml); a test in any of them is also ``slow``, so
+#: ``pytest -m "not slow"`` is the quick loop and plain ``pytest`` runs everything.
+SLOW_TIERS = ("fresh_venv", "fmu", "cluster", "long")
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if "bare_python" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.fresh_venv)
+        if any(item.get_closest_marker(tier) for tier in SLOW_TIERS):
+            item.add_marker(pytest.mark.slow)
+
+
 def paper_chamber_dicts() -> list[dict]:
     return [dict(TABLE1, start=0.02 * i, eta=e, input="u_H") for i, e in enumerate(PAPER_ETA)]
 

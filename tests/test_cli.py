@@ -80,6 +80,7 @@ def test_missing_file(tmp_path, capsys):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.long
 def test_console_script_prints_one_line_without_traceback(tmp_path):
     scenario = tmp_path / "bad.yaml"
     scenario.write_text(dump_yaml(edit(paper_data(), "simulation.t_end", -1.0)))
@@ -100,6 +101,7 @@ def test_check_prints_graph_layout_and_structure(capsys):
 SHIPPED = sorted((ROOT / "scenarios").glob("*.yaml"))
 
 
+@pytest.mark.long
 @pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
 def test_every_shipped_scenario_runs(tmp_path, capsys, path):
     data = load_yaml_text(path.read_text())
@@ -241,6 +243,7 @@ def test_an_unwritable_out_is_refused_before_running(tmp_path, capsys, monkeypat
     assert err.count("\n") == 1 and "cannot write there" in err and not os.path.exists(out)
 
 
+@pytest.mark.long
 def test_results_get_normal_permissions_units_and_replacing_is_said(tmp_path, capsys):
     scenario = short_scenario(tmp_path)
     out = tmp_path / "out"
@@ -272,6 +275,7 @@ def test_results_get_normal_permissions_units_and_replacing_is_said(tmp_path, ca
     assert {p.name for p in out.iterdir()} == {"results.csv", "results.units.json"}
 
 
+@pytest.mark.long
 def test_an_interrupted_write_leaves_the_earlier_set_and_no_temporaries(tmp_path, capsys, monkeypatch):
     from matplotlib.figure import Figure
 
@@ -299,6 +303,7 @@ def test_an_interrupted_write_leaves_the_earlier_set_and_no_temporaries(tmp_path
     assert "interrupted" in capsys.readouterr().err
 
 
+@pytest.mark.long
 def test_sigint_during_a_run_leaves_a_whole_set_or_nothing(tmp_path):
     import signal
     import time
@@ -328,6 +333,7 @@ def test_sigint_during_a_run_leaves_a_whole_set_or_nothing(tmp_path):
     assert not any(tmp_path.glob("**/.phs-blocks-*")) and not any(tmp_path.glob("**/*.tmp"))
 
 
+@pytest.mark.long
 def test_energy_plot_title_fits_and_the_residual_is_also_relative(tmp_path):
     from phs_blocks.run_figures import run_figures, energy_figure
 

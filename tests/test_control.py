@@ -85,6 +85,7 @@ def test_controller_step_keeps_its_energy_balance_and_filters_the_measurements()
     assert dissipated > 0
 
 
+@pytest.mark.long
 # -- the closed loop ------------------------------------------------------------------------------
 def test_reachable_step_is_reached_within_one_percent_and_the_audit_closes(linear):
     r = 2e-3
@@ -101,6 +102,7 @@ def test_reachable_step_is_reached_within_one_percent_and_the_audit_closes(linea
     assert np.max(np.abs(c)) < 1e-12 + 1e-9 * np.max(res["E_c_supplied"])
 
 
+@pytest.mark.long
 def test_unreachable_reference_is_reported_and_does_not_wind_up(linear):
     sc, system, family = linear
     r = 1.5 * family.y_max
@@ -116,6 +118,7 @@ def test_unreachable_reference_is_reported_and_does_not_wind_up(linear):
     assert res["u_H"].max() <= 1000.0
 
 
+@pytest.mark.long
 def test_saturated_voltage_holds_the_integrator(linear):
     """A 3 mN load pushes the tip down further than 1 kV can hold against: the voltage saturates,
     the integrator stops (conditional integration) instead of winding up, and once the load is
@@ -134,6 +137,7 @@ def test_saturated_voltage_holds_the_integrator(linear):
     assert abs(res["tip_deflection"][-1] - r) < 0.01 * r   # back on the reference 1.5 s after
 
 
+@pytest.mark.long
 def test_integral_action_removes_a_tip_load_offset(linear):
     sc, system, family = linear
     loaded = sc.replace(inputs=(("u_H", Constant(0.0)), ("tip_force", Step(-2e-4, 0.3))))
@@ -148,6 +152,7 @@ def test_integral_action_removes_a_tip_load_offset(linear):
     assert out[2.0]["xi"][-1] > 0.05 * r                            # the integrator shifted the target up
 
 
+@pytest.mark.long
 def test_geometrically_exact_beam_is_controlled_too():
     sc = paper("geometrically_exact")
     r = 2e-3
@@ -157,6 +162,7 @@ def test_geometrically_exact_beam_is_controlled_too():
     assert np.max(np.abs(res["closed_loop_residual"])) < 1e-7 * flow
 
 
+@pytest.mark.long
 # -- the scenario file ------------------------------------------------------------------------------
 def test_controller_section_in_yaml_round_trips_and_runs(tmp_path):
     data = copy.deepcopy(dict(load_yaml(SCENARIOS / "paper-6-chambers-tip-load.yaml")))
@@ -172,6 +178,7 @@ def test_controller_section_in_yaml_round_trips_and_runs(tmp_path):
     assert res["u_H"].max() <= 800 and res["tip_deflection"][-1] > 0.3e-3
 
 
+@pytest.mark.long
 def test_settings_and_initial_state_keep_the_controller():
     """Solver settings or an initial state given to a controlled scenario's run change that closed
     loop's run; they do not drop the controller (as Scenario.simulate once did)."""
@@ -249,6 +256,7 @@ def test_shipped_control_scenarios_use_the_documented_defaults():
         assert dict(sc.inputs)["tip_force"].at(10.0) == pytest.approx(-2e-4)
 
 
+@pytest.mark.long
 def test_cli_runs_a_closed_loop_and_draws_it(tmp_path):
     from phs_blocks.cli import main
 
@@ -265,6 +273,7 @@ def test_cli_runs_a_closed_loop_and_draws_it(tmp_path):
     assert {"reference", "xi", "H_c", "closed_loop_residual", "E_electric"} <= set(header)
 
 
+@pytest.mark.fmu
 def test_ida_pbc_fmu_pair_in_libcosim_matches_the_in_process_loop(tmp_path):
     """actuator.fmu + ida_pbc_controller.fmu from the shipped tip-control scenario, run by
     libcosim from an OspSystemStructure.xml: the tip equals the in-process closed loop (with the
@@ -327,6 +336,7 @@ def per_chamber_inputs() -> pb.Scenario:
     return pb.Scenario.from_dict(data)
 
 
+@pytest.mark.long
 def test_a_rest_shape_is_held(tmp_path):
     """Angles of an equilibrium under six different voltages (solved here, independently of the
     controller) are the reference: the feedforward recovers those voltages, and the closed loop
@@ -407,6 +417,7 @@ json.dump(out, open(sys.argv[3], "w"))
 """
 
 
+@pytest.mark.fmu
 def test_ida_pbc_fmu_carries_its_law_and_runs_where_phs_blocks_is_not_installed(bare_python, tmp_path):
     """The controller FMU, run in a venv without phs_blocks, commands exactly the voltages of the
     in-process law fed with the same measurements (the law's code travels inside the FMU)."""

@@ -77,6 +77,7 @@ def test_relative_coupling_shares_the_turn_between_the_chambers():
     assert np.max(np.abs(r.energy_residual)) <= 1e-6 * np.max(np.abs(r["E_supplied"]))
 
 
+@pytest.mark.long
 def test_the_curl_scenario_curls_past_half_a_turn_and_its_equilibrium_converges_with_the_mesh():
     sc = curl()
     assert sc.beam.theory == "geometrically_exact" and all(c.coupling == "relative" for c in sc.chambers)
@@ -118,6 +119,7 @@ def run_cli(*args, cwd):
     return subprocess.run([sys.executable, "-m", "phs_blocks.cli", *args], capture_output=True, text=True, cwd=cwd)
 
 
+@pytest.mark.long
 def test_equilibrium_command(tmp_path):
     done = run_cli("equilibrium", "paper-6-chambers-pulse", "--set", "u_H=1000,tip_force=0", "--out", "eq",
                    cwd=tmp_path)
@@ -131,6 +133,7 @@ def test_equilibrium_command(tmp_path):
     assert bad.returncode == 2 and "nope: no such input" in bad.stderr and "Traceback" not in bad.stderr
 
 
+@pytest.mark.long
 def test_simulate_animate_writes_the_shape(tmp_path):
     sc = curl(simulation={"t_end": 0.2, "output_interval": 0.02})
     path = tmp_path / "short.yaml"

@@ -86,6 +86,7 @@ def test_every_step_balances_its_energy_on_the_paper_pulse(paper, settings):
     assert Y[-1, n] > 0 and Y[-1, n + 1] > 0
 
 
+@pytest.mark.long
 # -- order 2 on a closed-form solution -----------------------------------------------------------
 @pytest.mark.parametrize("engine", ["compiled", "numpy"])
 def test_second_order_convergence_to_the_closed_form_step_response(engine):

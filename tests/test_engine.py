@@ -53,6 +53,7 @@ def test_input_pieces_equal_the_signals():
             assert np.allclose(value, exact, rtol=1e-13, atol=1e-13), (a, b, t)
 
 
+@pytest.mark.long
 @pytest.mark.parametrize("which", ["paper", "irregular"])
 def test_both_engines_give_the_same_trajectory(which, paper_system, irregular_system):
     """At rtol 1e-10 both are within 1e-10 of the exact trajectory, so they must agree to that.

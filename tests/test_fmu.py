@@ -28,6 +28,8 @@ from phs_blocks.scenario.yaml_io import load_yaml_text
 pytest.importorskip("pythonfmu")
 pytest.importorskip("fmpy")
 
+pytestmark = pytest.mark.fmu
+
 HARNESS = ROOT / "tests" / "fmu_harness"
 ENV = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), str(HARNESS), os.environ.get("PYTHONPATH")])))
 

@@ -148,6 +148,7 @@ def test_finish_model_description_adds_what_validators_want():
         finish_model_description(PYTHONFMU_LIKE, {"u": "furlong"})
 
 
+@pytest.mark.long
 def test_requirements_are_what_the_package_imports():
     root = Path(pb.__file__).parent
     files = package_files(root)

@@ -27,13 +27,16 @@ from phs_blocks.fmu.user_code import collect, module_path, rewrite_imports
 pytest.importorskip("pythonfmu")
 pytest.importorskip("fmpy")
 
+pytestmark = pytest.mark.fmu
+
+
 MODULE = "issue12_fmu_springs"  # a single-file module next to the scenario
 PACKAGE = "issue12_fmu_pkg"  # a package, for the Interconnection
 ENV_ROOT = str(ROOT)
 K, C, K_SET = 2e-4, 1e-6, 5e-4
 
 SPRINGS = '''
-"""The README's torsional spring-damper (energy k psi^2 / 2, damping c through its port)."""
+"""docs/python.md's torsional spring-damper (energy k psi^2 / 2, damping c through its port)."""
 from dataclasses import dataclass
 
 import numpy as np

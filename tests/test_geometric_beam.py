@@ -82,6 +82,7 @@ def test_pure_tip_moment_bends_a_circular_arc(fine, turns, expected):
     assert np.allclose(psi, M / EI * np.asarray(beam.nodes[1:]), rtol=1e-8)  # curvature M/EI throughout
 
 
+@pytest.mark.long
 def test_natural_frequencies_converge_to_the_cantilevers():
     exact = BETA_L ** 2 * np.sqrt(EI / (RHO * A * L ** 4))
     errors = []

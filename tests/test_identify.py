@@ -66,6 +66,7 @@ def noise_free_run(scenario, tmp_path_factory):
     return folder, out, json.loads((out / "report.json").read_text()), printed.getvalue()
 
 
+@pytest.mark.long
 def test_noise_free_recovers_L_ind_a_K_and_alpha2_over_K_f(noise_free_run):
     _, _, report, _ = noise_free_run
     p = report["params"]
@@ -141,6 +142,7 @@ def test_outputs(noise_free_run):
         assert (out / "identification.png").stat().st_size > 10_000
 
 
+@pytest.mark.long
 def test_noisy_data_validation_fit_matches_the_true_parameters(scenario, tmp_path):
     truth_names = list(TRUTH)
     ident = synthetic_data(scenario, TRUTH, {"u_H": EDGES}, noise=0.01, input_noise=0.002, seed=11)

@@ -118,6 +118,7 @@ def rober_jac(t, y):
 ROBER_REFERENCE = np.array([0.2083340149701255e-07, 0.8333360770334713e-13, 0.9999999791665050])
 
 
+@pytest.mark.long
 @pytest.mark.parametrize("kind", IMPLEMENTATIONS)
 @pytest.mark.parametrize("stages", [3, 5, 7])
 def test_van_der_pol_mu_1e6(kind, stages):

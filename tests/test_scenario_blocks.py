@@ -24,7 +24,7 @@ import phs_blocks as pb
 
 @dataclass(frozen=True)
 class TorsionalSpringDamper(pb.Block):
-    """The README's spring-damper: energy k psi^2 / 2, damping through a resistive port."""
+    """docs/python.md's spring-damper: energy k psi^2 / 2, damping through a resistive port."""
     k: float
     c: float
 
@@ -155,6 +155,7 @@ def reference_tip(times):
     return np.interp(times, t[first], v[first])
 
 
+@pytest.mark.long
 def test_the_yaml_block_equals_the_python_block_and_the_hand_derived_model(scenario, yaml_run):
     assert [b.name for b in scenario.blocks] == ["spring", "tip"]
     spring_cls = scenario.blocks[0].block_class()
@@ -301,6 +302,7 @@ def test_identification_recovers_a_user_springs_stiffness(scenario, tmp_path):
     assert parse_parameters("spring.k", short)[0].start == K
 
 
+@pytest.mark.long
 def test_identify_from_the_command_line_with_a_block_and_a_chamber_parameter(scenario, folder, tmp_path, capsys):
     short = scenario.replace(simulation=pb.scenario.SimulationSpec(0.5, 0.005, 1e-8))
     path = folder / "short.yaml"

@@ -47,6 +47,7 @@ def test_segments_and_output_times():
     assert np.allclose(t, [0, 0.3, 0.6, 0.9, 1.0])
 
 
+@pytest.mark.long
 def test_peak_is_the_signed_value_of_largest_magnitude():
     """Against a dense sample of each signal (and the exact crest of a sine)."""
     t_end = 3.0

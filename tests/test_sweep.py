@@ -20,6 +20,8 @@ from phs_blocks.scenario import SimulationSpec, dump_yaml
 from phs_blocks.sweeps import SweepError, cluster as cluster_module
 from phs_blocks.sweeps.cluster import connect
 
+pytestmark = pytest.mark.cluster
+
 distributed = pytest.importorskip("distributed")
 
 T_END = 0.6  # past the pulse's rising edge at 0.5 s
