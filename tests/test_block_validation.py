@@ -1,6 +1,6 @@
 """A block's mistakes are errors naming the block and the problem, not wrong physics.
 
-Each block below is a correct user block (the README's) with one mistake a user makes; before
+Each block below is a correct user block (docs/python.md's) with one mistake a user makes; before
 validation, each of them assembled and simulated silently with the wrong energy or dynamics.
 """
 

@@ -1,4 +1,4 @@
-"""User-defined blocks (as in the README) connected through the interconnector."""
+"""User-defined blocks (as in docs/python.md) connected through the interconnector."""
 
 from dataclasses import dataclass
 
