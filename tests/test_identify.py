@@ -78,6 +78,7 @@ def test_noise_free_recovers_L_ind_a_K_and_alpha2_over_K_f(noise_free_run):
     assert np.isfinite(report["std_errors"]["L_ind"]) and report["std_errors"]["L_ind"] < 0.01 * p["L_ind"]
 
 
+@pytest.mark.long  # the module's identification (noise_free_run)
 def test_slow_input_reports_the_K_f_alpha_ridge_and_holds_it_at_the_start(noise_free_run, scenario):
     _, _, report, _ = noise_free_run
     assert abs(report["correlation"]["K_f"]["alpha"]) > 0.99
@@ -96,6 +97,7 @@ def test_slow_input_reports_the_K_f_alpha_ridge_and_holds_it_at_the_start(noise_
     assert abs(report["correlation"]["L_ind"]["a_K"]) < 0.9
 
 
+@pytest.mark.long  # the module's identification (noise_free_run)
 def test_a_parameter_without_effect_is_named_alone_and_kept(noise_free_run, scenario):
     _, _, report, _ = noise_free_run
     assert "a_M" in report["unidentifiable"]
@@ -104,6 +106,7 @@ def test_a_parameter_without_effect_is_named_alone_and_kept(noise_free_run, scen
     assert abs(report["correlation"]["a_M"]["L_ind"]) < 0.5
 
 
+@pytest.mark.long  # the module's identification (noise_free_run)
 def test_identified_yaml_runs_and_reproduces_the_fit(noise_free_run):
     folder, out, report, _ = noise_free_run
     identified = pb.load_scenario(out / "identified.yaml")
@@ -116,6 +119,7 @@ def test_identified_yaml_runs_and_reproduces_the_fit(noise_free_run):
     assert fit_percent(data.tip, tip) == pytest.approx(report["fit_identification"], abs=1e-6)
 
 
+@pytest.mark.long  # the module's identification (noise_free_run)
 def test_progress_and_summary_are_printed(noise_free_run):
     *_, report, printed = noise_free_run
     lines = printed.splitlines()
@@ -127,6 +131,7 @@ def test_progress_and_summary_are_printed(noise_free_run):
     assert lines[-1].startswith("wrote ") and "report.json" in lines[-1]
 
 
+@pytest.mark.long  # the module's identification (noise_free_run)
 def test_outputs(noise_free_run):
     _, out, report, _ = noise_free_run
     for key in ("params", "std_errors", "correlation", "unidentifiable", "fit_identification"):
@@ -192,7 +197,7 @@ def test_evaluations_reuse_the_graph_and_match_a_fresh_build(scenario, tmp_path)
         assert np.max(np.abs(a - b)) <= 1e-7 * np.max(np.abs(b))
 
 
-def test_make_synthetic_data_tool(scenario, tmp_path, capsys):
+def test_synthesize_command(scenario, tmp_path, capsys):
     (tmp_path / "s.yaml").write_text(dump_yaml(scenario.to_dict()))
     code = make_data([str(tmp_path / "s.yaml"), "-o", str(tmp_path / "d.csv"), "--set", "K_f=2.5,chambers[1].alpha=25",
                       "--input", "u_H={kind: pulse, amplitude: 900, t_on: 0.5, t_off: 2.0}", "--t-end", "3",
