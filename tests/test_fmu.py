@@ -424,7 +424,8 @@ def test_fmu_ships_only_what_the_slave_imports(fmus):
         names = [n for n in z.namelist() if n.startswith("resources/phs_blocks_")]
     modules = {n.split("/", 2)[2] for n in names}
     assert {"fmu/slave.py", "simulate/stepper.py", "scenario/parse.py", "core/system.py"} <= modules
-    assert not {"cli.py", "plots.py", "fmu/hosts.py", "identify/__init__.py", "fmu/command.py"} & modules
+    assert not {"cli.py", "run_figures.py", "run_files.py", "identify/__init__.py", "fmu/command.py",
+                "fmu/controller_slave.py", "fmu/controller_build.py"} & modules
     import shutil
 
     if shutil.which("cc"):  # built here with phs_blocks' binary, its bridge beside the resources
