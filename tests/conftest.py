@@ -23,10 +23,16 @@ PAPER_SCENARIO = ROOT / "scenarios" / "paper-6-chambers-pulse.yaml"
 SLOW_TIERS = ("fresh_venv", "fmu", "cluster", "long")
 
 
+#: pytest-xdist group (``--dist loadgroup``) of the tests that share session fixtures too costly
+#: to build on every worker: the bare venv (``bare_python``) and the FMU files' built FMUs.
+FMU_GROUP = "fmu_and_bare_venv"
+
+
 def pytest_collection_modifyitems(config, items):
     for item in items:
         if "bare_python" in getattr(item, "fixturenames", ()):
             item.add_marker(pytest.mark.fresh_venv)
+            item.add_marker(pytest.mark.xdist_group(FMU_GROUP))
         if any(item.get_closest_marker(tier) for tier in SLOW_TIERS):
             item.add_marker(pytest.mark.slow)
 

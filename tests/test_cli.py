@@ -121,6 +121,7 @@ def test_every_shipped_scenario_runs(tmp_path, capsys, path):
     assert len(SHIPPED) >= 5
 
 
+@pytest.mark.long
 def test_profile_plot_data_equal_the_nodal_deflections():
     from phs_blocks.run_figures import profile_figure
 
@@ -164,6 +165,7 @@ def test_scenarios_lists_every_shipped_one_with_its_description(capsys):
         assert any(line.split()[0] == path.stem and line.endswith(description) for line in lines), path.stem
 
 
+@pytest.mark.long
 def test_simulate_a_shipped_scenario_by_name(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)  # no file of that name here
     assert main(["simulate", "paper-6-chambers-negative", "--out", "by-name", "--no-plots", "--quiet"]) == 0

@@ -226,6 +226,7 @@ def test_low_scale_model_cannot_be_tip_controlled():
         ControllerSpec(kind="pi", gains=(("k_P", 1.0),))
 
 
+@pytest.mark.long
 def test_pi_law_is_the_controller_fmus(linear):
     """The in-process PI law gives, sample by sample, the voltage of the PI law's docstring
     (phs_blocks.control.pi, which the PI controller FMU runs), re-implemented here, on the tips

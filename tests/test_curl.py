@@ -47,6 +47,7 @@ def test_a_bare_strip_under_a_tip_moment_is_a_circular_arc():
     assert np.isnan(eq["E_supplied"][0]) and eq.time[0] == sc.simulation.t_end
 
 
+@pytest.mark.long
 def test_dead_tip_load_of_a_bare_strip_by_equilibrium_and_by_a_damped_run():
     """P L^2/EI = 2: the classical elastica tip (0.83936, 0.49346) L, both ways."""
     sc = bare_strip({"tip_force": {"kind": "constant", "value": 2 * EI / L ** 2}}, elements=0.005)
@@ -56,6 +57,7 @@ def test_dead_tip_load_of_a_bare_strip_by_equilibrium_and_by_a_damped_run():
         assert x / L == pytest.approx(0.83936, abs=1e-3) and y / L == pytest.approx(0.49346, abs=1e-3)
 
 
+@pytest.mark.long
 def test_tip_x_and_tip_y_of_both_theories():
     linear = pb.load_scenario(shipped_scenario()).replace(
         simulation=pb.scenario.SimulationSpec(1.0, 0.1, 1e-6))
@@ -67,6 +69,7 @@ def test_tip_x_and_tip_y_of_both_theories():
     assert exact.units["tip_x"] == "m"
 
 
+@pytest.mark.long
 def test_relative_coupling_shares_the_turn_between_the_chambers():
     """Six contiguous chambers coupled across their footprints from the clamp to the tip: their
     angles add up to the tip's rotation (each sees its part of the turn)."""

@@ -112,6 +112,7 @@ def test_second_order_convergence_to_the_closed_form_step_response(engine):
     assert np.all(np.abs(orders - 2.0) < 0.05), orders
 
 
+@pytest.mark.long
 # -- against Radau, and through every front end ----------------------------------------------------
 def test_the_paper_pulse_agrees_with_radau(paper):
     sc, system = paper
@@ -171,6 +172,7 @@ def test_the_stepper_runs_the_method_across_communication_steps_and_rolls_back(p
     assert abs(first[tip] - ref["beam.v[12]"][-1]) <= 1e-4 * abs(ref["beam.v[12]"][-1])
 
 
+@pytest.mark.long
 def test_the_fmu_slave_runs_the_scenarios_method_and_warns_once_about_a_broken_audit(tmp_path):
     """In this process (not an FMU): the slave of a discrete-gradient scenario."""
     pytest.importorskip("pythonfmu")

@@ -28,7 +28,7 @@ from phs_blocks.scenario.yaml_io import load_yaml_text
 pytest.importorskip("pythonfmu")
 pytest.importorskip("fmpy")
 
-pytestmark = pytest.mark.fmu
+pytestmark = [pytest.mark.fmu, pytest.mark.xdist_group("fmu_and_bare_venv")]  # conftest.FMU_GROUP
 
 HARNESS = ROOT / "tests" / "fmu_harness"
 ENV = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), str(HARNESS), os.environ.get("PYTHONPATH")])))

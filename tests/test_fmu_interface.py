@@ -158,6 +158,7 @@ def test_requirements_are_what_the_package_imports():
     assert not {"pythonfmu", "fmpy", "os", "json", "phs_blocks"} & set(reqs)
 
 
+@pytest.mark.long
 def test_names_are_unique_per_scenario_and_code():
     paper_sc = pb.load_scenario(PAPER_SCENARIO)
     other = irregular_scenario()

@@ -27,7 +27,7 @@ from phs_blocks.fmu.user_code import collect, module_path, rewrite_imports
 pytest.importorskip("pythonfmu")
 pytest.importorskip("fmpy")
 
-pytestmark = pytest.mark.fmu
+pytestmark = [pytest.mark.fmu, pytest.mark.xdist_group("fmu_and_bare_venv")]  # conftest.FMU_GROUP
 
 
 MODULE = "issue12_fmu_springs"  # a single-file module next to the scenario

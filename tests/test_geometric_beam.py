@@ -63,6 +63,7 @@ def test_dead_tip_load_equals_the_elastica(fine, load, classical):
     assert np.allclose(tip(beam, eq.xt) / L, reference, atol=1e-3)
 
 
+@pytest.mark.long
 def test_damped_run_comes_to_rest_at_the_elastica():
     beam, system = strip(24, a_M=5.0)
     traj = simulate_system(system, [Constant(2 * EI / L ** 2), Constant(0.0)], 20.0, 1.0)
@@ -176,6 +177,7 @@ def test_energy_balance_of_a_curling_run():
     assert np.max(np.abs(traj.energy_residual)) <= 1e-6 * np.max(np.abs(traj.E_supplied))
 
 
+@pytest.mark.long
 def test_small_motion_equals_the_linear_beam():
     """The paper pulse scaled to 100 V: the geometrically exact strip (on a mesh of 2.5 mm
     elements: its mass is the chord-interpolated one, second order) gives the linear strip's

@@ -174,6 +174,7 @@ def test_noisy_data_validation_fit_matches_the_true_parameters(scenario, tmp_pat
     assert any("K_f" in u and "alpha" in u for u in result.analysis.unidentifiable)
 
 
+@pytest.mark.long
 def test_evaluations_reuse_the_graph_and_match_a_fresh_build(scenario, tmp_path):
     write_csv(tmp_path / "d.csv", synthetic_data(scenario, {}, {"u_H": SLOW}))
     exp = experiment(scenario, read_data(tmp_path / "d.csv", scenario))

@@ -69,7 +69,7 @@ def test_ci_runs_the_readme_commands_as_written():
     """.ci/run's first commands are the README's two, in order, and it stops at the first that
     fails (so a failing test fails CI); the fresh-venv install is verified there, not here."""
     readme = [c for block in shell_blocks(sections(README)["## Two commands"]) for c in commands(block)]
-    assert len(readme) == 2 and readme[1].endswith(".venv/bin/python -m pytest -q")
+    assert len(readme) == 2 and readme[1].endswith(".venv/bin/python -m pytest -q -n auto")
     ci = (ROOT / ".ci" / "run").read_text().splitlines()
     assert "set -euo pipefail" in ci
     run = [line for line in ci if line and not line.startswith(("#", "set ", "cd "))]

@@ -292,6 +292,7 @@ def test_with_values_sets_blocks_and_chambers_by_one_naming_rule(scenario):
         scenario.with_values({"spring.kk": 1.0})
 
 
+@pytest.mark.long
 def test_identification_recovers_a_user_springs_stiffness(scenario, tmp_path):
     truth = 1.3 * K
     short = scenario.replace(simulation=pb.scenario.SimulationSpec(0.5, 0.005, 1e-8))
