@@ -35,8 +35,9 @@ examples:
   phs-blocks identify paper-6-chambers-pulse --data measured.csv --params L_ind,K_f
   phs-blocks fmu build -o actuator.fmu          an FMI 2.0 co-simulation FMU
 
-A SCENARIO is a YAML file or the name of a shipped one. Docs: README.md, docs/model.md,
-docs/scenario-reference.md (every key and unit), docs/identification.md, docs/fmu.md.
+A SCENARIO is a YAML file or the name of a shipped one. Docs: README.md,
+docs/getting-started.md (every command, in order), docs/scenario-reference.md (every key and
+unit), docs/model.md, docs/identification.md, docs/fmu.md.
 """
 
 

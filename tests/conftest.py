@@ -28,7 +28,14 @@ SLOW_TIERS = ("fresh_venv", "fmu", "cluster", "long")
 FMU_GROUP = "fmu_and_bare_venv"
 
 
+#: The longest test, run first: on several processes (-n) it then does not finish last, alone.
+LONGEST = "test_readme.py::test_the_getting_started_commands_run_literally"
+
+
 def pytest_collection_modifyitems(config, items):
+    # the longest test first, then the FMU group (one process's share), then the rest in file order
+    items.sort(key=lambda item: 0 if item.nodeid.endswith(LONGEST) else 1 if item.nodeid.startswith(
+        ("tests/test_fmu.py", "tests/test_fmu_user_blocks.py")) else 2)
     for item in items:
         if "bare_python" in getattr(item, "fixturenames", ()):
             item.add_marker(pytest.mark.fresh_venv)
