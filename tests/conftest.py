@@ -11,10 +11,37 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 
 import phs_blocks as pb  # noqa: E402
+from phs_blocks.simulate import state_scales  # noqa: E402
 from reference_hasel import PAPER_BEAM, PAPER_ETA, PAPER_NODES, TABLE1  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER_SCENARIO = ROOT / "scenarios" / "paper-6-chambers-pulse.yaml"
+
+
+#: The slow tiers (markers registered in pyproject.toml); a test in any of them is also ``slow``, so
+#: ``pytest -m "not slow"`` is the quick loop and plain ``pytest`` runs everything.
+SLOW_TIERS = ("fresh_venv", "fmu", "cluster", "long")
+
+
+#: pytest-xdist group (``--dist loadgroup``) of the tests that share session fixtures too costly
+#: to build on every worker: the bare venv (``bare_python``) and the FMU files' built FMUs.
+FMU_GROUP = "fmu_and_bare_venv"
+
+
+#: The longest test, run first: on several processes (-n) it then does not finish last, alone.
+LONGEST = "test_readme.py::test_the_getting_started_commands_run_literally"
+
+
+def pytest_collection_modifyitems(config, items):
+    # the longest test first, then the FMU group (one process's share), then the rest in file order
+    items.sort(key=lambda item: 0 if item.nodeid.endswith(LONGEST) else 1 if item.nodeid.startswith(
+        ("tests/test_fmu.py", "tests/test_fmu_user_blocks.py")) else 2)
+    for item in items:
+        if "bare_python" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.fresh_venv)
+            item.add_marker(pytest.mark.xdist_group(FMU_GROUP))
+        if any(item.get_closest_marker(tier) for tier in SLOW_TIERS):
+            item.add_marker(pytest.mark.slow)
 
 
 def paper_chamber_dicts() -> list[dict]:
@@ -84,7 +111,7 @@ def irregular_system() -> pb.PortHamiltonianSystem:
 def random_state(system: pb.PortHamiltonianSystem, seed: int, spread: float = 1.0) -> np.ndarray:
     """A momentum-form state with every component near its natural scale."""
     rng = np.random.default_rng(seed)
-    scales = pb.simulate.state_scales(system, {name: 1000.0 for name in system.input_names})
+    scales = state_scales(system, {name: 1000.0 for name in system.input_names})
     xt = system.x0 + spread * scales * rng.uniform(-1, 1, system.n_states)
     return system.from_descriptor(xt)
 

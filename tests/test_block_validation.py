@@ -1,6 +1,6 @@
 """A block's mistakes are errors naming the block and the problem, not wrong physics.
 
-Each block below is a correct user block (the README's) with one mistake a user makes; before
+Each block below is a correct user block (docs/python.md's) with one mistake a user makes; before
 validation, each of them assembled and simulated silently with the wrong energy or dynamics.
 """
 
@@ -374,7 +374,7 @@ def test_the_semidefiniteness_check_dense_and_banded():
     matrices (after reordering), against eigenvalues computed here."""
     import scipy.sparse as sp
 
-    from phs_blocks.core.validation import semidefinite
+    from phs_blocks.core.block_checks import semidefinite
 
     n = 3000
     rng = np.random.default_rng(0)

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 import phs_blocks as pb
-from phs_blocks.blocks.controller import IdaPbcController
-from phs_blocks.core.validation import check_block
-from phs_blocks.scenario.controller import (ControlError, ControllerSpec, ControlWarning, equilibrium_family,
-                                            plant_of, simulate_closed_loop)
+from phs_blocks.control import ControllerSpec, IdaPbcController, equilibrium_family
+from phs_blocks.core.block_checks import check_block
+from phs_blocks.core.errors import ControlError, ControlWarning
+from phs_blocks.scenario import controller_plant, simulate_closed_loop
 from phs_blocks.scenario.yaml_io import load_yaml
 from phs_blocks.simulate.signals import Constant, Step
 
@@ -32,7 +32,7 @@ def paper(theory="linear", tip_force=None) -> pb.Scenario:
 def linear():
     sc = paper()
     system = sc.build()
-    family = equilibrium_family(sc, plant_of(sc, system, ()), 1000.0, 17)
+    family = equilibrium_family(controller_plant(sc, system), 1000.0, 17)
     return sc, system, family
 
 
@@ -85,6 +85,7 @@ def test_controller_step_keeps_its_energy_balance_and_filters_the_measurements()
     assert dissipated > 0
 
 
+@pytest.mark.long
 # -- the closed loop ------------------------------------------------------------------------------
 def test_reachable_step_is_reached_within_one_percent_and_the_audit_closes(linear):
     r = 2e-3
@@ -101,6 +102,7 @@ def test_reachable_step_is_reached_within_one_percent_and_the_audit_closes(linea
     assert np.max(np.abs(c)) < 1e-12 + 1e-9 * np.max(res["E_c_supplied"])
 
 
+@pytest.mark.long
 def test_unreachable_reference_is_reported_and_does_not_wind_up(linear):
     sc, system, family = linear
     r = 1.5 * family.y_max
@@ -116,6 +118,7 @@ def test_unreachable_reference_is_reported_and_does_not_wind_up(linear):
     assert res["u_H"].max() <= 1000.0
 
 
+@pytest.mark.long
 def test_saturated_voltage_holds_the_integrator(linear):
     """A 3 mN load pushes the tip down further than 1 kV can hold against: the voltage saturates,
     the integrator stops (conditional integration) instead of winding up, and once the load is
@@ -134,6 +137,7 @@ def test_saturated_voltage_holds_the_integrator(linear):
     assert abs(res["tip_deflection"][-1] - r) < 0.01 * r   # back on the reference 1.5 s after
 
 
+@pytest.mark.long
 def test_integral_action_removes_a_tip_load_offset(linear):
     sc, system, family = linear
     loaded = sc.replace(inputs=(("u_H", Constant(0.0)), ("tip_force", Step(-2e-4, 0.3))))
@@ -148,6 +152,7 @@ def test_integral_action_removes_a_tip_load_offset(linear):
     assert out[2.0]["xi"][-1] > 0.05 * r                            # the integrator shifted the target up
 
 
+@pytest.mark.long
 def test_geometrically_exact_beam_is_controlled_too():
     sc = paper("geometrically_exact")
     r = 2e-3
@@ -157,6 +162,7 @@ def test_geometrically_exact_beam_is_controlled_too():
     assert np.max(np.abs(res["closed_loop_residual"])) < 1e-7 * flow
 
 
+@pytest.mark.long
 # -- the scenario file ------------------------------------------------------------------------------
 def test_controller_section_in_yaml_round_trips_and_runs(tmp_path):
     data = copy.deepcopy(dict(load_yaml(SCENARIOS / "paper-6-chambers-tip-load.yaml")))
@@ -170,6 +176,27 @@ def test_controller_section_in_yaml_round_trips_and_runs(tmp_path):
     res = sc.simulate()
     assert res.time[1] == pytest.approx(0.01)
     assert res["u_H"].max() <= 800 and res["tip_deflection"][-1] > 0.3e-3
+
+
+@pytest.mark.long
+def test_settings_and_initial_state_keep_the_controller():
+    """Solver settings or an initial state given to a controlled scenario's run change that closed
+    loop's run; they do not drop the controller (as Scenario.simulate once did)."""
+    from phs_blocks.simulate import SolverSettings
+
+    data = copy.deepcopy(dict(load_yaml(SCENARIOS / "paper-6-chambers-tip-control.yaml")))
+    data["simulation"] = dict(data["simulation"], t_end=0.05)
+    sc = pb.Scenario.from_dict(data)
+    system = sc.build()
+    x0 = system.x0.copy()
+    tip = system.index(f"beam.v[{sc.beam.block(sc.chambers).n_free_nodes}]")
+    x0[tip] = 1e-4
+    loose = sc.simulate(settings=SolverSettings(rtol=1e-4, stages=5), x0=x0)
+    assert "closed_loop_residual" in loose.names and loose["tip_deflection"][0] == pytest.approx(1e-4)
+    assert loose.info["controller"] == "ida_pbc"
+    again = pb.simulate(sc, rtol=1e-4, stages=5, x0=x0)
+    assert np.array_equal(again["u_H"], loose["u_H"]) and "reference" in again.names
+    assert not np.array_equal(sc.simulate()["u_H"], loose["u_H"])   # the settings were used
 
 
 @pytest.mark.parametrize("controller, path, message", [
@@ -199,9 +226,11 @@ def test_low_scale_model_cannot_be_tip_controlled():
         ControllerSpec(kind="pi", gains=(("k_P", 1.0),))
 
 
+@pytest.mark.long
 def test_pi_law_is_the_controller_fmus(linear):
-    """The in-process PI law gives, sample by sample, the voltage of fmus/tip_controller.py's
-    do_step (re-implemented here from its docstring) on the tips the run measured."""
+    """The in-process PI law gives, sample by sample, the voltage of the PI law's docstring
+    (phs_blocks.control.pi, which the PI controller FMU runs), re-implemented here, on the tips
+    the run measured."""
     res = simulate_closed_loop(linear[0], ControllerSpec(kind="pi", reference=Step(2e-3, 0.05)), t_end=0.6,
                                system=linear[1], family=linear[2])
     Kp, Ki, Kt, h, integral = 1.0e5, 6.0e5, 6.0, 0.005, 0.0
@@ -217,7 +246,7 @@ def test_pi_law_is_the_controller_fmus(linear):
 
 
 def test_shipped_control_scenarios_use_the_documented_defaults():
-    from phs_blocks.scenario.controller import DEFAULT_GAINS
+    from phs_blocks.control import DEFAULT_GAINS
 
     for name, theory in (("paper-6-chambers-tip-control", "linear"),
                          ("paper-6-chambers-tip-control-exact", "geometrically_exact")):
@@ -228,6 +257,7 @@ def test_shipped_control_scenarios_use_the_documented_defaults():
         assert dict(sc.inputs)["tip_force"].at(10.0) == pytest.approx(-2e-4)
 
 
+@pytest.mark.long
 def test_cli_runs_a_closed_loop_and_draws_it(tmp_path):
     from phs_blocks.cli import main
 
@@ -244,6 +274,7 @@ def test_cli_runs_a_closed_loop_and_draws_it(tmp_path):
     assert {"reference", "xi", "H_c", "closed_loop_residual", "E_electric"} <= set(header)
 
 
+@pytest.mark.fmu
 def test_ida_pbc_fmu_pair_in_libcosim_matches_the_in_process_loop(tmp_path):
     """actuator.fmu + ida_pbc_controller.fmu from the shipped tip-control scenario, run by
     libcosim from an OspSystemStructure.xml: the tip equals the in-process closed loop (with the
@@ -257,7 +288,7 @@ def test_ida_pbc_fmu_pair_in_libcosim_matches_the_in_process_loop(tmp_path):
 
     root = Path(__file__).resolve().parents[1]
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(root), os.environ.get("PYTHONPATH")])))
-    done = subprocess.run([sys.executable, str(root / "tools" / "fmu_ida_pbc_loop.py"), "--out", str(tmp_path),
+    done = subprocess.run([sys.executable, str(root / "tests" / "fmu_harness" / "ida_pbc_loop.py"), "--out", str(tmp_path),
                            "--t-end", "1.0", "--json", str(tmp_path / "m.json")], capture_output=True, text=True,
                           env=env, timeout=600)
     assert done.returncode == 0, done.stderr
@@ -274,7 +305,7 @@ def test_ida_pbc_fmu_pair_in_libcosim_matches_the_in_process_loop(tmp_path):
 
     ssd = read_ssd(str(tmp_path / "closed_loop_ida_pbc.ssp"), validate=True)
     assert len(ssd.system.connections) == 1 + 4 * 6 + 1
-    done = subprocess.run([sys.executable, str(root / "tools" / "fmu_ida_pbc_loop.py"), "--out", str(tmp_path / "s"),
+    done = subprocess.run([sys.executable, str(root / "tests" / "fmu_harness" / "ida_pbc_loop.py"), "--out", str(tmp_path / "s"),
                            "--fmus", str(tmp_path), "--t-end", "1.0", "--system", "ssp", "--json",
                            str(tmp_path / "s.json")], capture_output=True, text=True, env=env, timeout=600)
     assert done.returncode == 0, done.stderr
@@ -306,6 +337,7 @@ def per_chamber_inputs() -> pb.Scenario:
     return pb.Scenario.from_dict(data)
 
 
+@pytest.mark.long
 def test_a_rest_shape_is_held(tmp_path):
     """Angles of an equilibrium under six different voltages (solved here, independently of the
     controller) are the reference: the feedforward recovers those voltages, and the closed loop
@@ -355,10 +387,10 @@ def test_a_shape_section_round_trips():
     sc = pb.Scenario.from_dict(data)
     assert sc.controller.shape == (0.01, 0.012, 0.014, 0.016, 0.018, 0.02)
     assert pb.Scenario.from_dict(sc.to_dict()) == sc
-    from phs_blocks.scenario.controller import law_data
+    from phs_blocks.fmu.controller_law import controller_data
 
     with pytest.raises(ControlError, match="shape control runs in process"):
-        law_data(sc)
+        controller_data(sc)
 
 
 CONTROLLER_IN_A_BARE_HOST = """
@@ -386,6 +418,7 @@ json.dump(out, open(sys.argv[3], "w"))
 """
 
 
+@pytest.mark.fmu
 def test_ida_pbc_fmu_carries_its_law_and_runs_where_phs_blocks_is_not_installed(bare_python, tmp_path):
     """The controller FMU, run in a venv without phs_blocks, commands exactly the voltages of the
     in-process law fed with the same measurements (the law's code travels inside the FMU)."""
@@ -396,12 +429,11 @@ def test_ida_pbc_fmu_carries_its_law_and_runs_where_phs_blocks_is_not_installed(
     import zipfile
 
     from conftest import bare_environment
-    from phs_blocks.scenario.controller import law_data, law_from_data
+    from phs_blocks.fmu.controller_law import controller_data, ida_pbc_law
 
-    root = Path(__file__).resolve().parents[1]
     scenario = SCENARIOS / "paper-6-chambers-tip-control.yaml"
-    done = subprocess.run([sys.executable, str(root / "fmus" / "build_fmus.py"), "--controller-only", "--ida-pbc",
-                           str(scenario), "--out", str(tmp_path)], capture_output=True, text=True, timeout=600)
+    done = subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", str(scenario), "--controller", "-o",
+                           str(tmp_path / "ida_pbc_controller.fmu")], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     fmu = tmp_path / "ida_pbc_controller.fmu"
     with zipfile.ZipFile(fmu) as z:
@@ -410,7 +442,7 @@ def test_ida_pbc_fmu_carries_its_law_and_runs_where_phs_blocks_is_not_installed(
                            str(tmp_path / "requirements.txt")], capture_output=True, text=True,
                           env=bare_environment(), timeout=600)
     assert done.returncode == 0, done.stderr
-    data = law_data(pb.load_scenario(scenario))
+    data = controller_data(pb.load_scenario(scenario))
     n = len(data["numbers"])
     chambers = [pb.Chamber(**c) for c in data["chambers"]]
     steps = []
@@ -425,7 +457,7 @@ def test_ida_pbc_fmu_carries_its_law_and_runs_where_phs_blocks_is_not_installed(
                           cwd=tmp_path, timeout=300)
     assert done.returncode == 0, done.stdout + done.stderr
     fmu_out = json.loads((tmp_path / "out.json").read_text())
-    law = law_from_data(data)
+    law = ida_pbc_law(data)
     for (t, values), (u_fmu, xi_fmu, r_fmu) in zip(steps, fmu_out):
         measured = [[values[f"{kind}_{i}"] for i in data["numbers"]] for kind in ("theta", "l_p", "i_L", "V")]
         u, rec = law.command(t, *measured, values["tip_deflection"])

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import phs_blocks as pb
-from phs_blocks.cli import shipped_scenario
+from phs_blocks.scenario import shipped_scenario
 from phs_blocks.scenario.yaml_io import load_yaml
 
 L, E, I = 0.12, 2.66e7, 5e-14
@@ -47,6 +47,7 @@ def test_a_bare_strip_under_a_tip_moment_is_a_circular_arc():
     assert np.isnan(eq["E_supplied"][0]) and eq.time[0] == sc.simulation.t_end
 
 
+@pytest.mark.long
 def test_dead_tip_load_of_a_bare_strip_by_equilibrium_and_by_a_damped_run():
     """P L^2/EI = 2: the classical elastica tip (0.83936, 0.49346) L, both ways."""
     sc = bare_strip({"tip_force": {"kind": "constant", "value": 2 * EI / L ** 2}}, elements=0.005)
@@ -56,6 +57,7 @@ def test_dead_tip_load_of_a_bare_strip_by_equilibrium_and_by_a_damped_run():
         assert x / L == pytest.approx(0.83936, abs=1e-3) and y / L == pytest.approx(0.49346, abs=1e-3)
 
 
+@pytest.mark.long
 def test_tip_x_and_tip_y_of_both_theories():
     linear = pb.load_scenario(shipped_scenario()).replace(
         simulation=pb.scenario.SimulationSpec(1.0, 0.1, 1e-6))
@@ -67,6 +69,7 @@ def test_tip_x_and_tip_y_of_both_theories():
     assert exact.units["tip_x"] == "m"
 
 
+@pytest.mark.long
 def test_relative_coupling_shares_the_turn_between_the_chambers():
     """Six contiguous chambers coupled across their footprints from the clamp to the tip: their
     angles add up to the tip's rotation (each sees its part of the turn)."""
@@ -77,6 +80,7 @@ def test_relative_coupling_shares_the_turn_between_the_chambers():
     assert np.max(np.abs(r.energy_residual)) <= 1e-6 * np.max(np.abs(r["E_supplied"]))
 
 
+@pytest.mark.long
 def test_the_curl_scenario_curls_past_half_a_turn_and_its_equilibrium_converges_with_the_mesh():
     sc = curl()
     assert sc.beam.theory == "geometrically_exact" and all(c.coupling == "relative" for c in sc.chambers)
@@ -118,6 +122,7 @@ def run_cli(*args, cwd):
     return subprocess.run([sys.executable, "-m", "phs_blocks.cli", *args], capture_output=True, text=True, cwd=cwd)
 
 
+@pytest.mark.long
 def test_equilibrium_command(tmp_path):
     done = run_cli("equilibrium", "paper-6-chambers-pulse", "--set", "u_H=1000,tip_force=0", "--out", "eq",
                    cwd=tmp_path)
@@ -131,6 +136,7 @@ def test_equilibrium_command(tmp_path):
     assert bad.returncode == 2 and "nope: no such input" in bad.stderr and "Traceback" not in bad.stderr
 
 
+@pytest.mark.long
 def test_simulate_animate_writes_the_shape(tmp_path):
     sc = curl(simulation={"t_end": 0.2, "output_interval": 0.02})
     path = tmp_path / "short.yaml"

@@ -13,7 +13,7 @@ import phs_blocks as pb
 import plan_reference
 from conftest import IRREGULAR_NODES, irregular_chamber_dicts, random_state
 from phs_blocks.core.engine_model import PythonBlocksWarning, entries, python_groups
-from phs_blocks.simulate import Constant, Pulse, Ramp, SolverSettings, Step, simulate_system
+from phs_blocks.simulate import Constant, Pulse, Ramp, SolverSettings, Step, Stepper, segments, simulate_system
 from phs_blocks.simulate.methods import pieces
 from reference_hasel import PAPER_BEAM, MonolithicDefinition1
 
@@ -47,10 +47,10 @@ def test_the_engines_evaluation_equals_the_numpy_reference(system):
 
 
 def test_input_pieces_equal_the_signals():
-    signals = [Pulse(1000.0, 0.1, 0.4), Step(-3.0, 0.2, 1.0), pb.simulate.Ramp(2.0, 0.1, 0.3),
-               pb.simulate.Sine(5.0, 3.0, 1.0, 0.2), pb.simulate.Table(((0.0, 1.0), (0.25, -2.0), (0.5, 4.0))),
-               pb.simulate.Square(2.0, 0.15, 0.3, -1.0)]
-    for a, b in pb.simulate.segments(signals, 0.6):
+    signals = [Pulse(1000.0, 0.1, 0.4), Step(-3.0, 0.2, 1.0), pb.Ramp(2.0, 0.1, 0.3),
+               pb.Sine(5.0, 3.0, 1.0, 0.2), pb.Table(((0.0, 1.0), (0.25, -2.0), (0.5, 4.0))),
+               pb.Square(2.0, 0.15, 0.3, -1.0)]
+    for a, b in segments(signals, 0.6):
         p = pieces(signals, a, b)
         for t in np.linspace(a, b, 7)[1:]:
             left = t == b
@@ -59,7 +59,7 @@ def test_input_pieces_equal_the_signals():
             assert np.allclose(value, exact, rtol=1e-13, atol=1e-13), (a, b, t)
 
 
-@pytest.mark.slow
+@pytest.mark.long
 def test_the_engine_follows_the_papers_equations_integrated_by_scipy(irregular_system):
     """Three chambers, two voltages ramped up smoothly, 0.2 s: the engine at rtol 1e-10 against
     scipy's Radau on the monolithic Definition 1 (dense, its own Jacobian by differences) at rtol
@@ -115,7 +115,7 @@ def cubic(paper_beam):
     return model.assemble()
 
 
-@pytest.mark.slow
+@pytest.mark.long
 def test_python_only_blocks_are_called_back_from_the_engine_and_say_so_once(cubic):
     """The same C integrator, the block's energy_terms called back; the run equals scipy's on
     the tests' numpy evaluation of the same plan, and the cost is said once."""
@@ -158,7 +158,7 @@ def test_an_exception_in_a_python_block_stops_the_run_and_is_raised_unchanged(pa
         warnings.simplefilter("ignore", PythonBlocksWarning)
         with pytest.raises(KeyError, match="a bug in the user's block"):
             simulate_system(system, [Step(1e-3, 0.0)], 0.2, 0.05)
-        stepper = pb.simulate.Stepper(system)
+        stepper = Stepper(system)
         stepper.set_inputs([1e-3])
         with pytest.raises(KeyError, match="a bug in the user's block"):
             stepper.advance(0.2)

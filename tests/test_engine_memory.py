@@ -18,7 +18,7 @@ import phs_blocks as pb
 from phs_blocks.core.engine_model import entries
 from phs_blocks.engine import library
 from phs_blocks.engine.model_file import signal_entries, write
-from phs_blocks.cli import shipped_scenario, shipped_scenarios
+from phs_blocks.scenario.shipped import shipped_scenario, shipped_scenarios
 from phs_blocks.simulate import SolverSettings, output_times, simulate_system
 from phs_blocks.simulate.run import TIME_TOL
 from phs_blocks.simulate.signals import engine_spec
@@ -78,7 +78,7 @@ def hosts(tmp_path_factory):
     return tmp, sanitized, plain
 
 
-@pytest.mark.slow
+@pytest.mark.long
 @pytest.mark.parametrize("name,method", CASES)
 def test_every_shipped_scenario_runs_clean_under_the_sanitizers_and_valgrind(hosts, name, method):
     tmp, sanitized, plain = hosts

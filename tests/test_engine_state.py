@@ -131,7 +131,7 @@ def test_an_exception_in_a_signal_of_ones_own_stops_the_run_and_is_raised(paper)
         simulate_system(system, [Failing(1000.0, 0.1, 0.4), pb.Constant(0.0)], 0.6, 0.01)
 
 
-@pytest.mark.slow
+@pytest.mark.fresh_venv
 def test_installing_without_a_c_compiler_fails_with_one_message_saying_what_to_install(tmp_path):
     """No slower fallback: the build of the engine is required, and its failure says what to do."""
     env = dict(os.environ, CC=str(tmp_path / "no-such-compiler"), PIP_DISABLE_PIP_VERSION_CHECK="1")

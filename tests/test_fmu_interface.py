@@ -14,12 +14,8 @@ from conftest import PAPER_SCENARIO, irregular_chamber_dicts
 import phs_blocks as pb
 from phs_blocks.fmu.build import code_digest, fmu_names, package_files, requirements
 from phs_blocks.fmu.description import finish_model_description
-from phs_blocks.fmu.interface import (
-    apply_parameters,
-    check_value,
-    fmu_interface,
-    input_magnitudes,
-)
+from phs_blocks.fmu.interface import apply_parameters, fmu_interface
+from phs_blocks.fmu.variables import check_value, input_magnitudes
 
 
 @pytest.fixture(scope="module")
@@ -39,7 +35,7 @@ def irregular_scenario() -> pb.Scenario:
     return pb.Scenario.from_dict(data)
 
 
-def test_paper_variables_follow_interfaces_md(paper):
+def test_paper_variables_are_the_documented_ones(paper):
     _, interface = paper
     assert [v.name for v in interface.inputs] == ["u_H", "tip_force"]
     assert [v.unit for v in interface.inputs] == ["V", "N"]
@@ -152,6 +148,7 @@ def test_finish_model_description_adds_what_validators_want():
         finish_model_description(PYTHONFMU_LIKE, {"u": "furlong"})
 
 
+@pytest.mark.long
 def test_requirements_are_what_the_package_imports():
     root = Path(pb.__file__).parent
     files = package_files(root)
@@ -161,6 +158,7 @@ def test_requirements_are_what_the_package_imports():
     assert not {"pythonfmu", "fmpy", "os", "json", "phs_blocks"} & set(reqs)
 
 
+@pytest.mark.long
 def test_names_are_unique_per_scenario_and_code():
     paper_sc = pb.load_scenario(PAPER_SCENARIO)
     other = irregular_scenario()
@@ -207,7 +205,7 @@ def test_slave_holds_inputs_through_rounding_noise(tmp_path):
 
 
 def test_fmpy_input_table_is_flat_between_jumps():
-    from phs_blocks.fmu.hosts import fmpy_input, input_events
+    from fmu_harness.hosts import fmpy_input, input_events
 
     sc = pb.load_scenario(PAPER_SCENARIO)  # u_H: 1 kV from 0.5 s to 6 s
     table = fmpy_input(sc, ["u_H", "tip_force"], 6.0, 0.01)

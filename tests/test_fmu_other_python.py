@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT, bare_environment
+from conftest import bare_environment
 
 OTHER = ["3.12"]
 
@@ -58,7 +58,8 @@ def host(python: Path, folder: Path) -> Path:
     return exe
 
 
-@pytest.mark.slow
+@pytest.mark.fresh_venv
+@pytest.mark.fmu
 @pytest.mark.parametrize("version", OTHER)
 def test_the_fmu_runs_on_the_c_engine_in_another_python(paper_fmu, tmp_path, version):
     python = other_python(version)

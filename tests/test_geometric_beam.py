@@ -66,6 +66,7 @@ def test_dead_tip_load_equals_the_elastica(fine, load, classical):
     assert np.allclose(tip(beam, eq.xt) / L, reference, atol=1e-3)
 
 
+@pytest.mark.long
 def test_damped_run_comes_to_rest_at_the_elastica():
     beam, system = strip(24, a_M=5.0)
     traj = simulate_system(system, [Constant(2 * EI / L ** 2), Constant(0.0)], 20.0, 1.0)
@@ -85,6 +86,7 @@ def test_pure_tip_moment_bends_a_circular_arc(fine, turns, expected):
     assert np.allclose(psi, M / EI * np.asarray(beam.nodes[1:]), rtol=1e-8)  # curvature M/EI throughout
 
 
+@pytest.mark.long
 def test_natural_frequencies_converge_to_the_cantilevers():
     exact = BETA_L ** 2 * np.sqrt(EI / (RHO * A * L ** 4))
     errors = []
@@ -179,6 +181,7 @@ def test_energy_balance_of_a_curling_run():
     assert np.max(np.abs(traj.energy_residual)) <= 1e-6 * np.max(np.abs(traj.E_supplied))
 
 
+@pytest.mark.long
 def test_small_motion_equals_the_linear_beam():
     """The paper pulse scaled to 100 V: the geometrically exact strip (on a mesh of 2.5 mm
     elements: its mass is the chord-interpolated one, second order) gives the linear strip's
@@ -186,7 +189,7 @@ def test_small_motion_equals_the_linear_beam():
     from reference_hasel import PAPER_BEAM, PAPER_ETA, PAPER_NODES, TABLE1
 
     chambers = [pb.Chamber(**dict(TABLE1, start=0.02 * k, eta=PAPER_ETA[k])) for k in range(6)]
-    signals = [pb.simulate.Pulse(100.0, 0.5, 6.0), Constant(0.0)]
+    signals = [pb.Pulse(100.0, 0.5, 6.0), Constant(0.0)]
     tips = []
     for cls, nodes in ((pb.EulerBernoulliBeam, PAPER_NODES), (pb.GeometricallyExactBeam,
                                                                pb.mesh_nodes(0.12, chambers, 0.0025))):

@@ -20,6 +20,8 @@ from phs_blocks.scenario import SimulationSpec, dump_yaml
 from phs_blocks.sweeps import SweepError, cluster as cluster_module
 from phs_blocks.sweeps.cluster import connect
 
+pytestmark = pytest.mark.cluster
+
 distributed = pytest.importorskip("distributed")
 
 T_END = 0.6  # past the pulse's rising edge at 0.5 s
@@ -147,7 +149,7 @@ def test_cli_sweep_on_a_scheduler_writes_table_provenance_plots_and_runs(client,
 
 
 def test_workers_must_run_this_phs_blocks(client, monkeypatch):
-    monkeypatch.setattr(pb, "__version__", "0.0.0-other")
+    monkeypatch.setattr(cluster_module, "__version__", "0.0.0-other")
     with pytest.raises(SweepError, match="runs phs_blocks 0.1.0, this machine 0.0.0-other"):
         connect(client)
 
@@ -163,7 +165,7 @@ def test_an_unreachable_scheduler_exits_2(tmp_path, capsys, monkeypatch):
 
 def test_identification_simulations_on_the_cluster_equal_local_ones(client, short):
     from phs_blocks.identify import experiment, parse_parameters
-    from phs_blocks.identify.evaluate import Evaluator, SimulationPool
+    from phs_blocks.identify.simulation_pool import Evaluator, SimulationPool
     from phs_blocks.identify.data import MeasuredData
 
     run = short.simulate()

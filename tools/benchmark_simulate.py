@@ -83,7 +83,7 @@ def engine(system, method="radau"):
 
 def scenario_simulate():
     """What a user pays: load the shipped paper scenario and simulate it."""
-    from phs_blocks.cli import shipped_scenario
+    from phs_blocks.scenario.shipped import shipped_scenario
 
     return pb.load_scenario(shipped_scenario()).simulate()
 
@@ -149,7 +149,7 @@ COLD = """
 import time
 start = time.perf_counter()
 import phs_blocks as pb
-from phs_blocks.cli import shipped_scenario
+from phs_blocks.scenario import shipped_scenario
 result = pb.load_scenario(shipped_scenario()).simulate()
 print(time.perf_counter() - start, result.info["engine"], result["tip_deflection"].max())
 """

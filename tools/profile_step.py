@@ -24,7 +24,7 @@ from pathlib import Path
 RUN = """
 import sys
 import phs_blocks as pb
-from phs_blocks.cli import shipped_scenario
+from phs_blocks.scenario.shipped import shipped_scenario
 from phs_blocks.simulate import simulate_system
 sc = pb.load_scenario(shipped_scenario(sys.argv[1]))
 system = sc.build()

@@ -46,22 +46,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from .. import __version__
+from .._version import __version__
 from ..core.errors import PhsBlocksError
 from ..scenario import Scenario
 from ..core.engine_model import python_groups
 from ..simulate import Stepper, StepperState
 from ..simulate.signals import Constant
 from .assembly import load_model
-from .interface import (
-    PIECEWISE_CONSTANT,
-    STATE_SOURCES,
-    Interface,
-    apply_parameters,
-    check_value,
-    fmu_interface,
-    input_magnitudes,
-)
+from .interface import PIECEWISE_CONSTANT, apply_parameters, fmu_interface
+from .variables import STATE_SOURCES, Interface, check_value, input_magnitudes
 
 #: The scenario file inside the FMU's resources folder.
 SCENARIO_FILE = "scenario.yaml"

@@ -18,12 +18,13 @@ import numpy as np
 
 from ..blocks import ChamberElectrics, HydraulicCoupling
 from ..core.block import Block
-from ..core import errors
+from ..core.errors import IdentifiedParameterError as ParameterError
 from ..core.errors import PhsBlocksError
 from ..interconnect.hasel import turns_across
 from ..scenario import Scenario
 from ..scenario.names import resolve_name
-from ..scenario.spec import BEAM_PARAMETERS, CHAMBER_PARAMETERS
+from ..scenario.sections import BEAM_PARAMETERS, CHAMBER_PARAMETERS
+from ..scenario.user_blocks import parameter_fields
 
 #: Chamber parameters that can be identified: every physical one except those that fix where the
 #: chamber couples to the beam (the mesh needs a node there, so they cannot vary continuously).
@@ -44,10 +45,6 @@ _ALIASES = {"L_i": "L_ind", "L": "L_ind", "R_i": "R", "r_i": "r", "eta_i": "eta"
 
 _ELECTRICS = {f.name for f in fields(ChamberElectrics)}
 _HYDRAULICS = {f.name for f in fields(HydraulicCoupling)}
-
-
-class ParameterError(errors.ParameterError):
-    """A parameter list that cannot be identified (unknown name, zero start value, overlap)."""
 
 
 @dataclass(frozen=True)
@@ -89,8 +86,6 @@ def parameter_names(scenario: Scenario) -> list[str]:
     names = list(BEAM_PARAMETERS) + list(CHAMBER_IDENTIFIABLE)
     names += [f"{k}_{i + 1}" for i in range(n) for k in CHAMBER_IDENTIFIABLE]
     names += [f"chambers[{i}].{k}" for i in range(n) for k in CHAMBER_IDENTIFIABLE]
-    from ..scenario.blocks import parameter_fields
-
     for spec in scenario.blocks:
         names += [f"{spec.name}.{k}" for k in parameter_fields(spec.block_class())]
     return names

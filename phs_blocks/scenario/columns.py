@@ -1,11 +1,11 @@
-"""Result columns of a HASEL scenario (interfaces.md): tip, per-chamber angles, charges, voltages
-and drift currents, the states of the scenario's own blocks (``spring.delta``, momentum form),
-the energy audit, the conjugate output ``y_<input>`` of every input an ``expose`` adds, and the
-inputs."""
+"""Result columns of a HASEL scenario (docs/scenario-reference.md#results): tip, per-chamber
+angles, charges, voltages and drift currents, the states of the scenario's own blocks
+(``spring.delta``, momentum form), the energy audit, the conjugate output ``y_<input>`` of every
+input an ``expose`` adds, and the inputs."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -17,10 +17,10 @@ if TYPE_CHECKING:
     from .spec import Scenario
 
 
-def probes(scenario: "Scenario", system: PortHamiltonianSystem) -> dict[str, tuple[str, int, str]]:
+def probes(scenario: "Scenario", system: PortHamiltonianSystem) -> dict[str, tuple[str, Any, str]]:
     """``{column: (source, index, unit)}``: ``source`` is ``"x"`` (descriptor state) or ``"e"``
     (effort: V = Q/C, i_L = phi/L_ind)."""
-    out: dict[str, tuple[str, int, str]] = {}
+    out: dict[str, tuple[str, Any, str]] = {}
     if scenario.beam is not None:
         n = len(scenario.beam.mesh(scenario.chambers)) - 1
         out["tip_deflection"] = ("x", system.index(f"beam.v[{n}]"), "m")

@@ -6,7 +6,7 @@ The integrated state is the descriptor state ``xt`` plus two quadratures,
 inputs put in, :func:`input_energy`), so ``H(t) - H(0) - (E_supplied - E_dissipated)`` measures
 how well the run kept the energy balance; the run judges it (``relative_energy_residual``,
 ``energy_audit_ok`` in its statistics) and ends with :class:`SolverError` on a non-finite state.
-The integrator is any :class:`~phs_blocks.simulate.integrator.Method` (Radau IIA by default).
+The integrator is any :class:`~phs_blocks.simulate.base.Method` (Radau IIA by default).
 """
 
 from __future__ import annotations

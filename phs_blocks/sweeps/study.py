@@ -16,9 +16,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
+from .._version import __version__
 from ..scenario import Scenario, load_scenario
 from .cluster import Cluster, connect
-from .errors import SweepError
+from ..core.errors import SweepError
 from .keys import Target, format_path, put, resolve
 from .metrics import HOLDS, Outcome, RunMetrics, StaticMetrics, describe_error, evaluate, metric_names, metric_units
 from .table import ERROR, SweepTable
@@ -45,7 +46,7 @@ class SweepPlan:
     variants: tuple[Scenario | None, ...]
     errors: tuple[str, ...]
     metrics: tuple[str, ...]
-    runner: Callable[[Scenario], Any]
+    runner: RunMetrics | StaticMetrics
 
     @property
     def keys(self) -> tuple[str, ...]:
@@ -87,7 +88,7 @@ def plan(
     if not isinstance(vary, Mapping) or not vary:
         raise SweepError("give at least one parameter to vary, e.g. vary={'K_f': [2, 3, 4]}", "vary")
     base = scenario.to_dict()
-    targets = tuple(resolve(key, base) for key in vary)
+    targets = tuple(resolve(key, scenario, base) for key in vary)
     _check_overlaps(targets)
     axes = tuple(parse_values(t.key, spec, t.text) for t, spec in zip(targets, vary.values()))
     if hold not in HOLDS:
@@ -106,7 +107,7 @@ def plan(
     if all(v is None for v in variants):
         raise SweepError(f"every variant is invalid; variant 0: {errors[0]}", "vary")
     own = metrics is not None and not isinstance(metrics, str)
-    chosen = tuple(metrics) if own else names
+    chosen = tuple(metrics) if metrics is not None and own else names
     runner = (StaticMetrics(chosen, hold, keep_result=keep_results) if static
               else RunMetrics(chosen, keep_result=keep_results))
     return SweepPlan(scenario, targets, axes, combine, samples, seed, tuple(values), tuple(variants),
@@ -175,8 +176,6 @@ class SweepResult:
         """The sweep's definition and provenance (``sweep.json``): package version, the base
         scenario (its hash and mapping), how values were given and combined, the seed, every
         variant's values, hash and error, and the cluster that ran them."""
-        from .. import __version__
-
         p = self.plan
         return {
             "phs_blocks_version": __version__,
@@ -188,7 +187,8 @@ class SweepResult:
             "combine": p.combine,
             "samples": p.samples if p.monte_carlo else None,
             "seed": p.seed,
-            "mode": ({"static": True, "hold": p.runner.hold} if p.static else {"static": False}),
+            "mode": ({"static": True, "hold": p.runner.hold} if isinstance(p.runner, StaticMetrics)
+                     else {"static": False}),
             "metrics": metric_units(p.metrics, p.static),
             "variants": [
                 {"values": dict(zip(p.keys, values)), "hash": v.digest() if v is not None else None,
