@@ -548,6 +548,20 @@ class Stepper:
         _check(status, "observe")
         return e, float(H.value), yp
 
+    def set_signals(self, signals: Sequence[L.SignalSpec], keep: tuple = ()) -> None:
+        """The signals (one per input) that inputs may follow (copied; callback signals call
+        into objects held in ``keep`` for as long as this stepper lives)."""
+        if len(signals) != self.model.m:
+            raise ValueError(f"need {self.model.m} signals, got {len(signals)}")
+        specs = (L.SignalSpec * max(self.model.m, 1))(*signals)
+        _check(lib.phs_stepper_set_signals(self._handle, specs), "set_signals")
+        self._keep = keep
+
+    def follow(self, follow: Sequence[bool], horizon: float, time_tol: float, snap: float) -> None:
+        """Which inputs follow their signal from now on (phs_stepper_follow)."""
+        flags = (C.c_int * max(self.model.m, 1))(*[int(bool(f)) for f in follow])
+        _check(lib.phs_stepper_follow(self._handle, flags, float(horizon), float(time_tol), float(snap)), "follow")
+
     def get_state(self) -> bytes:
         size = int(lib.phs_stepper_state_size(self._handle))
         buffer = C.create_string_buffer(size)

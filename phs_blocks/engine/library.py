@@ -28,6 +28,7 @@ SIG_CONSTANT, SIG_STEP, SIG_PULSE, SIG_RAMP, SIG_SINE, SIG_SQUARE, SIG_TABLE, SI
 
 _dp = C.POINTER(C.c_double)
 _ip = C.POINTER(C.c_int64)
+_ip32 = C.POINTER(C.c_int)
 _vp = C.c_void_p
 
 ENERGY_FN = C.CFUNCTYPE(C.c_int, _vp, C.c_int, C.c_int, _dp, C.c_int, _dp, _dp, _dp, _dp)
@@ -125,6 +126,8 @@ _SIGNATURES = {
     "phs_stepper_set_state": (C.c_int, [_vp, C.c_char_p, C.c_int64]),
     "phs_stepper_stats": (C.c_int, [_vp, _ip]),
     "phs_stepper_eval": (_vp, [_vp]),
+    "phs_stepper_set_signals": (C.c_int, [_vp, C.POINTER(SignalSpec)]),
+    "phs_stepper_follow": (C.c_int, [_vp, _ip32, C.c_double, C.c_double, C.c_double]),
 }
 
 

@@ -27,12 +27,16 @@
 extern "C" {
 #endif
 
+/* A standalone FMU compiles the engine with PHS_API defined empty: only its fmi* functions are
+ * exported. */
+#ifndef PHS_API
 #if defined(_WIN32)
 #define PHS_API __declspec(dllexport)
 #elif defined(__GNUC__)
 #define PHS_API __attribute__((visibility("default")))
 #else
 #define PHS_API
+#endif
 #endif
 
 #define PHS_ENGINE_VERSION 1
@@ -268,6 +272,8 @@ PHS_API int phs_stepper_set_inputs(phs_stepper* st, const double* u);
 PHS_API int phs_stepper_advance(phs_stepper* st, double t_new);
 PHS_API double phs_stepper_t(const phs_stepper* st);
 PHS_API int phs_stepper_y(const phs_stepper* st, double* y);
+/* The inputs now: held ones as set, followed ones their signal's value (at the segment's start
+ * when the present time snapped to it). */
 PHS_API int phs_stepper_inputs(const phs_stepper* st, double* u);
 /* Efforts, energy and port outputs at the current state. */
 PHS_API int phs_stepper_observe(phs_stepper* st, double* e, double* H, double* y_ports);
@@ -276,6 +282,16 @@ PHS_API int phs_stepper_get_state(const phs_stepper* st, void* buffer, int64_t s
 PHS_API int phs_stepper_set_state(phs_stepper* st, const void* buffer, int64_t size);
 PHS_API int phs_stepper_stats(const phs_stepper* st, int64_t out[5]);
 PHS_API phs_eval* phs_stepper_eval(phs_stepper* st);
+/* Inputs that follow signals (a co-simulation with the scenario's own inputs until the master
+ * sets them). set_signals copies signals (m; those of inputs that never follow may be CONSTANT
+ * 0). follow (m flags) says which inputs follow their signal from now on: their breakpoints in
+ * (0, horizon), merged within time_tol * horizon as phs_run merges them, and horizon itself end
+ * the integrator's steps and start a fresh integrator, as phs_run does; the other inputs are held
+ * (phs_stepper_set_inputs; a change restarts). A breakpoint within snap * max(1, |b|) of a
+ * communication point belongs to the step that starts there. Past horizon the breakpoints are
+ * listed anew over twice the span. A change of hands starts a fresh integrator. */
+PHS_API int phs_stepper_set_signals(phs_stepper* st, const phs_signal* signals);
+PHS_API int phs_stepper_follow(phs_stepper* st, const int* follow, double horizon, double time_tol, double snap);
 
 #ifdef __cplusplus
 }
