@@ -33,6 +33,7 @@ from .assembly import ASSEMBLY_FILE, make_assembly, pickled_modules, user_top_mo
 from .description import finish_model_description, finish_model_description3
 from .binary import BINARIES, BRIDGE, SOURCES, compile_binary, compiler, libpython_hint, platform_folder
 from .interface import fmu_interface, input_table, variable_bounds
+from .standalone import build_standalone, code_digest as standalone_digest, standalone_reason, toolchains
 from .user_code import UserCode, collect, module_path
 
 #: The package's import name (the FMU carries a renamed copy).
@@ -244,9 +245,13 @@ _namespace_references = [globals()]
 '''
 
 
+#: What a build makes: a standalone FMU whenever the model qualifies, else the Python-hosted one.
+KINDS = ("auto", "standalone", "python")
+
+
 def build_fmu(model: Scenario | Interconnection, output: str | Path | None = None, *,
               inputs: Sequence[str] | Mapping[str, Any] | None = None, outputs: Sequence[str] | None = None,
-              binary: str = "auto", fmi_version: int = 2, **settings: Any) -> Path:
+              binary: str = "auto", fmi_version: int = 2, kind: str = "auto", **settings: Any) -> Path:
     """Build the co-simulation FMU of a scenario or of an interconnection.
 
     Parameters
@@ -271,7 +276,13 @@ def build_fmu(model: Scenario | Interconnection, output: str | Path | None = Non
         when a C compiler is found) or pythonfmu's prebuilt one, which crashes some hosts when
         it is unloaded (see docs/fmu.md). Other platforms' binaries are pythonfmu's.
     fmi_version : {2, 3}
-        FMI 2.0 (pythonfmu) or FMI 3.0 (pythonfmu3).
+        FMI 2.0 or FMI 3.0.
+    kind : {"auto", "standalone", "python"}
+        "auto": a standalone FMU (the C engine in its binary, no Python on the host:
+        :mod:`.standalone`) whenever every block of the model has its evaluation in C, else the
+        Python-hosted one (pythonfmu / pythonfmu3 and the host's Python), said in one line on
+        stderr; "standalone" insists (PhsBlocksError with the reason), "python" forces the
+        Python-hosted one. ``binary`` is the Python-hosted FMU's.
     **settings
         Interconnection only: the default experiment, ``t_end`` (s, default 1) and the other
         ``simulation`` keys (``output_interval``, default ``t_end / 1000``, ``rtol``, ...).
@@ -290,6 +301,8 @@ def build_fmu(model: Scenario | Interconnection, output: str | Path | None = Non
     """
     if fmi_version not in (2, 3):
         raise PhsBlocksError(f"fmi_version must be 2 or 3, not {fmi_version!r}")
+    if kind not in KINDS:
+        raise PhsBlocksError(f"kind must be one of {', '.join(KINDS)}, not {kind!r}")
     if isinstance(model, Scenario):
         if inputs is not None or outputs is not None or settings:
             given = [k for k, v in (("inputs", inputs), ("outputs", outputs)) if v is not None] + list(settings)
@@ -299,6 +312,11 @@ def build_fmu(model: Scenario | Interconnection, output: str | Path | None = Non
     else:
         assembly = make_assembly(model, inputs, outputs, **settings)
         scenario = None
+    if kind != "python":
+        subject = assembly if assembly is not None else scenario
+        built = _standalone(subject, output, fmi_version, kind)
+        if built is not None:
+            return built
     tool = "pythonfmu" if fmi_version == 2 else "pythonfmu3"
     try:
         builder = importlib.import_module(tool)
@@ -383,6 +401,37 @@ def build_fmu(model: Scenario | Interconnection, output: str | Path | None = Non
                    annotations, attributes, native=native, extra=extra, bounds=variable_bounds(interface),
                    fmi_version=fmi_version)
         shutil.move(finished, output)
+    return output
+
+
+def _standalone(subject, output: str | Path | None, fmi_version: int, kind: str) -> Path | None:
+    """The standalone FMU of ``subject`` at ``output``, or None (said on stderr) when it does not
+    qualify and ``kind`` is "auto".
+
+    Raises
+    ------
+    PhsBlocksError
+        With ``kind="standalone"``, naming why the model does not qualify.
+    """
+    system = subject.build()
+    interface = fmu_interface(subject, system)
+    reason = standalone_reason(subject, system, interface)
+    if reason is None and not any(t.suffix == ".so" for t in toolchains()):
+        reason = "no C compiler (cc, gcc, clang or $CC) on Linux x86-64 to build it"
+    if reason is not None:
+        if kind == "standalone":
+            raise PhsBlocksError(f"cannot build a standalone FMU: {reason}", "fmu build")
+        print(f"phs-blocks fmu build: a Python-hosted FMU (the host needs Python): {reason}", file=sys.stderr)
+        return None
+    code = standalone_digest()
+    names = fmu_names(subject, code)
+    output = _output_path(subject, output)
+    annotations = {"scenario": subject.name, "scenario_sha256": subject.digest(),
+                   "phs_blocks_version": __version__, "code_sha256": code,
+                   "binary": "standalone: phs_blocks' C engine and FMI wrapper (engine/*.c, engine/fmi/*.c), "
+                             "no Python", "requirements": ""}
+    build_standalone(subject, system, interface, output, names.identifier, fmi_version, annotations,
+                     inputs_csv(subject, interface))
     return output
 
 

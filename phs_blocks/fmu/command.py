@@ -9,14 +9,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``fmu`` command to the ``phs-blocks`` parser."""
     fmu = subparsers.add_parser("fmu", help="export scenarios as FMI 2.0 or 3.0 co-simulation FMUs")
     sub = fmu.add_subparsers(dest="fmu_command", required=True)
-    p = sub.add_parser("build", help="build the FMU of a scenario (needs pythonfmu)")
+    p = sub.add_parser("build", help="build the FMU of a scenario: standalone (C, no Python on the host) whenever "
+                       "the model qualifies, else Python-hosted")
     p.add_argument("scenario", nargs="?", help="scenario YAML (default: the shipped paper scenario)")
     p.add_argument("-o", "--output", help="FMU file to write (default: ./<scenario name>.fmu)")
     p.add_argument("--binary", choices=("auto", "phs_blocks", "pythonfmu"), default="auto",
                    help="the FMU's binary: phs_blocks' own, compiled now (auto: when a C compiler is found), "
                         "or pythonfmu's prebuilt one")
     p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
-                   help="FMI 2.0 (default; pythonfmu) or 3.0 (pythonfmu3)")
+                   help="FMI 2.0 (default) or 3.0")
+    kind = p.add_mutually_exclusive_group()
+    kind.add_argument("--standalone", dest="kind", action="store_const", const="standalone",
+                      help="insist on a standalone FMU (the C engine inside, no Python on the host); fails with "
+                           "the reason when the model does not qualify")
+    kind.add_argument("--python", dest="kind", action="store_const", const="python",
+                      help="a Python-hosted FMU (pythonfmu or pythonfmu3; the host needs Python)")
+    p.set_defaults(kind="auto")
     p.set_defaults(func=cmd_build)
 
 
@@ -28,9 +36,15 @@ def cmd_build(args: argparse.Namespace) -> int:
     from .interface import fmu_interface
 
     scenario = load_scenario(args.scenario if args.scenario else shipped_scenario())
-    path = build_fmu(scenario, args.output, binary=args.binary, fmi_version=args.fmi_version)
+    path = build_fmu(scenario, args.output, binary=args.binary, fmi_version=args.fmi_version, kind=args.kind)
     interface = fmu_interface(scenario, scenario.build())
-    print(f"wrote {path}: scenario {scenario.name} (sha256 {scenario.digest()[:12]}), "
+    import zipfile
+
+    with zipfile.ZipFile(path) as z:
+        standalone = "resources/phs_model.bin" in z.namelist()
+        platforms = sorted({n.split("/")[1] for n in z.namelist() if n.startswith("binaries/") and n.count("/") == 2})
+    kind = "standalone (no Python on the host)" if standalone else "Python-hosted"
+    print(f"wrote {path}, {kind}, binaries {', '.join(platforms)}: scenario {scenario.name} (sha256 {scenario.digest()[:12]}), "
           f"{len(interface.inputs)} inputs ({', '.join(v.name for v in interface.inputs)}), "
           f"{len(interface.outputs)} outputs, {len(interface.parameters)} parameters"
           + (f"; carries your modules {', '.join(sorted(scenario.user_modules()))}" if scenario.user_modules() else ""))

@@ -98,6 +98,12 @@ def tolerances(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end: 
     """Absolute tolerances of the augmented state: each state's from its natural scale, the two
     energy integrals' from the energy the inputs put in (:func:`input_energy`; the energy at
     the natural scales only when there is none)."""
+    return settings.atol_factor * settings.rtol * tolerance_scales(system, signals, t_end)
+
+
+def tolerance_scales(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end: float) -> np.ndarray:
+    """The scales of the augmented state that :func:`tolerances` multiplies by ``atol_factor *
+    rtol`` (a standalone FMU carries them and multiplies in C, to the same bits)."""
     magnitudes = {name: s.magnitude(t_end) for name, s in zip(system.input_names, signals)}
     scales = state_scales(system, magnitudes)
     energy_scale = input_energy(system, signals, t_end)
@@ -105,4 +111,4 @@ def tolerances(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end: 
         _, energy = system.effort_and_energy(system.x0 + scales)
         energy_scale = abs(energy) if np.isfinite(energy) else 1.0
     energy_scale = max(energy_scale, np.finfo(float).tiny)
-    return settings.atol_factor * settings.rtol * np.concatenate([scales, [energy_scale, energy_scale]])
+    return np.concatenate([scales, [energy_scale, energy_scale]])

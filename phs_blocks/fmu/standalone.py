@@ -1,0 +1,410 @@
+"""The standalone FMU: the C engine and phs_blocks' FMI 2.0 / 3.0 wrappers compiled into the
+FMU's binary (``engine/*.c``, ``engine/fmi/*.c``), the model a data file in ``resources/``, no
+Python loaded, linked or needed on the host.
+
+``resources/phs_model.bin`` is the engine's model file (the frozen plan, :mod:`phs_blocks.core.
+engine_model`) with the FMU's entries added under ``fmu.``: the variables' names (text as int64
+words of 8 bytes), the outputs as linear maps of the state, the efforts or the port outputs, the
+parameters' start values and checks, every input's signal, the rest state, the tolerances'
+scales and the settings (the format: docs/fmu.md). The model description has the same variables,
+names, units, starts, descriptions, DefaultExperiment and provenance as the Python-hosted FMU's
+(:mod:`.build`); ``sources/`` holds the C sources (FMI 2.0 ``SourceFiles``, FMI 3.0
+``buildDescription.xml``) so that an importer can compile the FMU for its own platform.
+
+A model qualifies when every block of it has its evaluation in the C engine (every shipped
+block; a user block whose parts are constant matrices is data) and its inputs' signals are of the
+scenario format (:func:`standalone_reason`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import shutil
+import subprocess
+import sys
+import tempfile
+import xml.etree.ElementTree as ET
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import __version__
+from ..core.engine_model import model_file, python_groups
+from ..core.errors import PhsBlocksError
+from ..engine.model_file import read, signal_entries, write
+from ..simulate.run import TIME_TOL
+from ..simulate.signals import Constant, engine_spec
+from ..simulate.stepper import SNAP_TOL
+from ..simulate.tolerances import tolerance_scales
+from ..simulate.run import AUDIT_FACTOR
+from .description import fmi_unit, finish_model_description, finish_model_description3
+from .interface import Interface, check_value, variable_bounds
+
+ENGINE = Path(__file__).resolve().parents[1] / "engine"
+#: The C files of a standalone FMU: the engine, then the instance and the FMI wrapper.
+ENGINE_SOURCES = tuple(sorted(p.name for p in ENGINE.glob("*.c")))
+HEADERS = ("phs_engine.h", "internal.h")
+FMI_SHARED = ("fmi/fmu_model.c",)
+FMI_HEADERS = ("fmi/fmu_model.h", "fmi/fmi_common.h")
+MODEL_FILE = "phs_model.bin"
+#: fmu.version: the layout of the FMU's entries (fmu_model.c reads this one).
+FORMAT = 1
+#: Input changes smaller than this (relative) keep the held value (as the Python-hosted FMU).
+INPUT_TOL = 1e-12
+#: The energy audit is checked every this many communication steps.
+AUDIT_EVERY = 256
+#: The compiler flags of the binaries: only the fmi* functions exported, no FMA contraction.
+FLAGS = ("-std=c99", "-O2", "-g0", "-ffp-contract=off", "-DPHS_API=")
+OUTPUT_KINDS = {"state": 0, "effort": 1, "port": 2, "H": 3}
+CHECKS = {None: 0, "nonnegative": 1, "positive": 2}
+BOOLEAN = "use_scenario_inputs"
+BOOLEAN_TEXT = ("inputs the master never sets follow the scenario's signals (false: they stay at their start "
+                "value, 0)")
+
+
+def c_sources(fmi_version: int) -> list[str]:
+    """The C files of the binary, relative to ``engine/``."""
+    return list(ENGINE_SOURCES) + list(FMI_SHARED) + [f"fmi/fmi{fmi_version}.c"]
+
+
+def code_digest() -> str:
+    """SHA-256 over the C sources a standalone FMU carries (both versions) and this module."""
+    h = hashlib.sha256()
+    for name in sorted(set(c_sources(2) + c_sources(3)) | set(HEADERS) | set(FMI_HEADERS)):
+        h.update(name.encode() + b"\0" + (ENGINE / name).read_bytes() + b"\0")
+    h.update(Path(__file__).read_bytes())
+    return h.hexdigest()
+
+
+def standalone_reason(subject: Any, system, interface: Interface) -> str | None:
+    """Why ``subject`` (a scenario or an assembly) cannot be a standalone FMU, or None."""
+    python = python_groups(system.plan)
+    if python:
+        return (f"block class(es) {', '.join(python)} have their evaluation in Python only (no C kernel): the "
+                "FMU needs Python on the host")
+    method = subject.simulation.method
+    if method not in ("radau", "discrete_gradient"):
+        return f"simulation.method {method!r} is not one of the engine's (radau, discrete_gradient)"
+    if [v.name for v in interface.inputs] != list(system.input_names):
+        return "the FMU's inputs are not the assembled system's"
+    for v in interface.inputs:
+        signal = subject.signals.get(v.name, Constant(0.0))
+        spec, _ = engine_spec(signal, subject.simulation.t_end)
+        if int(spec.kind) == 7:  # a callback: a signal class of one's own
+            return f"the signal of input {v.name} ({type(signal).__name__}) is not of the scenario format"
+    return None
+
+
+def _text(strings: list[str]) -> np.ndarray:
+    """NUL-separated UTF-8 text as little-endian int64 words (the model file holds numbers)."""
+    data = b"".join(s.encode("utf-8") + b"\0" for s in strings)
+    data += b"\0" * (-len(data) % 8)
+    return np.frombuffer(data, dtype="<i8").copy()
+
+
+def text_entry(blob: np.ndarray) -> list[str]:
+    """The strings of a text entry (tests)."""
+    return [s.decode("utf-8") for s in np.asarray(blob, "<i8").tobytes().rstrip(b"\0").split(b"\0")]
+
+
+def _output_rows(system, interface: Interface) -> tuple[list[int], list[int], list[int], list[float], list[float]]:
+    n = system.n_states
+    B = system.plan.input_map.toarray()  # y = y_ports @ B
+    kinds, ptr, index, coef, offset = [], [0], [], [], []
+    for o in interface.outputs:
+        off = 0.0
+        if o.source == "x":
+            kind, idx, cs = "state", [int(o.index)], [1.0]
+        elif o.source == "linear":
+            kind, idx, cs, off = "state", [int(i) for i in o.index], [float(c) for c in o.coefficients], o.offset
+        elif o.source in ("E_supplied", "E_dissipated"):
+            kind, idx, cs = "state", [n if o.source == "E_supplied" else n + 1], [1.0]
+        elif o.source == "e":
+            kind, idx, cs = "effort", [int(o.index)], [1.0]
+        elif o.source == "y":
+            column = B[:, int(o.index)]
+            nz = np.flatnonzero(column)
+            kind, idx, cs = "port", nz.tolist(), column[nz].tolist()
+        elif o.source == "H":
+            kind, idx, cs = "H", [], []
+        else:
+            raise PhsBlocksError(f"output {o.name}: source {o.source!r} has no standalone form")
+        kinds.append(OUTPUT_KINDS[kind])
+        index += idx
+        coef += cs
+        offset.append(float(off))
+        ptr.append(len(index))
+    return kinds, ptr, index, coef, offset
+
+
+def _check(parameter) -> int:
+    if check_value(parameter, -1.0) is None:  # accepts negatives: a block's (finite only)
+        return CHECKS[None]
+    return CHECKS["nonnegative"] if check_value(parameter, 0.0) is None else CHECKS["positive"]
+
+
+def model_data(subject: Any, system, interface: Interface, token: str) -> bytes:
+    """``resources/phs_model.bin``: the engine's model file with the FMU's entries."""
+    sim = subject.simulation
+    signals = [subject.signals.get(v.name, Constant(0.0)) for v in interface.inputs]
+    settings = sim.solver()
+    entries: dict[str, Any] = dict(read(model_file(system.plan)))
+    kinds, ptr, index, coef, offset = _output_rows(system, interface)
+    x0 = system.to_descriptor(system.x0)
+    entries.update({
+        "fmu.version": FORMAT,
+        "fmu.token": _text([token]),
+        "fmu.n_inputs": len(interface.inputs),
+        "fmu.n_outputs": len(interface.outputs),
+        "fmu.n_parameters": len(interface.parameters),
+        "fmu.names": _text([v.name for v in interface.variables]),
+        "fmu.out.kind": np.array(kinds, np.int64),
+        "fmu.out.ptr": np.array(ptr, np.int64),
+        "fmu.out.index": np.array(index, np.int64),
+        "fmu.out.coef": np.array(coef, float),
+        "fmu.out.offset": np.array(offset, float),
+        "fmu.par.start": np.array([float(p.start) for p in interface.parameters], float),
+        "fmu.par.check": np.array([_check(p) for p in interface.parameters], np.int64),
+        "fmu.input.start": np.array([float(v.start or 0.0) for v in interface.inputs], float),
+        "fmu.y0": np.concatenate([x0, [0.0, 0.0]]),
+        # the in-process run's tolerances: atol = (atol_factor * rtol) * scales, in C as in numpy
+        "fmu.atol.scales": tolerance_scales(system, signals, sim.t_end),
+        "fmu.atol.factor": float(settings.atol_factor),
+        "fmu.method": 0 if sim.method == "radau" else 1,
+        "fmu.stages": int(sim.stages or 0),
+        "fmu.rtol": float(sim.rtol),
+        "fmu.max_step": float(settings.max_step),
+        "fmu.max_steps": int(settings.max_steps or 0),
+        "fmu.t_end": float(sim.t_end),
+        "fmu.time_tol": TIME_TOL,
+        "fmu.snap": SNAP_TOL,
+        "fmu.input_tol": INPUT_TOL,
+        "fmu.audit_every": AUDIT_EVERY,
+        "fmu.audit_factor": AUDIT_FACTOR,
+    })
+    for i, s in enumerate(signals):
+        spec, _ = engine_spec(s, sim.t_end)
+        entries.update({f"fmu.{k}": v for k, v in signal_entries(i, spec).items()})
+    return write(entries)
+
+
+# -- the model description ---------------------------------------------------------------------
+def _g(value: float) -> str:
+    return f"{float(value):.16g}"
+
+
+def _variables2(interface: Interface, root: ET.Element) -> None:
+    variables = ET.SubElement(root, "ModelVariables")
+    for vr, v in enumerate(interface.variables):
+        attrs = {"name": v.name, "valueReference": str(vr), "description": v.description,
+                 "causality": v.causality}
+        real = {}
+        if v.causality == "output":
+            attrs.update(variability="continuous", initial="calculated")
+        elif v.causality == "parameter":
+            attrs.update(variability="fixed", initial="exact")
+            real["start"] = _g(v.start)
+        else:
+            attrs["variability"] = "continuous"
+            real["start"] = _g(v.start or 0.0)
+        sv = ET.SubElement(variables, "ScalarVariable", attrs)
+        ET.SubElement(sv, "Real", real)
+    sv = ET.SubElement(variables, "ScalarVariable", {
+        "name": BOOLEAN, "valueReference": str(len(interface.variables)), "description": BOOLEAN_TEXT,
+        "causality": "parameter", "variability": "fixed", "initial": "exact"})
+    ET.SubElement(sv, "Boolean", {"start": "true"})
+
+
+def _variables3(interface: Interface, root: ET.Element) -> ET.Element:
+    used = {}
+    for v in interface.variables:
+        name, base = fmi_unit(v.unit)
+        if name:
+            used[name] = base
+    units = ET.SubElement(root, "UnitDefinitions")
+    for name, base in sorted(used.items()):
+        ET.SubElement(ET.SubElement(units, "Unit", name=name), "BaseUnit", {k: str(e) for k, e in base.items()})
+    _log_categories(root, 3)
+    variables = ET.Element("ModelVariables")
+    for vr, v in enumerate(interface.variables):
+        attrs = {"name": v.name, "valueReference": str(vr), "description": v.description,
+                 "causality": v.causality}
+        if v.causality == "output":
+            attrs.update(variability="continuous", initial="calculated")
+        elif v.causality == "parameter":
+            attrs.update(variability="fixed", initial="exact", start=_g(v.start))
+        else:
+            attrs.update(variability="continuous", start=_g(v.start or 0.0))
+        unit = fmi_unit(v.unit)[0]
+        if unit:
+            attrs["unit"] = unit
+        ET.SubElement(variables, "Float64", attrs)
+    n = len(interface.variables)
+    ET.SubElement(variables, "Boolean", {"name": BOOLEAN, "valueReference": str(n), "description": BOOLEAN_TEXT,
+                                         "causality": "parameter", "variability": "fixed", "initial": "exact",
+                                         "start": "true"})
+    ET.SubElement(variables, "Float64", {"name": "time", "valueReference": str(n + 1),
+                                         "description": "simulation time", "causality": "independent",
+                                         "variability": "continuous", "unit": "s"})
+    return variables
+
+
+def _log_categories(root: ET.Element, version: int) -> None:
+    block = ET.SubElement(root, "LogCategories")
+    for status in ("Warning", "Discard", "Error", "Fatal"):
+        ET.SubElement(block, "Category", name=f"logStatus{status}",
+                      description=f"Log messages with fmi{version}{status} status.")
+    ET.SubElement(block, "Category", name="logAll", description="Log all messages.")
+
+
+def model_description(subject: Any, interface: Interface, identifier: str, fmi_version: int,
+                      annotations: dict[str, str], description: str, sources: list[str]) -> bytes:
+    """The model description of the standalone FMU (content-derived GUID / token)."""
+    sim = subject.simulation
+    common = {"modelName": subject.name, "description": description, "author": "phs_blocks",
+              "version": __version__, "generationTool": f"phs_blocks {__version__} (standalone C)",
+              "variableNamingConvention": "structured"}
+    experiment = {"startTime": "0.0", "stopTime": repr(float(sim.t_end)), "stepSize": repr(float(sim.output_interval)),
+                  "tolerance": repr(float(sim.rtol))}
+    if fmi_version == 2:
+        root = ET.Element("fmiModelDescription", {"fmiVersion": "2.0", **common, "guid": "{}"})
+        cs = ET.SubElement(root, "CoSimulation", {
+            "modelIdentifier": identifier, "needsExecutionTool": "false",
+            "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
+            "maxOutputDerivativeOrder": "0", "canRunAsynchronuously": "false",
+            "canBeInstantiatedOnlyOncePerProcess": "false", "canNotUseMemoryManagementFunctions": "true",
+            "canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true",
+            "providesDirectionalDerivative": "false"})
+        files = ET.SubElement(cs, "SourceFiles")
+        for name in sources:
+            ET.SubElement(files, "File", name=name)
+        _log_categories(root, 2)
+        ET.SubElement(root, "DefaultExperiment", experiment)
+        _variables2(interface, root)
+        xml = ET.tostring(root, encoding="UTF-8")
+        return finish_model_description(xml, {v.name: v.unit for v in interface.variables}, annotations=annotations,
+                                        bounds=variable_bounds(interface))
+    root = ET.Element("fmiModelDescription", {"fmiVersion": "3.0", **common, "instantiationToken": "{}"})
+    ET.SubElement(root, "CoSimulation", {
+        "modelIdentifier": identifier, "needsExecutionTool": "false", "canBeInstantiatedOnlyOncePerProcess": "false",
+        "canGetAndSetFMUState": "true", "canSerializeFMUState": "true", "providesDirectionalDerivatives": "false",
+        "providesAdjointDerivatives": "false", "canHandleVariableCommunicationStepSize": "true",
+        "maxOutputDerivativeOrder": "0", "providesIntermediateUpdate": "false", "hasEventMode": "false",
+        "canReturnEarlyAfterIntermediateUpdate": "false"})
+    variables = _variables3(interface, root)
+    ET.SubElement(root, "DefaultExperiment", experiment)
+    root.append(variables)
+    return finish_model_description3(ET.tostring(root, encoding="UTF-8"), annotations=annotations,
+                                     bounds=variable_bounds(interface))
+
+
+def token_of(xml: bytes, fmi_version: int) -> str:
+    root = ET.fromstring(xml)
+    return root.get("guid" if fmi_version == 2 else "instantiationToken")
+
+
+def build_description(identifier: str, sources: list[str]) -> bytes:
+    """FMI 3.0 ``sources/buildDescription.xml``."""
+    root = ET.Element("fmiBuildDescription", fmiVersion="3.0")
+    config = ET.SubElement(root, "BuildConfiguration", modelIdentifier=identifier)
+    files = ET.SubElement(config, "SourceFileSet", language="C99")
+    for name in sources:
+        ET.SubElement(files, "SourceFile", name=name)
+    ET.SubElement(files, "PreprocessorDefinition", name="PHS_API", value="")
+    ET.indent(root)
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="UTF-8").split(b"?>", 1)[-1].lstrip()
+
+
+# -- binaries ----------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Toolchain:
+    """A C compiler for one platform folder of ``binaries/``."""
+
+    folder2: str
+    folder3: str
+    command: str
+    suffix: str
+    extra: tuple[str, ...]
+
+
+def toolchains() -> list[Toolchain]:
+    """The compilers here: this machine's (Linux x86-64) and mingw-w64 for win64, when found."""
+    from .binary import compiler
+
+    out = []
+    cc = compiler()
+    if cc and sys.platform.startswith("linux"):
+        out.append(Toolchain("linux64", "x86_64-linux", cc, ".so", ("-fPIC", "-fvisibility=hidden")))
+    mingw = shutil.which("x86_64-w64-mingw32-gcc")
+    if mingw:
+        out.append(Toolchain("win64", "x86_64-windows", mingw, ".dll", ("-static-libgcc",)))
+    return out
+
+
+def compile_binary(tool: Toolchain, fmi_version: int, target: Path) -> None:
+    """Compile the engine and the FMI wrapper into ``target``.
+
+    Raises
+    ------
+    PhsBlocksError
+        If the compiler fails (with its message).
+    """
+    files = [str(ENGINE / name) for name in c_sources(fmi_version)]
+    command = [tool.command, "-shared", *FLAGS, *tool.extra, "-o", str(target), *files, "-lm"]
+    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        raise PhsBlocksError(f"compiling the standalone FMU's binary failed: {done.stderr.strip()[-600:]}",
+                             Path(tool.command).name)
+
+
+def build_standalone(subject: Any, system, interface: Interface, output: Path, identifier: str, fmi_version: int,
+                     annotations: dict[str, str], inputs_csv: str) -> list[str]:
+    """Write the standalone FMU to ``output``; returns the platform folders it has binaries for.
+
+    Raises
+    ------
+    PhsBlocksError
+        Without a C compiler for this machine, or when compiling fails.
+    """
+    tools = toolchains()
+    if not any(t.suffix == ".so" for t in tools):
+        raise PhsBlocksError("a standalone FMU needs a C compiler (cc, gcc, clang or $CC) on Linux x86-64")
+    sources = c_sources(fmi_version)
+    listed = sources + list(HEADERS) + list(FMI_HEADERS)
+    what = "HASEL actuator" if hasattr(subject, "chambers") else "interconnection"
+    description = (f"Port-Hamiltonian {what}, scenario '{subject.name}'"
+                   + (f": {subject.description.rstrip('.')}" if getattr(subject, "description", "") else "")
+                   + ". Standalone: the C engine inside, no Python needed. Fixed at build: the mesh and what "
+                   "moves its nodes (chamber positions, L_e, L_v)")
+    xml = model_description(subject, interface, identifier, fmi_version, annotations, description, sources)
+    token = token_of(xml, fmi_version)
+    data = model_data(subject, system, interface, token)
+    files: dict[str, bytes] = {"modelDescription.xml": xml, f"resources/{MODEL_FILE}": data,
+                               "documentation/inputs.csv": inputs_csv.encode()}
+    for name in listed:
+        files[f"sources/{name}"] = (ENGINE / name).read_bytes()
+    if fmi_version == 3:
+        files["sources/buildDescription.xml"] = build_description(identifier, sources)
+    folders = []
+    with tempfile.TemporaryDirectory(prefix="phs_fmu_c_") as tmp:
+        for tool in tools:
+            target = Path(tmp) / f"{identifier}{tool.suffix}"
+            compile_binary(tool, fmi_version, target)
+            folder = tool.folder2 if fmi_version == 2 else tool.folder3
+            files[f"binaries/{folder}/{identifier}{tool.suffix}"] = target.read_bytes()
+            folders.append(folder)
+        staged = Path(tmp) / "out.fmu"
+        with zipfile.ZipFile(staged, "w", zipfile.ZIP_DEFLATED) as z:
+            for name, content in files.items():
+                info = zipfile.ZipInfo(name, date_time=(2020, 1, 1, 0, 0, 0))
+                info.compress_type = zipfile.ZIP_DEFLATED
+                info.external_attr = (0o755 if name.startswith("binaries/") else 0o644) << 16
+                z.writestr(info, content)
+        shutil.move(str(staged), output)
+    return folders
+
+
+__all__ = ["build_standalone", "standalone_reason", "model_data", "code_digest", "MODEL_FILE"]
