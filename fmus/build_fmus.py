@@ -98,6 +98,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--controller-only", action="store_true", help="build only tip_controller.fmu")
     parser.add_argument("--ida-pbc", metavar="SCENARIO",
                         help="also build ida_pbc_controller.fmu from this scenario's controller section")
+    parser.add_argument("--kind", choices=("auto", "standalone", "python"), default="auto",
+                        help="the actuator FMU: standalone (C, no Python on the host) when it qualifies (auto), or "
+                             "insist on either kind")
     parser.add_argument("--binary", choices=("auto", "phs_blocks", "pythonfmu"), default="auto",
                         help="the FMUs' binary (see phs-blocks fmu build --help)")
     args = parser.parse_args(argv)
@@ -118,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
         written.append(build_ida_pbc(Path(args.ida_pbc), out / "ida_pbc_controller.fmu", args.binary))
     if not args.controller_only:
         written.insert(0, build_fmu(pb.load_scenario(args.scenario or shipped_scenario()), out / "actuator.fmu",
-                                    binary=args.binary))
+                                    binary=args.binary, kind=args.kind))
     print("wrote " + " and ".join(str(p) for p in written))
     return 0
 

@@ -61,12 +61,12 @@ def fmus(tmp_path_factory) -> dict[str, Path]:
     """The paper scenario's FMU (the CLI's default scenario), an irregular two-voltage scenario's
     and the tip controller's."""
     folder = tmp_path_factory.mktemp("fmus")
-    run("-m", "phs_blocks.cli", "fmu", "build", "-o", folder / "actuator.fmu")
+    run("-m", "phs_blocks.cli", "fmu", "build", "--python", "-o", folder / "actuator.fmu")
     irregular = irregular_scenario_yaml(folder)
-    run("-m", "phs_blocks.cli", "fmu", "build", irregular, "-o", folder / "irregular.fmu")
+    run("-m", "phs_blocks.cli", "fmu", "build", "--python", irregular, "-o", folder / "irregular.fmu")
     run(ROOT / "fmus" / "build_fmus.py", "--controller-only", "--out", folder)
     if importlib.util.find_spec("pythonfmu3") is not None:
-        run("-m", "phs_blocks.cli", "fmu", "build", "--fmi-version", "3", "-o", folder / "actuator3.fmu")
+        run("-m", "phs_blocks.cli", "fmu", "build", "--python", "--fmi-version", "3", "-o", folder / "actuator3.fmu")
     return {"paper": folder / "actuator.fmu", "irregular": folder / "irregular.fmu", "fmi3": folder / "actuator3.fmu",
             "controller": folder / "tip_controller.fmu", "irregular_yaml": irregular, "folder": folder}
 
@@ -127,10 +127,10 @@ def test_model_description_carries_interface_units_and_provenance(fmus):
 
 
 def test_cli_reports_bad_input_in_one_line_and_writes_nothing(tmp_path):
-    done = subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", str(tmp_path / "missing.yaml"),
+    done = subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", "--python", str(tmp_path / "missing.yaml"),
                            "-o", str(tmp_path / "x.fmu")], capture_output=True, text=True, env=ENV)
     assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1 and "missing.yaml" in done.stderr
-    done = subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", "-o",
+    done = subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", "--python", "-o",
                            str(tmp_path / "no" / "x.fmu")], capture_output=True, text=True, env=ENV)
     assert done.returncode == 2 and "no such folder" in done.stderr
     assert list(tmp_path.iterdir()) == []
@@ -530,7 +530,7 @@ def test_without_a_compiler_the_fmu_gets_pythonfmus_binary(tmp_path):
     binary the FMU has; --binary phs_blocks then fails cleanly."""
     env = {k: v for k, v in ENV.items() if k != "CC"}
     env["PATH"] = str(tmp_path / "empty")
-    done = subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", "-o", str(tmp_path / "a.fmu")],
+    done = subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", "--python", "-o", str(tmp_path / "a.fmu")],
                           capture_output=True, text=True, env=env, timeout=300)
     assert done.returncode == 0, done.stderr
     assert "no C compiler found" in done.stderr and len(done.stderr.strip().splitlines()) == 1
@@ -538,7 +538,7 @@ def test_without_a_compiler_the_fmu_gets_pythonfmus_binary(tmp_path):
     assert provenance["binary"].startswith("pythonfmu ")
     with zipfile.ZipFile(tmp_path / "a.fmu") as z:
         assert "resources/phs_fmi_bridge.py" not in z.namelist()
-    done = subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", "--binary", "phs_blocks", "-o",
+    done = subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", "--python", "--binary", "phs_blocks", "-o",
                            str(tmp_path / "b.fmu")], capture_output=True, text=True, env=env, timeout=300)
     assert done.returncode == 2 and "needs Linux x86-64 and a C compiler" in done.stderr
     assert not (tmp_path / "b.fmu").exists()
@@ -578,7 +578,7 @@ def test_fmu_of_a_geometrically_exact_scenario_outputs_the_tip_position(tmp_path
     data["inputs"]["tip_moment"] = {"kind": "step", "amplitude": 2e-6, "t_on": 0.1}
     path = tmp_path / "curl.yaml"
     path.write_text(dump_yaml(data))
-    run("-m", "phs_blocks.cli", "fmu", "build", path, "-o", tmp_path / "curl.fmu")
+    run("-m", "phs_blocks.cli", "fmu", "build", "--python", path, "-o", tmp_path / "curl.fmu")
     interface_names = {v.get("name") for v in model_description(tmp_path / "curl.fmu").iter("ScalarVariable")}
     assert {"tip_x", "tip_y", "tip_moment", "tip_angular_velocity"} <= interface_names
     run(HARNESS / "simulate_fmpy.py", path, "--fmu", tmp_path / "curl.fmu", "--out", tmp_path, "--no-plot",

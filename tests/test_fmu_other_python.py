@@ -39,7 +39,7 @@ def other_python(version: str) -> Path | None:
 def paper_fmu(tmp_path_factory) -> Path:
     pytest.importorskip("pythonfmu")
     out = tmp_path_factory.mktemp("fmu") / "paper.fmu"
-    done = subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", "-o", str(out)],
+    done = subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", "--python", "-o", str(out)],
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     return out

@@ -115,7 +115,7 @@ model.connect("spring.node", "beam.torque[4]")
 model.connect("spring.psi", "beam.psi[4]")
 t = time.perf_counter()
 pb.build_fmu(model, sys.argv[2], inputs={{"u_H": {PULSE!r}}}, outputs={OUTPUTS!r}, t_end=0.5,
-             output_interval=0.005, rtol=1e-10)
+             output_interval=0.005, rtol=1e-10, kind="python")
 print(json.dumps({{"seconds": time.perf_counter() - t}}))
 '''
 
@@ -158,7 +158,7 @@ def folder(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def built(folder) -> dict[str, Path]:
     """Both FMUs, each built in a process of its own (the CLI; a script calling pb.build_fmu)."""
-    done = run(["-m", "phs_blocks.cli", "fmu", "build", "spring.yaml", "-o", "spring.fmu"], folder, [])
+    done = run(["-m", "phs_blocks.cli", "fmu", "build", "--python", "spring.yaml", "-o", "spring.fmu"], folder, [])
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip().endswith(f"carries your modules {MODULE}")
     done = run(["-c", BUILD_ASSEMBLY, folder / "plain.yaml", folder / "assembly.fmu"], folder, [folder / "lib"])
@@ -167,7 +167,7 @@ def built(folder) -> dict[str, Path]:
     other.mkdir()
     (other / f"{MODULE}.py").write_text(SPRINGS.replace("np.array([[self.k]])", "np.array([[2 * self.k]])"))
     (other / "spring.yaml").write_text(scenario_text(True))
-    done = run(["-m", "phs_blocks.cli", "fmu", "build", "spring.yaml", "-o", "spring2.fmu"], other, [])
+    done = run(["-m", "phs_blocks.cli", "fmu", "build", "--python", "spring.yaml", "-o", "spring2.fmu"], other, [])
     assert done.returncode == 0, done.stderr
     return {"scenario": folder / "spring.fmu", "assembly": folder / "assembly.fmu", "v2": other / "spring2.fmu"}
 
@@ -350,7 +350,7 @@ def test_modules_an_fmu_cannot_carry_are_named(tmp_path):
 def test_cli_refuses_a_module_it_cannot_carry_in_one_line(folder, tmp_path):
     (tmp_path / "bad_blocks_issue12.py").write_text(SPRINGS + "\n\ndef later():\n    import issue12_no_such_package\n")
     (tmp_path / "bad.yaml").write_text(scenario_text(True).replace(MODULE, "bad_blocks_issue12"))
-    done = run(["-m", "phs_blocks.cli", "fmu", "build", "bad.yaml", "-o", "bad.fmu"], tmp_path, [])
+    done = run(["-m", "phs_blocks.cli", "fmu", "build", "--python", "bad.yaml", "-o", "bad.fmu"], tmp_path, [])
     assert done.returncode == 2 and not (tmp_path / "bad.fmu").exists()
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and "bad_blocks_issue12.py:" in lines[0] and "issue12_no_such_package" in lines[0]
@@ -363,7 +363,7 @@ def test_a_block_defined_in_the_script_is_refused(tmp_path):
         model.connect("spring.node", "beam.torque[4]")
         model.connect("spring.psi", "beam.psi[4]")
         try:
-            pb.build_fmu(model, {str(tmp_path / "x.fmu")!r})
+            pb.build_fmu(model, {str(tmp_path / "x.fmu")!r}, kind="python")
         except pb.PhsBlocksError as err:
             print(err)
         ''')
@@ -460,7 +460,7 @@ connections:
 expose: {spring.base: v_base}
 '''
     (tmp_path / "base.yaml").write_text(text)
-    done = run(["-m", "phs_blocks.cli", "fmu", "build", "base.yaml", "-o", "base.fmu"], tmp_path, [])
+    done = run(["-m", "phs_blocks.cli", "fmu", "build", "--python", "base.yaml", "-o", "base.fmu"], tmp_path, [])
     assert done.returncode == 0, done.stderr
     done = run(["-c", RUN_EXPOSED, tmp_path / "base.fmu", tmp_path / "out.json"], tmp_path.parent, [])
     assert done.returncode == 0, done.stderr
@@ -499,7 +499,7 @@ def test_a_module_that_does_not_load_from_what_the_fmu_carries_is_refused(tmp_pa
     (tmp_path / "issue12_k.txt").write_text("2e-4")
     (tmp_path / "reads.yaml").write_text(scenario_text(True).replace(MODULE, "issue12_reads_a_file"))
     assert pb.load_scenario(tmp_path / "reads.yaml").blocks[0].block_class().__name__ == "TorsionalSpringDamper"
-    done = run(["-m", "phs_blocks.cli", "fmu", "build", "reads.yaml", "-o", "reads.fmu"], tmp_path, [])
+    done = run(["-m", "phs_blocks.cli", "fmu", "build", "--python", "reads.yaml", "-o", "reads.fmu"], tmp_path, [])
     assert done.returncode == 2 and not (tmp_path / "reads.fmu").exists()
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and "does not load from what the FMU carries" in lines[0] and "issue12_k.txt" in lines[0]
@@ -518,7 +518,7 @@ def test_fmi3_and_fmi2_fmus_of_one_scenario_run_side_by_side(built, folder, tmp_
     """Their copies of phs_blocks differ (slave vs slave3), so must their copies of the module:
     one process runs both, each with its own, and both match in-process."""
     pytest.importorskip("pythonfmu3")
-    done = run(["-m", "phs_blocks.cli", "fmu", "build", "spring.yaml", "--fmi-version", "3", "-o", tmp_path / "s3.fmu"],
+    done = run(["-m", "phs_blocks.cli", "fmu", "build", "--python", "spring.yaml", "--fmi-version", "3", "-o", tmp_path / "s3.fmu"],
                folder, [])
     assert done.returncode == 0, done.stderr
     done = run(["-c", FMI2_AND_3, tmp_path / "s3.fmu", built["scenario"], tmp_path / "out.json", K_SET], tmp_path, [])

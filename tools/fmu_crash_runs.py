@@ -41,8 +41,9 @@ class Parser(argparse.ArgumentParser):
 
 def build(folder: Path, binary: str) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
-    for command in ([str(ROOT / "fmus" / "build_fmus.py"), "--out", str(folder), "--binary", binary],
-                    ["-m", "phs_blocks.cli", "fmu", "build", "--fmi-version", "3", "--binary", binary, "-o",
+    for command in ([str(ROOT / "fmus" / "build_fmus.py"), "--out", str(folder), "--binary", binary, "--kind",
+                     "python"],
+                    ["-m", "phs_blocks.cli", "fmu", "build", "--python", "--fmi-version", "3", "--binary", binary, "-o",
                      str(folder / "actuator3.fmu")]):
         done = subprocess.run([sys.executable, *command], capture_output=True, text=True, check=False)
         if done.returncode != 0:

@@ -42,7 +42,7 @@ def build_in_subprocess(scenario: str | Path | None, output: str | Path) -> Path
     """
     root = str(Path(__file__).resolve().parents[2])
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")])))
-    command = [sys.executable, "-m", "phs_blocks.cli", "fmu", "build", *([str(scenario)] if scenario else []),
+    command = [sys.executable, "-m", "phs_blocks.cli", "fmu", "build", "--python", *([str(scenario)] if scenario else []),
                "-o", str(output)]
     done = subprocess.run(command, capture_output=True, text=True, env=env, check=False)
     if done.returncode != 0:

@@ -35,7 +35,6 @@ the first ``fmi2SetReal`` of an input hands it to the master for good (until ``f
 
 from __future__ import annotations
 
-import bisect
 import importlib
 import math
 import pickle
@@ -52,6 +51,7 @@ from ..scenario import Scenario
 from ..core.engine_model import python_groups
 from ..simulate import Stepper, StepperState
 from ..simulate.signals import Constant
+from ..simulate.tolerances import tolerance_scales
 from .assembly import load_model
 from .interface import (
     PIECEWISE_CONSTANT,
@@ -265,7 +265,26 @@ class ScenarioModel:
             self._engine_said = True
             self.log(f"block class(es) {', '.join(python)} run through Python callbacks (slower than a compiled "
                      "kernel)", self._fmi.Status.ok)
-        return Stepper(system, solver, dict(magnitudes), t0=self._start_time)
+        # the in-process run's tolerances: its signals' magnitudes, a voltage's from <input>_nominal
+        t_end = scenario.simulation.t_end
+        magnitudes = dict(magnitudes)
+        signals = [Constant(magnitudes[name]) if name in magnitudes else signal
+                   for name, signal in zip(system.input_names, self._signals)]
+        atol = solver.atol_factor * solver.rtol * tolerance_scales(system, signals, t_end)
+        stepper = Stepper(system, solver, atol=atol, t0=self._start_time)
+        stepper.follow(self._signals, self._follow_mask(), self._horizon())
+        return stepper
+
+    def _horizon(self) -> float:
+        """Where the followed signals' segments end: the experiment's stop time, else t_end."""
+        stop = self._stop_time
+        if stop is not None and math.isfinite(stop) and stop > self._start_time:
+            return float(stop)
+        return float(self._base.simulation.t_end)
+
+    def _follow_mask(self) -> list[bool]:
+        following = set(self._following())
+        return [k in following for k in range(self._n_inputs)]
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         try:
@@ -291,24 +310,22 @@ class ScenarioModel:
             self._error(f"communication step size {step_size!r} is not finite: step discarded")
             return False
         t_end = t0 + step_size
-        following, followed = self._followers()
+        following = self._following()
         values, n_in = self._values, self._n_inputs
-        if following:
-            self._apply_scenario_inputs(t0, following)
         u = values[:n_in].tolist()  # plain floats: a few inputs, every step
+        for k in following:  # the stepper evaluates these as the scenario's signals
+            u[k] = self._held[k]
         if not all(map(math.isfinite, u)):
             bad = ", ".join(f"{v.name} = {x!r}" for v, x in zip(self.interface.inputs, u) if not math.isfinite(x))
             self._error(f"input {bad} is not finite: step from t = {current_time:.9g} s discarded")
             return False
-        if followed:
-            for t_jump in self._jumps(t0, t_end, followed):
-                self._hold(u)
-                stepper.advance(t_jump)
-                self._apply_scenario_inputs(t_jump, following)
-                u = values[:n_in].tolist()
         if u != self._held:
             self._hold(u)
         stepper.advance(t_end)
+        if following:  # their values at the new time (at a jump's, when the time snapped to one)
+            now = stepper.inputs
+            for k in following:
+                values[k] = now[k]
         self._outputs_stale = self._efforts_stale = True  # computed when read
         audit = self._audit
         audit[0] += 1
@@ -360,26 +377,14 @@ class ScenarioModel:
 
     def _hands_changed(self) -> None:
         self._followers_cache = None
+        if self._stepper is not None:  # the stepper follows the signals of the inputs nobody set
+            self._stepper.follow(self._signals, self._follow_mask(), self._horizon())
+            self._held = self._stepper.inputs.tolist()
 
     def _apply_scenario_inputs(self, t: float, following: list[int] | None = None) -> None:
         signals, values = self._signals, self._values
         for k in self._following() if following is None else following:
             values[k] = signals[k].at(t)
-
-    def _jumps(self, t0: float, t1: float, followed: tuple[int, ...]) -> list[float]:
-        """Jumps of the followed piecewise-constant signals strictly inside (t0, t1)."""
-        cached = self._jump_cache
-        if cached is None or cached[0] != followed or t1 > cached[1]:
-            # every jump up to a horizon, sorted once (communication steps ask every millisecond)
-            horizon = max(2.0 * t1, float(self._stop_time or 0.0), 1.0)
-            times = sorted({b for k in followed for b in self._signals[k].breakpoints(horizon)})
-            cached = self._jump_cache = (followed, horizon, times)
-        times = cached[2]
-        tol = TIME_TOL * max(1.0, abs(t1))
-        lo = bisect.bisect_right(times, t0 + tol)
-        if lo == len(times) or times[lo] >= t1 - tol:
-            return []
-        return times[lo:bisect.bisect_left(times, t1 - tol)]
 
     @property
     def last_successful_time(self) -> float | None:
