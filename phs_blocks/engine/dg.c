@@ -176,7 +176,7 @@ static int solve(phs_dg* d, int slot, double t, double h, const double* x0, doub
     return 1;
 }
 
-static int finite(const double* x, int n) {
+static int all_finite(const double* x, int n) {
     for (int i = 0; i < n; i++) {
         if (!isfinite(x[i])) {
             return 0;
@@ -190,7 +190,7 @@ static int rate(phs_dg* d, double t, const double* x) {
     phs_plan_problem* pp = d->pp;
     double H, ps, pd;
     return phs_plan_inputs(pp, t, pp->u) == PHS_OK && phs_point(pp->ev, x, pp->u, d->f, &H, &ps, &pd, 0) == PHS_OK &&
-           finite(d->f, d->n);
+           all_finite(d->f, d->n);
 }
 
 /* Hairer, Norsett & Wanner's starting step for a second-order method. */
@@ -319,7 +319,7 @@ int phs_dg_step(phs_dg* d, double t_bound) {
     d->y_mid[n + 1] = d->y[n + 1] + dis_a;
     memcpy(d->tmp, d->b, (size_t)n * sizeof(double));
     double q0 = d->y_mid[n] + sup_b, q1 = d->y_mid[n + 1] + dis_b;
-    if (!finite(d->tmp, n) || !isfinite(q0) || !isfinite(q1) || !finite(d->y_mid, N)) {
+    if (!all_finite(d->tmp, n) || !isfinite(q0) || !isfinite(q1) || !all_finite(d->y_mid, N)) {
         return PHS_NONFINITE;
     }
     memcpy(d->y_old, d->y, (size_t)N * sizeof(double));
@@ -357,7 +357,7 @@ void phs_dg_dense(const phs_dg* d, double t, double* out) {
 }
 
 int phs_dg_restart(phs_dg* d, double t, const double* y) {
-    if (!finite(y, d->N) || !isfinite(t)) {
+    if (!all_finite(y, d->N) || !isfinite(t)) {
         return PHS_NONFINITE;
     }
     memcpy(d->y, y, (size_t)d->N * sizeof(double));
@@ -402,7 +402,7 @@ int phs_dg_new(phs_plan_problem* pp, phs_problem* pb, double rtol, const double*
         pp->ev->dg_weight[i] = 1.0 / (d->natural[i] * d->natural[i]);
     }
     d->lu_h[0] = d->lu_h[1] = d->lu_h[2] = NAN;
-    if (!finite(y0, N)) {
+    if (!all_finite(y0, N)) {
         phs_dg_free(d);
         return PHS_NONFINITE;
     }
