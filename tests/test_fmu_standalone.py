@@ -196,6 +196,36 @@ def test_a_constant_step_master_loop_applies_the_jump_at_its_time(fmus, referenc
     assert deviation(times, tips, result) < TOL
 
 
+def test_inputs_fed_by_the_master_are_held_over_each_step(fmus, reference, tmp_path):
+    """The master owns every input (the pulse set at each step's start): no signal is followed,
+    the integrator restarts at the jumps, and the run stays within the integration error."""
+    pytest.importorskip("fmpy")
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    scenario, result = reference
+    pulse = scenario.signals["u_H"]
+    where = extract(str(fmus[2]), unzipdir=str(tmp_path / "x"))
+    md = read_model_description(where)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=where, modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName="fed")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0, stopTime=10.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    t, times, tips = 0.0, [], []
+    for k in range(1000):
+        fmu.setReal([vr["u_H"], vr["tip_force"]], [pulse.at(round(t, 9)), 0.0])
+        fmu.doStep(t, 0.01)
+        t = (k + 1) * 0.01
+        times.append(t)
+        tips.append(fmu.getReal([vr["tip_deflection"]])[0])
+    fmu.terminate()
+    fmu.freeInstance()
+    assert deviation(times, tips, result) < 1e-4
+
+
 def test_a_restored_state_continues_bit_for_bit_in_a_new_instance(fmus, tmp_path):
     pytest.importorskip("fmpy")
     from fmpy import extract, read_model_description

@@ -252,7 +252,7 @@ int phs_stepper_advance(phs_stepper* st, double t_new) {
         PHS_CHECK(ensure_solver(st));
         phs_integrator* it = st->solver;
         double b = segment_end(st);
-        if (b <= t_new + snap_at(st, b)) { /* the segment ends in this step: integrate to its end */
+        if (isfinite(b) && b <= t_new + snap_at(st, b)) { /* the segment ends in this step: to its end */
             int64_t k = 0;
             if (phs_integrator_t(it) < b) {
                 PHS_CHECK(phs_integrator_run(it, b, b, 0, NULL, NULL, &k, 0.0, NULL, NULL));
