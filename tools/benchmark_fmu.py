@@ -18,6 +18,15 @@ times, in this process, each the best of ``--repeat`` runs:
 
 Prints wall times, real-time factors (simulated time / wall time) and the ratio of each FMU run
 to the in-process one. Timings are of this machine now: the load average is printed with them.
+
+Then the standalone FMU (the C engine inside, no Python) beside the Python-hosted one, the input
+fed by the master at every step: in the Reference-FMUs' ``fmusim`` 0.0.39 (``--input-file``,
+process start and unzipping included; its real-time factor must be 300x at least), and in the
+same fmpy ``FMU2Slave`` loop (``setReal`` of ``u_H``, ``doStep``, ``getReal`` of the tip) over the
+standalone FMU, the Python-hosted one and a trivial C FMU built beside them (the Reference-FMUs'
+``Feedthrough``: fmpy's own floor; the standalone FMU must be within 1.5x of it). fmusim and the
+Reference-FMUs come from ``tools/build_fmusim.py`` (``--reference-fmus``, else
+``$PHS_BLOCKS_REFERENCE_FMUS``); without them those cases are left out, said so.
 """
 
 from __future__ import annotations
@@ -47,6 +56,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--step", type=float, default=1e-3, help="communication step, s (default 1 ms)")
     parser.add_argument("--repeat", type=int, default=3, help="runs of each case; the best counts")
     parser.add_argument("--json", help="also write the figures here")
+    parser.add_argument("--reference-fmus", help="a clone or git directory of modelica/Reference-FMUs (fmusim and "
+                        "the trivial FMU; default: $PHS_BLOCKS_REFERENCE_FMUS)")
     args = parser.parse_args(argv)
     if not 0 < args.step <= 1:
         parser.error(f"--step {args.step:g}: give a communication step in (0, 1] s")
@@ -90,11 +101,122 @@ def main(argv: list[str] | None = None) -> int:
     for name, wall in cases.items():
         figures[name] = {"wall_time": wall, "real_time_factor": t_end / wall, "ratio_to_in_process": wall / cases["in_process"]}
         print(f"{labels[name]:<34}{wall:>10.3f}{t_end / wall:>17.1f}x{wall / cases['in_process']:>21.2f}x")
+    standalone = standalone_cases(scenario, args.step, args.repeat, args.reference_fmus)
     if args.json:
         Path(args.json).write_text(json.dumps({"step": args.step, "t_end": t_end, "repeat": args.repeat,
                                                "load_average": [load_before[0], load_after[0]],
-                                               "cases": figures}, indent=1))
+                                               "cases": figures, "standalone": standalone}, indent=1))
     return 0
+
+
+def standalone_cases(scenario, step: float, repeat: int, reference_fmus: str | None) -> dict:
+    """The standalone FMU in fmusim and in fmpy's loop, beside the Python-hosted FMU and fmpy's
+    floor (a trivial C FMU), the input fed by the master; prints the table and the ratios."""
+    import subprocess
+    import time
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from build_fmusim import build_reference_fmu, find_fmusim
+
+    t_end = scenario.simulation.t_end
+    steps = round(t_end / step)
+    source = reference_fmus or os.environ.get("PHS_BLOCKS_REFERENCE_FMUS")
+    out: dict = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        fmus = {}
+        for kind in ("standalone", "python"):
+            fmus[kind] = folder / f"{kind}.fmu"
+            subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", f"--{kind}", "-o",
+                            str(fmus[kind])], check=True, capture_output=True)
+        inputs = folder / "inputs.csv"  # the pulse as fmusim reads a piecewise-constant input: its jumps
+        pulse = scenario.signals["u_H"]
+        rows = [(0.0, pulse.at(0.0))]
+        for t in sorted(pulse.breakpoints(t_end)):
+            rows += [(t, pulse.at(t, left=True)), (t, pulse.at(t))]
+        rows.append((t_end, pulse.at(t_end)))
+        inputs.write_text("time,u_H\n" + "".join(f"{t!r},{v!r}\n" for t, v in rows))
+        fmusim = find_fmusim()
+        if fmusim is not None:
+            import resource
+
+            cpu = []
+
+            def run_fmusim():
+                before = resource.getrusage(resource.RUSAGE_CHILDREN)
+                subprocess.run([str(fmusim), "--interface-type", "cs", "--output-interval", repr(step),
+                                "--stop-time", repr(t_end), "--input-file", str(inputs), "--output-variable",
+                                "tip_deflection", "--output-file", str(folder / "fmusim.csv"),
+                                str(fmus["standalone"])], check=True, capture_output=True)
+                after = resource.getrusage(resource.RUSAGE_CHILDREN)
+                cpu.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+            out["fmusim_standalone"] = best_of(repeat, run_fmusim)
+            out["fmusim_standalone_cpu"] = min(cpu)
+        else:
+            print("no fmusim 0.0.39 (python tools/build_fmusim.py --source REFERENCE_FMUS): fmusim left out")
+        loops = {"standalone": (fmus["standalone"], "u_H", "tip_deflection"),
+                 "python": (fmus["python"], "u_H", "tip_deflection")}
+        if source:
+            trivial = build_reference_fmu(Path(source), "Feedthrough", folder / "Feedthrough.fmu")
+            loops["trivial"] = (trivial, "Float64_continuous_input", "Float64_continuous_output")
+        else:
+            print("no Reference-FMUs source (--reference-fmus): fmpy's floor left out")
+        for name, (fmu, input_name, output_name) in loops.items():
+            out[f"fmpy_loop_{name}"] = master_loop(fmu, input_name, output_name, pulse, t_end, step, repeat)
+    labels = {"fmusim_standalone": "standalone FMU in fmusim (process)",
+              "fmusim_standalone_cpu": "  the same, CPU time of the process", "fmpy_loop_standalone":
+              "standalone FMU, fmpy FMU2Slave loop", "fmpy_loop_python": "Python-hosted FMU, same loop",
+              "fmpy_loop_trivial": "trivial C FMU (Feedthrough), same loop"}
+    print(f"\ninput fed by the master, {steps} steps of {step * 1e3:g} ms, best of {repeat}")
+    print(f"{'case':<42}{'wall (s)':>10}{'real-time factor':>18}")
+    for name, wall in out.items():
+        print(f"{labels[name]:<42}{wall:>10.3f}{t_end / wall:>17.1f}x")
+    if "fmpy_loop_trivial" in out:
+        print(f"standalone / trivial C FMU in fmpy's loop: {out['fmpy_loop_standalone'] / out['fmpy_loop_trivial']:.2f}x "
+              f"(bound 1.5x); Python-hosted / trivial: {out['fmpy_loop_python'] / out['fmpy_loop_trivial']:.2f}x")
+    if "fmusim_standalone" in out:
+        print(f"standalone in fmusim: {t_end / out['fmusim_standalone']:.0f}x real time in wall time, "
+              f"{t_end / out['fmusim_standalone_cpu']:.0f}x in CPU time (bound 300x; process start, unzipping and "
+              "the model description's schema check included)")
+    print(f"Python-hosted / standalone in fmpy's loop: {out['fmpy_loop_python'] / out['fmpy_loop_standalone']:.1f}x")
+    return {name: {"wall_time": wall, "real_time_factor": t_end / wall} for name, wall in out.items()}
+
+
+def master_loop(fmu: Path, input_name: str, output_name: str, signal, t_end: float, step: float,
+                repeat: int) -> float:
+    """Best wall time of fmpy's ``FMU2Slave`` loop: ``setReal`` of the input (the signal at the
+    step's start), ``doStep``, ``getReal`` of the output, one instance per repetition
+    (instantiation and initialisation not timed)."""
+    import time
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(fmu))
+    unzipped = extract(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    u, y = [vr[input_name]], [vr[output_name]]
+    steps = round(t_end / step)
+    values = [float(signal.at(n * step)) for n in range(steps)]
+    best = float("inf")
+    for k in range(repeat):
+        instance = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
+                             instanceName=f"loop{k}")
+        instance.instantiate()
+        instance.setupExperiment(startTime=0.0, stopTime=t_end)
+        instance.enterInitializationMode()
+        instance.exitInitializationMode()
+        start = time.perf_counter()
+        t = 0.0
+        for n in range(steps):
+            instance.setReal(u, [values[n]])
+            instance.doStep(t, step)
+            t += step
+            instance.getReal(y)
+        best = min(best, time.perf_counter() - start)
+        instance.terminate()
+        instance.freeInstance()
+    return best
 
 
 def bare_loop(fmu: Path, t_end: float, step: float, repeat: int) -> float:

@@ -92,6 +92,44 @@ def build_fmusim(source: Path, out: Path = DEFAULT) -> Path:
     return out
 
 
+def build_reference_fmu(source: Path, model: str, out: Path) -> Path:
+    """The Reference-FMUs' ``model`` (e.g. ``Feedthrough``) of :data:`TAG` as an FMI 2.0
+    co-simulation FMU for this machine, at ``out`` (a trivial C FMU: what a master's loop costs
+    over an FMU that does next to nothing).
+
+    Raises
+    ------
+    RuntimeError
+        Without a C compiler or the tag.
+    """
+    import zipfile
+
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        raise RuntimeError("no C compiler")
+    git_dir = source / ".git" if (source / ".git").exists() else source
+    with tempfile.TemporaryDirectory(prefix="reference_fmu_") as tmp:
+        folder = Path(tmp)
+        archive = subprocess.run(["git", f"--git-dir={git_dir}", "archive", "--format=tar", TAG, model, "include",
+                                  "src"], capture_output=True, check=False)
+        if archive.returncode != 0:
+            raise RuntimeError(f"cannot read {model} of tag {TAG} from {source}")
+        with tarfile.open(fileobj=BytesIO(archive.stdout)) as tar:
+            tar.extractall(folder, filter="data")
+        library = folder / f"{model}.so"
+        command = [cc, "-shared", "-fPIC", "-O2", "-w", "-DFMI_VERSION=2", "-DDISABLE_PREFIX", f"-I{folder / 'include'}",
+                   f"-I{folder / model}", "-o", str(library), str(folder / "src" / "fmi2Functions.c"),
+                   str(folder / "src" / "cosimulation.c"), str(folder / model / "model.c"), "-lm"]
+        done = subprocess.run(command, capture_output=True, text=True, check=False)
+        if done.returncode != 0:
+            raise RuntimeError(f"compiling {model} failed: {done.stderr.strip()[-600:]}")
+        out.parent.mkdir(parents=True, exist_ok=True)
+        with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as z:
+            z.write(folder / model / "FMI2.xml", "modelDescription.xml")
+            z.write(library, f"binaries/linux64/{model}.so")
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--source", help="a clone or git directory of modelica/Reference-FMUs "
