@@ -14,6 +14,16 @@ each, one process per run:
 * ``closed_loop``: ``tools/fmu_closed_loop.py --t-end 1`` (actuator + controller in libcosim);
 * ``fmusim``: the Reference-FMUs' ``fmusim`` at PATH, when given (FMI 2.0 and 3.0).
 
+The ``standalone`` binary (the C engine inside, no Python; ``phs-blocks fmu build --standalone``,
+FMI 2.0 and 3.0) runs in C hosts only, one process per run: ``c_host`` / ``c_host3``
+(``tests/c/fmu_host.c``: two instantiations, each 10 s at 10 ms on the scenario's inputs, a call
+on the freed handle, then unloading), ``wine_c_host`` / ``wine_c_host3`` (the same host and the
+FMU's win64 binary, built with mingw-w64 and run under wine, when both are installed), and with
+``--fmusim`` ``fmusim`` / ``fmusim3`` (10 s) and ``fmusim_state`` / ``fmusim3_state``: to 5 s
+saving the state (``--final-fmu-state-file``), then a new process restoring it
+(``--initial-fmu-state-file``) to 10 s; a run whose tip deflection differs from the
+uninterrupted run's by more than 1e-9 of the peak counts as failed.
+
 A run counts as a crash when its process ends by a signal or with an abort (status 134), or
 fails in any other way (listed). Prints a table of crashes per host and binary.
 """
@@ -29,7 +39,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-BINARIES = ("phs_blocks", "pythonfmu")
+BINARIES = ("standalone", "phs_blocks", "pythonfmu")
 
 
 class Parser(argparse.ArgumentParser):
@@ -41,6 +51,14 @@ class Parser(argparse.ArgumentParser):
 
 def build(folder: Path, binary: str) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
+    if binary == "standalone":
+        for version, name in ((2, "actuator.fmu"), (3, "actuator3.fmu")):
+            done = subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", "--standalone",
+                                   "--fmi-version", str(version), "-o", str(folder / name)], capture_output=True,
+                                  text=True, check=False)
+            if done.returncode != 0:
+                raise RuntimeError(f"building the standalone FMUs failed: {done.stderr.strip()[-400:]}")
+        return folder
     for command in ([str(ROOT / "fmus" / "build_fmus.py"), "--out", str(folder), "--binary", binary, "--kind",
                      "python"],
                     ["-m", "phs_blocks.cli", "fmu", "build", "--python", "--fmi-version", "3", "--binary", binary, "-o",
@@ -58,9 +76,88 @@ def outcome(code: int) -> str:
     return "crash" if code < 0 or code in (134, 139) else "failed"
 
 
+def standalone_hosts(fmus: Path, work: Path, fmusim: str | None) -> dict[str, callable]:
+    """The C hosts of the standalone FMU: host name -> one run -> (returncode, stderr tail)."""
+    import os
+    import shutil
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    import numpy as np
+
+    source = ROOT / "tests" / "c" / "fmu_host.c"
+    programs = {"": [str(work / "fmu_host")]}
+    subprocess.run(["cc", "-std=c99", "-O2", "-o", programs[""][0], str(source), "-ldl"], check=True)
+    mingw = shutil.which("x86_64-w64-mingw32-gcc")
+    if mingw and shutil.which("wine"):
+        subprocess.run([mingw, "-std=c99", "-O2", "-o", str(work / "fmu_host.exe"), str(source)], check=True)
+        programs["wine_"] = ["wine", str(work / "fmu_host.exe")]
+    env = dict(os.environ, WINEDEBUG="-all")
+    runs = {}
+    for version, name in ((2, "actuator.fmu"), (3, "actuator3.fmu")):
+        suffix = "" if version == 2 else "3"
+        folder = work / f"standalone{suffix}"
+        with zipfile.ZipFile(fmus / name) as z:
+            z.extractall(folder)
+        root = ET.parse(folder / "modelDescription.xml").getroot()
+        token = root.get("guid") or root.get("instantiationToken")
+        tip = next(v.get("valueReference") for v in root.find("ModelVariables") if v.get("name") == "tip_deflection")
+        for prefix, program in programs.items():
+            windows = prefix == "wine_"
+            sub = ("win64" if version == 2 else "x86_64-windows") if windows else \
+                ("linux64" if version == 2 else "x86_64-linux")
+            library = next((folder / "binaries" / sub).iterdir())
+            resources = (folder / "resources").as_posix()
+            if windows:
+                location = f"file:///Z:{resources}" if version == 2 else f"Z:{resources}/"
+            else:
+                location = f"file://{resources}" if version == 2 else f"{resources}/"
+
+            def c_host(program=program, library=library, location=location, token=token, tip=tip, version=version):
+                done = subprocess.run([*program, str(version), str(library), location, token, "10", "0.01", tip, "2"],
+                                      capture_output=True, text=True, timeout=600, check=False, env=env)
+                return done.returncode, done.stderr
+
+            runs[f"{prefix}c_host{suffix}"] = c_host
+        if fmusim:
+            def fmusim_run(actuator=fmus / name):
+                done = subprocess.run(["env", "-i", fmusim, "--interface-type", "cs", "--stop-time", "10",
+                                       "--output-file", str(work / "fmusim.csv"), str(actuator)],
+                                      capture_output=True, text=True, timeout=300, check=False)
+                return done.returncode, done.stderr
+
+            def fmusim_state(actuator=fmus / name, suffix=suffix):
+                base = ["env", "-i", fmusim, "--interface-type", "cs", "--output-interval", "0.01",
+                        "--output-variable", "tip_deflection"]
+                files = {k: work / f"{k}{suffix}.csv" for k in ("whole", "first", "second")}
+                state = work / f"state{suffix}.bin"
+                for args, out in ((["--stop-time", "10"], "whole"),
+                                  (["--stop-time", "5", "--final-fmu-state-file", str(state)], "first"),
+                                  (["--start-time", "5", "--stop-time", "10", "--initial-fmu-state-file", str(state)],
+                                   "second")):
+                    done = subprocess.run([*base, *args, "--output-file", str(files[out]), str(actuator)],
+                                          capture_output=True, text=True, timeout=300, check=False)
+                    if done.returncode != 0:
+                        return done.returncode, done.stderr
+                whole = np.genfromtxt(files["whole"], delimiter=",", names=True)
+                second = np.genfromtxt(files["second"], delimiter=",", names=True)
+                index = np.searchsorted(whole["time"], second["time"] - 1e-9)
+                gap = np.max(np.abs(whole["tip_deflection"][index] - second["tip_deflection"]))
+                peak = np.max(np.abs(whole["tip_deflection"]))
+                if not (second["time"][0] == 5.0 and gap <= 1e-9 * peak):
+                    return 1, f"restored run differs: {gap / peak:.3g} of the peak"
+                return 0, ""
+
+            runs[f"fmusim{suffix}"], runs[f"fmusim{suffix}_state"] = fmusim_run, fmusim_state
+    return runs
+
+
 def hosts(fmus: Path, binary: str, work: Path, fmusim: str | None) -> dict[str, callable]:
     """Host name -> a function running one run and returning (returncode, stderr tail)."""
     import os
+
+    if binary == "standalone":
+        return standalone_hosts(fmus, work, fmusim)
 
     from fmpy import extract
 
