@@ -52,7 +52,9 @@ def build(scenario: str | None, out: Path) -> tuple[Path, Path]:
     """Build both FMUs in a fresh interpreter (this one loads them)."""
     import subprocess
 
-    command = [sys.executable, str(ROOT / "fmus" / "build_fmus.py"), "--out", str(out)]
+    # the Python-hosted actuator: the loop sets u_H_nominal, which the standalone FMU cannot take
+    # until it carries the engine's values API
+    command = [sys.executable, str(ROOT / "fmus" / "build_fmus.py"), "--out", str(out), "--kind", "python"]
     if scenario:
         command += ["--scenario", scenario]
     done = subprocess.run(command, capture_output=True, text=True, check=False)

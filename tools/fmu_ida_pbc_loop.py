@@ -96,7 +96,8 @@ def main(argv: list[str] | None = None) -> int:
     folder = Path(args.fmus) if args.fmus else out
     if not args.fmus:
         done = subprocess.run([sys.executable, str(ROOT / "fmus" / "build_fmus.py"), "--scenario", args.scenario,
-                               "--ida-pbc", args.scenario, "--out", str(out)], capture_output=True, text=True)
+                               "--ida-pbc", args.scenario, "--out", str(out), "--kind", "python"],
+                              capture_output=True, text=True)  # sets u_H_nominal: the Python-hosted actuator
         if done.returncode != 0:
             print(f"{parser.prog}: building the FMUs failed: {done.stderr.strip().splitlines()[-1]}", file=sys.stderr)
             return 2
