@@ -1,8 +1,9 @@
-"""``phs-blocks fmu build [SCENARIO] [-o FILE.fmu] [--controller [pi|ida_pbc]]``."""
+"""``phs-blocks fmu build [SCENARIO] [-o FILE.fmu] [--standalone | --python] [--controller [pi|ida_pbc]]``."""
 
 from __future__ import annotations
 
 import argparse
+import zipfile
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -10,7 +11,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     fmu = subparsers.add_parser("fmu", help="export scenarios as FMI 2.0 or 3.0 co-simulation FMUs")
     sub = fmu.add_subparsers(dest="fmu_command", required=True)
     p = sub.add_parser(
-        "build", help="build the FMU of a scenario, or of its controller (needs pythonfmu)",
+        "build", help="build the FMU of a scenario (standalone: C, no Python on the host, whenever the model "
+                      "qualifies, else Python-hosted), or of its controller",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="examples:\n  phs-blocks fmu build -o actuator.fmu\n"
                "  phs-blocks fmu build paper-6-chambers-tip-control --controller -o ida_pbc_controller.fmu\n"
@@ -24,7 +26,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="the FMU's binary: phs_blocks' own, compiled now (auto: when a C compiler is found), "
                         "or pythonfmu's prebuilt one")
     p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
-                   help="FMI 2.0 (default; pythonfmu) or 3.0 (pythonfmu3)")
+                   help="FMI 2.0 (default) or 3.0")
+    kind = p.add_mutually_exclusive_group()
+    kind.add_argument("--standalone", dest="kind", action="store_const", const="standalone",
+                      help="insist on a standalone FMU (the C engine inside, no Python on the host); fails with "
+                           "the reason when the model does not qualify")
+    kind.add_argument("--python", dest="kind", action="store_const", const="python",
+                      help="a Python-hosted FMU (pythonfmu or pythonfmu3; the host needs Python)")
+    p.set_defaults(kind="auto")
     p.set_defaults(func=cmd_build)
 
 
@@ -46,9 +55,14 @@ def cmd_build(args: argparse.Namespace) -> int:
                                     binary=args.binary)
         print(f"wrote {path}: the {kind or scenario.controller.kind} controller of scenario {scenario.name}")
         return 0
-    path = build_fmu(scenario, args.output, binary=args.binary, fmi_version=args.fmi_version)
+    path = build_fmu(scenario, args.output, binary=args.binary, fmi_version=args.fmi_version, kind=args.kind)
     interface = fmu_interface(scenario, scenario.build())
-    print(f"wrote {path}: scenario {scenario.name} (sha256 {scenario.digest()[:12]}), "
+    with zipfile.ZipFile(path) as z:
+        standalone = "resources/phs_model.bin" in z.namelist()
+        platforms = sorted({n.split("/")[1] for n in z.namelist() if n.startswith("binaries/") and n.count("/") == 2})
+    kind = "standalone (no Python on the host)" if standalone else "Python-hosted"
+    print(f"wrote {path}, {kind}, binaries {', '.join(platforms)}: scenario {scenario.name} "
+          f"(sha256 {scenario.digest()[:12]}), "
           f"{len(interface.inputs)} inputs ({', '.join(v.name for v in interface.inputs)}), "
           f"{len(interface.outputs)} outputs, {len(interface.parameters)} parameters"
           + (f"; carries your modules {', '.join(sorted(scenario.user_modules()))}" if scenario.user_modules() else ""))

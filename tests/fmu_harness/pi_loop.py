@@ -53,7 +53,8 @@ def build(scenario: str | None, out: Path) -> tuple[Path, Path]:
     import subprocess
 
     cli = [sys.executable, "-m", "phs_blocks.cli", "fmu", "build"]
-    for command in (cli + [*([scenario] if scenario else []), "-o", str(out / "actuator.fmu")],
+    # the Python-hosted actuator: the loop sets u_H_nominal
+    for command in (cli + [*([scenario] if scenario else []), "--python", "-o", str(out / "actuator.fmu")],
                     cli + ["--controller", "pi", "-o", str(out / "tip_controller.fmu")]):
         done = subprocess.run(command, capture_output=True, text=True, check=False)
         if done.returncode != 0:
