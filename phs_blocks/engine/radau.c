@@ -50,6 +50,18 @@ static double rms(const double* x, const double* scale, int size, int period) {
     return sqrt(acc / size);
 }
 
+/* The rms of the state rows of s stages (x: s blocks of N, the last N - n of each the quadratures). */
+static double stage_norm(const double* x, const double* scale, int s, int N, int n) {
+    double acc = 0.0;
+    for (int i = 0; i < s; i++) {
+        for (int k = 0; k < n; k++) {
+            double v = x[i * N + k] / scale[k];
+            acc += v * v;
+        }
+    }
+    return sqrt(acc / ((double)s * n));
+}
+
 static double dmin(double a, double b) {
     return a < b ? a : b;
 }
@@ -311,7 +323,9 @@ static int newton(phs_radau* r, double t, double h, int* n_iter, double* rate_ou
                 r->dW[b * N + k] = r->zb[k].im;
             }
         }
-        dW_norm = rms(r->dW, r->scale, s * N, N);
+        /* the quadratures' iterates are not part of the solution (their stages are the quadrature
+         * of the powers at the converged states): they must not decide convergence */
+        dW_norm = stage_norm(r->dW, r->scale, s, N, r->n);
         if (dW_norm_old >= 0) {
             rate = dW_norm / dW_norm_old;
             *rate_out = rate;
