@@ -12,6 +12,7 @@
 #include "internal.h"
 
 #define NEWTON_MAXITER 7
+#define FIRST_RATIO_DIVERGES 2.0 /* a first ratio of successive Newton corrections this large */
 #define MIN_FACTOR 0.2
 #define MAX_FACTOR 10.0
 #define EPS 2.220446049250313e-16
@@ -258,7 +259,7 @@ static void dense_at(const phs_radau* r, double t, double* out) {
 static int newton(phs_radau* r, double t, double h, int* n_iter, double* rate_out) {
     int s = r->s, N = r->N, npairs = r->npairs;
     const double *TI = r->tab.TI, *T = r->tab.T;
-    double dW_norm, dW_norm_old = -1.0, rate = -1.0, faccon, acc;
+    double dW_norm, dW_norm_old = -1.0, rate = -1.0, faccon, acc, ratio_old = -1.0;
     /* W = TI Z0 (Z holds Z0) */
     for (int i = 0; i < s; i++) {
         for (int k = 0; k < N; k++) {
@@ -327,14 +328,28 @@ static int newton(phs_radau* r, double t, double h, int* n_iter, double* rate_ou
          * of the powers at the converged states): they must not decide convergence */
         dW_norm = stage_norm(r->dW, r->scale, s, N, r->n);
         if (dW_norm_old >= 0) {
-            rate = dW_norm / dW_norm_old;
+            /* The rate is RADAU5's: the geometric mean of the last two ratios of successive
+             * corrections. A single ratio misjudges an iteration whose error alternates between
+             * two groups of components: a stiff spring that turns within the step (an element's
+             * axial bar as its chord rotates) maps transverse errors to small axial ones and
+             * these back to large transverse ones, so the ratios alternate (1.0, 0.09, 0.53,
+             * 0.09, ...) while the error contracts at their geometric mean (0.2). So the first
+             * ratio decides nothing but a plain divergence; from the second on the mean decides. */
+            double ratio = dW_norm / dW_norm_old;
+            int first = ratio_old < 0;
+            rate = first ? ratio : sqrt(ratio * ratio_old);
+            ratio_old = ratio;
             *rate_out = rate;
-            if (rate >= 0.99) {
+            if (first ? ratio >= FIRST_RATIO_DIVERGES : rate >= 0.99) {
                 return 0;
             }
-            faccon = rate / (1 - rate);
-            if (faccon * dW_norm * pow(rate, NEWTON_MAXITER - 1 - it) > r->newton_tol) {
-                return 0;
+            if (rate >= 0.99) {
+                faccon = INFINITY; /* a first ratio near 1: no convergence yet, the next one decides */
+            } else {
+                faccon = rate / (1 - rate);
+                if (!first && faccon * dW_norm * pow(rate, NEWTON_MAXITER - 1 - it) > r->newton_tol) {
+                    return 0;
+                }
             }
         }
         for (int i = 0; i < s * N; i++) {
