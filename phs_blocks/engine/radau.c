@@ -431,7 +431,7 @@ int phs_radau_step(phs_radau* r, double t_bound) {
     double t = r->t, t_new, h, h_abs, h_abs_old, error_norm_old, error_norm, safety, rate = -1.0;
     double factor, acc;
     double min_step = 10 * fabs(nextafter(t, INFINITY) - t);
-    int rejected = 0, recompute_jac;
+    int rejected = 0, newton_failed = 0, recompute_jac;
     h_abs = r->h_abs;
     h_abs_old = r->h_abs_old;
     error_norm_old = r->error_norm_old;
@@ -488,6 +488,7 @@ int phs_radau_step(phs_radau* r, double t_bound) {
         if (!converged) {
             h_abs *= 0.5;
             r->nreject += 1;
+            newton_failed = 1;
             continue;
         }
         for (int k = 0; k < N; k++) {
@@ -538,6 +539,9 @@ int phs_radau_step(phs_radau* r, double t_bound) {
     }
     recompute_jac = n_iter > 2 && rate >= 0 && rate > 1e-3;
     factor = dmin(MAX_FACTOR, safety * predict_factor(r, h_abs, h_abs_old, error_norm, error_norm_old));
+    if (rejected || newton_failed) {
+        factor = dmin(factor, 1.0); /* RADAU5: no step after a rejected one is longer than it */
+    }
     if (!recompute_jac && factor < 1.2) {
         factor = 1.0;
     }
