@@ -12,6 +12,7 @@
 #include "internal.h"
 
 #define NEWTON_MAXITER 7
+#define NEWTON_RATE_TARGET 0.1  /* the Newton rate the step-size control aims below */
 #define FIRST_RATIO_DIVERGES 2.0 /* a first ratio of successive Newton corrections this large */
 #define MIN_FACTOR 0.2
 #define MAX_FACTOR 10.0
@@ -541,6 +542,13 @@ int phs_radau_step(phs_radau* r, double t_bound) {
     factor = dmin(MAX_FACTOR, safety * predict_factor(r, h_abs, h_abs_old, error_norm, error_norm_old));
     if (rejected || newton_failed) {
         factor = dmin(factor, 1.0); /* RADAU5: no step after a rejected one is longer than it */
+    }
+    if (n_iter >= 2 && rate > 0) {
+        /* nor one whose Newton iteration would converge too slowly: the rate grows about in
+         * proportion to the step (Gustafsson & Soderlind 1997), and past NEWTON_RATE_TARGET the
+         * iterations no longer reach the tolerance from a typical predictor (1e2-1e3 tolerances
+         * off) within NEWTON_MAXITER; growing there only buys a rejection and a halving */
+        factor = dmin(factor, dmax(1.0, NEWTON_RATE_TARGET / rate));
     }
     if (!recompute_jac && factor < 1.2) {
         factor = 1.0;
