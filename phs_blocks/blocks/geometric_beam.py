@@ -24,7 +24,12 @@ bending deformations (Kelvin-Voigt): ``R = a_M M + a_K sum_e B_e^T K_e B_e``, ``
 derivative of ``(theta_a, theta_b)``; a rigid rotation is not damped, and for small motion ``R``
 is exactly the linear beam's ``a_M M + a_K K`` (whose ``K`` has no axial part); the axial
 penalty bar is damped critically (see :class:`CorotationalDamper`). That part of ``R`` depends
-on the state.
+on the state. Each element also has a mode of its own, its end rotations ringing against its
+chord on the rotary inertia, at ``sqrt(12 E / rho) / h`` (12.7 kHz for 5 mm elements): a mode of
+the discretisation, not of the strip. The bending damping is at least the one that gives it a
+damping ratio of 0.1 (``a_K >= 0.2 / omega``, see :meth:`GeometricallyExactBeam.bending_damping`);
+a smaller ``a_K`` (the default 0) is raised to that, with a :class:`DampingWarning`, instead of
+leaving an integrator to follow a mesh-dependent kilohertz ringing for the whole run.
 
 Ports at every free node ``k``: ``force[k]`` (a dead vertical force, the vertical velocity
 out), ``force_x[k]`` (horizontal), ``torque[k]`` and ``couple[k]`` (two torque ports, angular
@@ -34,6 +39,7 @@ meaning.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from functools import cached_property
 from types import SimpleNamespace
@@ -100,6 +106,19 @@ def _local_stiffness(p):
     K[..., 1, 1] = K[..., 2, 2] = 2 * kb
     K[..., 1, 2] = K[..., 2, 1] = kb
     return K
+
+
+def _span(low: float, high: float, spec: str) -> str:
+    return f"{low:{spec}}" if f"{low:{spec}}" == f"{high:{spec}}" else f"{low:{spec}} to {high:{spec}}"
+
+
+#: The damping ratio an element's rotation mode gets at least (GeometricallyExactBeam.bending_damping).
+ROTATION_DAMPING_RATIO = 0.1
+
+
+class DampingWarning(UserWarning):
+    """A strip damped less than its elements' rotation modes need (see
+    :meth:`GeometricallyExactBeam.bending_damping`)."""
 
 
 @dataclass(frozen=True)
@@ -183,7 +202,9 @@ class GeometricallyExactBeam(Block):
     E, I, rho, A : float
         Young's modulus (Pa), second moment of area (m^4), density (kg/m^3), cross-section (m^2).
     a_M, a_K : float
-        Rayleigh damping (1/s, s), in the deformation-rate form (see the module docstring).
+        Rayleigh damping (1/s, s), in the deformation-rate form (see the module docstring). An
+        element's bending damping is at least ``0.2 / rotation_frequency(h)`` (2.5e-6 s for 5 mm
+        elements), which ends the ringing of its rotation mode: see :meth:`bending_damping`.
     axial_penalty : float
         The strip is inextensible; an element's axial bar has the stiffness
         ``min(EA, axial_penalty EI / h^2)``: the physical ``EA`` of a thin strip (about 4e6
@@ -203,8 +224,44 @@ class GeometricallyExactBeam(Block):
     def __post_init__(self) -> None:
         object.__setattr__(self, "nodes", check_nodes(self))
         check_parameters(self, positive=("E", "I", "rho", "A", "axial_penalty"), nonnegative=("a_M", "a_K"))
+        h = np.diff(np.asarray(self.nodes))
+        floor = 2 * ROTATION_DAMPING_RATIO / self.rotation_frequency(h)
+        if np.any(self.a_K < floor):
+            omega_1 = (1.8751 / self.length) ** 2 * np.sqrt(self.E * self.I / (self.rho * self.A))  # first mode
+            khz = self.rotation_frequency(np.array([h.max(), h.min()])) / (2e3 * np.pi)
+            warnings.warn(
+                f"GeometricallyExactBeam: a_K = {self.a_K:.3g} s would leave its elements' rotation modes "
+                f"undamped (each element's end rotations ringing against its chord on the rotary inertia, "
+                f"{_span(*khz, '.3g')} kHz on this mesh: modes of the discretisation, not of the strip, which an "
+                "integrator would have to follow step by step for the whole run). The bending damping is raised "
+                f"to {_span(floor.min(), floor.max(), '.2g')} s where a_K is smaller: a damping ratio of "
+                f"{ROTATION_DAMPING_RATIO:g} for those modes, {floor.max() * omega_1 / 2:.0e} for the first bending "
+                "mode. The strip's bending modes stay nearly undamped, and a step load rings them for the whole "
+                "run; give a_K (the paper's 2.28e-2 s) for a damped strip.",
+                DampingWarning, stacklevel=3)
 
     # -- geometry ---------------------------------------------------------------------------
+    def rotation_frequency(self, he):
+        """The angular frequency (rad/s) of an element's rotation mode: its end rotations
+        against its chord, the rotary inertia ``rho I h / 6 [[2, 1], [1, 2]]`` on the bending
+        stiffness ``2 E I / h [[2, 1], [1, 2]]`` (the chord hardly moves: its inertia ``rho A h^3``
+        is ``A h^2 / I`` times the rotary one, 7500 for the paper's strip on 5 mm elements), so
+        ``sqrt(12 E / rho) / h`` whatever ``I``. It grows without bound as the mesh is refined: a
+        mode of the discretisation, not of the strip."""
+        return np.sqrt(12.0 * self.E / self.rho) / np.asarray(he, dtype=float)
+
+    def bending_damping(self, he: float) -> float:
+        """The Kelvin-Voigt coefficient (s) on an element's chord-frame bending rates: ``a_K``,
+        but at least ``2 zeta / rotation_frequency(he)`` with ``zeta = ROTATION_DAMPING_RATIO``
+        (0.1), so that the element's rotation mode stops ringing within a few periods. The floor
+        gives the strip's own bending modes a damping ratio of ``zeta omega / omega_rot`` (5e-6
+        for the first mode of the paper's strip on its mesh, at most 0.003 for the highest
+        bending mode that mesh has), and it vanishes as the mesh is refined. A larger ``zeta``
+        would damp those highest bending modes visibly within a run (critical damping moves the
+        tip of an undamped strip under a tip-moment step by 2.7e-3 L within 0.5 s on the paper's
+        mesh, this floor by 8e-4 L), a smaller one would let the rotation modes ring longer."""
+        return float(max(self.a_K, 2 * ROTATION_DAMPING_RATIO / self.rotation_frequency(he)))
+
     @property
     def length(self) -> float:
         return self.nodes[-1]
@@ -335,7 +392,7 @@ class GeometricallyExactBeam(Block):
         parts = []
         for e, he in enumerate(np.diff(np.asarray(self.nodes))):
             EA = self.axial_stiffness(he)
-            damper = CorotationalDamper(h=float(he), EA=EA, EI=self.E * self.I, a_K=self.a_K,
+            damper = CorotationalDamper(h=float(he), EA=EA, EI=self.E * self.I, a_K=self.bending_damping(he),
                                         c_axial=float(2 * np.sqrt(EA * self.rho * self.A)))
             parts.append((damper, self._element_locals(e, 0), self._element_locals(e, n)))
         return parts
