@@ -544,11 +544,14 @@ int phs_radau_step(phs_radau* r, double t_bound) {
         factor = dmin(factor, 1.0); /* RADAU5: no step after a rejected one is longer than it */
     }
     if (n_iter >= 2 && rate > 0) {
-        /* nor one whose Newton iteration would converge too slowly: the rate grows about in
-         * proportion to the step (Gustafsson & Soderlind 1997), and past NEWTON_RATE_TARGET the
-         * iterations no longer reach the tolerance from a typical predictor (1e2-1e3 tolerances
-         * off) within NEWTON_MAXITER; growing there only buys a rejection and a halving */
-        factor = dmin(factor, dmax(1.0, NEWTON_RATE_TARGET / rate));
+        /* nor one whose Newton iteration would converge too slowly (Gustafsson & Soderlind 1997:
+         * keep the predicted rate below a target). Past NEWTON_RATE_TARGET the iterations no
+         * longer reach the tolerance from a typical predictor (1e2-1e3 tolerances off) within
+         * NEWTON_MAXITER, and growing there only buys a rejection and a halving. The rate is
+         * predicted to grow as the square of the step: that of a stiff spring turning by
+         * d(beta) within the step grows like h d(beta) ~ h^2 (the strip's axial bars: measured
+         * 0.02-0.05 at h and 0.3-0.5 at 2 h); for a rate proportional to h it is conservative */
+        factor = dmin(factor, dmax(1.0, sqrt(NEWTON_RATE_TARGET / rate)));
     }
     if (!recompute_jac && factor < 1.2) {
         factor = 1.0;
