@@ -158,9 +158,11 @@ class CorotationalDamper(Block):
     ``R = B^T diag(c_axial, a_K K_bending) B``, ``B`` the gradient of ``(l, theta_a, theta_b)``.
 
     The axial bar is a stiff penalty for the strip's inextensibility (the linear beam has no
-    axial motion at all). It is damped critically, ``c_axial = 2 sqrt(EA rho A)``, which stops
-    its ringing (some 1e5 rad/s, which an error-controlled integrator would otherwise resolve),
-    rather than with ``a_K EA/h``: a damper of about 1e3 N s/m that couples to the transverse
+    axial motion at all). It is damped critically element by element, ``c_axial = 2 sqrt(EA rho
+    A)``, which stops the ringing of its element-scale modes (some 5e3 rad/s for 5 mm elements of
+    the paper's strip, which an error-controlled integrator would otherwise resolve; the chain's
+    lowest axial modes, at ``pi / (2 L) sqrt(EA / (rho A))``, keep a damping ratio of about
+    ``pi h / (2 L)``: 174 rad/s and 0.065 on 24 elements), rather than with ``a_K EA/h``: a damper of about 1e3 N s/m that couples to the transverse
     motion as soon as a chord turns and makes the Newton iterations of implicit steps contract
     slowly. The axial rates of a real motion are tiny, so it dissipates next to nothing."""
 
