@@ -2,8 +2,11 @@
  *
  * Hairer & Wanner (Solving ODEs II, IV.8, and their RADAU code): simplified Newton on the
  * eigen-decomposed collocation system (one real and (s-1)/2 complex linear systems), RADAU5's
- * Newton acceptance and the embedded error estimate filtered by (gamma E/h - J)^-1 (refined
- * once after a rejection or a restart), and the step-size controller of scipy's Radau. The
+ * Newton acceptance (its rate the geometric mean of two ratios, over the states only) and the
+ * embedded error estimate filtered by (gamma E/h - J)^-1 (refined once after a rejection or a
+ * restart), and the step-size controller of scipy's Radau with two limits of RADAU5 and of
+ * Gustafsson & Soderlind: no growth right after a rejection, none past where the Newton rate
+ * is predicted to exceed NEWTON_RATE_TARGET. The
  * Newton matrices (mu/h) E - J are stored in band form after the problem's bandwidth-reducing
  * ordering; the quadrature components q (the energy audit: rows q' = p(x), which nothing reads
  * back) are kept out of the LU and solved by substitution, and their stage increments are the
