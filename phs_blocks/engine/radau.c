@@ -2,8 +2,11 @@
  *
  * Hairer & Wanner (Solving ODEs II, IV.8, and their RADAU code): simplified Newton on the
  * eigen-decomposed collocation system (one real and (s-1)/2 complex linear systems), RADAU5's
- * Newton acceptance and the embedded error estimate filtered by (gamma E/h - J)^-1 (refined
- * once after a rejection or a restart), and the step-size controller of scipy's Radau. The
+ * Newton acceptance (its rate the geometric mean of two ratios, over the states only) and the
+ * embedded error estimate filtered by (gamma E/h - J)^-1 (refined once after a rejection or a
+ * restart), and the step-size controller of scipy's Radau with two limits of RADAU5 and of
+ * Gustafsson & Soderlind: no growth right after a rejection, none past where the Newton rate
+ * is predicted to exceed NEWTON_RATE_TARGET. The
  * Newton matrices (mu/h) E - J are stored in band form after the problem's bandwidth-reducing
  * ordering; the quadrature components q (the energy audit: rows q' = p(x), which nothing reads
  * back) are kept out of the LU and solved by substitution, and their stage increments are the
@@ -12,6 +15,8 @@
 #include "internal.h"
 
 #define NEWTON_MAXITER 7
+#define NEWTON_RATE_TARGET 0.1  /* the Newton rate the step-size control aims below */
+#define FIRST_RATIO_DIVERGES 2.0 /* a first ratio of successive Newton corrections this large */
 #define MIN_FACTOR 0.2
 #define MAX_FACTOR 10.0
 #define EPS 2.220446049250313e-16
@@ -48,6 +53,18 @@ static double rms(const double* x, const double* scale, int size, int period) {
         acc += v * v;
     }
     return sqrt(acc / size);
+}
+
+/* The rms of the state rows of s stages (x: s blocks of N, the last N - n of each the quadratures). */
+static double stage_norm(const double* x, const double* scale, int s, int N, int n) {
+    double acc = 0.0;
+    for (int i = 0; i < s; i++) {
+        for (int k = 0; k < n; k++) {
+            double v = x[i * N + k] / scale[k];
+            acc += v * v;
+        }
+    }
+    return sqrt(acc / ((double)s * n));
 }
 
 static double dmin(double a, double b) {
@@ -246,7 +263,7 @@ static void dense_at(const phs_radau* r, double t, double* out) {
 static int newton(phs_radau* r, double t, double h, int* n_iter, double* rate_out) {
     int s = r->s, N = r->N, npairs = r->npairs;
     const double *TI = r->tab.TI, *T = r->tab.T;
-    double dW_norm, dW_norm_old = -1.0, rate = -1.0, faccon, acc;
+    double dW_norm, dW_norm_old = -1.0, rate = -1.0, faccon, acc, ratio_old = -1.0;
     /* W = TI Z0 (Z holds Z0) */
     for (int i = 0; i < s; i++) {
         for (int k = 0; k < N; k++) {
@@ -311,16 +328,32 @@ static int newton(phs_radau* r, double t, double h, int* n_iter, double* rate_ou
                 r->dW[b * N + k] = r->zb[k].im;
             }
         }
-        dW_norm = rms(r->dW, r->scale, s * N, N);
+        /* the quadratures' iterates are not part of the solution (their stages are the quadrature
+         * of the powers at the converged states): they must not decide convergence */
+        dW_norm = stage_norm(r->dW, r->scale, s, N, r->n);
         if (dW_norm_old >= 0) {
-            rate = dW_norm / dW_norm_old;
+            /* The rate is RADAU5's: the geometric mean of the last two ratios of successive
+             * corrections. A single ratio misjudges an iteration whose error alternates between
+             * two groups of components: a stiff spring that turns within the step (an element's
+             * axial bar as its chord rotates) maps transverse errors to small axial ones and
+             * these back to large transverse ones, so the ratios alternate (1.0, 0.09, 0.53,
+             * 0.09, ...) while the error contracts at their geometric mean (0.2). So the first
+             * ratio decides nothing but a plain divergence; from the second on the mean decides. */
+            double ratio = dW_norm / dW_norm_old;
+            int first = ratio_old < 0;
+            rate = first ? ratio : sqrt(ratio * ratio_old);
+            ratio_old = ratio;
             *rate_out = rate;
-            if (rate >= 0.99) {
+            if (first ? ratio >= FIRST_RATIO_DIVERGES : rate >= 0.99) {
                 return 0;
             }
-            faccon = rate / (1 - rate);
-            if (faccon * dW_norm * pow(rate, NEWTON_MAXITER - 1 - it) > r->newton_tol) {
-                return 0;
+            if (rate >= 0.99) {
+                faccon = INFINITY; /* a first ratio near 1: no convergence yet, the next one decides */
+            } else {
+                faccon = rate / (1 - rate);
+                if (!first && faccon * dW_norm * pow(rate, NEWTON_MAXITER - 1 - it) > r->newton_tol) {
+                    return 0;
+                }
             }
         }
         for (int i = 0; i < s * N; i++) {
@@ -402,7 +435,7 @@ int phs_radau_step(phs_radau* r, double t_bound) {
     double t = r->t, t_new, h, h_abs, h_abs_old, error_norm_old, error_norm, safety, rate = -1.0;
     double factor, acc;
     double min_step = 10 * fabs(nextafter(t, INFINITY) - t);
-    int rejected = 0, recompute_jac;
+    int rejected = 0, newton_failed = 0, recompute_jac;
     h_abs = r->h_abs;
     h_abs_old = r->h_abs_old;
     error_norm_old = r->error_norm_old;
@@ -459,6 +492,7 @@ int phs_radau_step(phs_radau* r, double t_bound) {
         if (!converged) {
             h_abs *= 0.5;
             r->nreject += 1;
+            newton_failed = 1;
             continue;
         }
         for (int k = 0; k < N; k++) {
@@ -509,6 +543,19 @@ int phs_radau_step(phs_radau* r, double t_bound) {
     }
     recompute_jac = n_iter > 2 && rate >= 0 && rate > 1e-3;
     factor = dmin(MAX_FACTOR, safety * predict_factor(r, h_abs, h_abs_old, error_norm, error_norm_old));
+    if (rejected || newton_failed) {
+        factor = dmin(factor, 1.0); /* RADAU5: no step after a rejected one is longer than it */
+    }
+    if (n_iter >= 2 && rate > 0) {
+        /* nor one whose Newton iteration would converge too slowly (Gustafsson & Soderlind 1997:
+         * keep the predicted rate below a target). Past NEWTON_RATE_TARGET the iterations no
+         * longer reach the tolerance from a typical predictor (1e2-1e3 tolerances off) within
+         * NEWTON_MAXITER, and growing there only buys a rejection and a halving. The rate is
+         * predicted to grow as the square of the step: that of a stiff spring turning by
+         * d(beta) within the step grows like h d(beta) ~ h^2 (the strip's axial bars: measured
+         * 0.02-0.05 at h and 0.3-0.5 at 2 h); for a rate proportional to h it is conservative */
+        factor = dmin(factor, dmax(1.0, sqrt(NEWTON_RATE_TARGET / rate)));
+    }
     if (!recompute_jac && factor < 1.2) {
         factor = 1.0;
     }
