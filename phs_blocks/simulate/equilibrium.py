@@ -14,7 +14,11 @@ At rest every velocity is zero, so the rows of ``E xt' = f(xt, u)`` split three 
   with the load steps kept small where such states move.
 
 The loading path starts at rest (``u = 0``) and scales the inputs up to their target, which is
-also the physical quasi-static path.
+also the physical quasi-static path; ``start=`` continues from an equilibrium already found
+instead (the path then runs from its inputs to the new ones).
+
+:class:`EquilibriumEquations` gives the same equations linearised at a solution (the balance
+rows and the path rows' ``dx_r = A_r dq``), for sensitivities of an equilibrium.
 """
 
 from __future__ import annotations
@@ -107,7 +111,8 @@ class _Rows:
 
 
 def solve_equilibrium(system: PortHamiltonianSystem, u, *, tol: float = 1e-10, max_path_step: float = 5.0,
-                      max_load_step: float = 50.0, max_iterations: int = 30) -> Equilibrium:
+                      max_load_step: float = 50.0, max_iterations: int = 30,
+                      start: Equilibrium | None = None) -> Equilibrium:
     """The equilibrium under constant inputs ``u`` (ordered as ``system.input_names``), reached
     quasi-statically from rest.
 
@@ -120,6 +125,12 @@ def solve_equilibrium(system: PortHamiltonianSystem, u, *, tol: float = 1e-10, m
         Largest change of a displacement per load step, in natural scales (0.01 rad for a
         rotation), where path-driven states (top films) exist; ``max_load_step`` elsewhere (it
         keeps the continuation on the loading path's branch).
+    start : Equilibrium, optional
+        An equilibrium of the same system to continue from, in place of the rest state: the
+        load then goes from ``start.u`` to ``u`` in a straight line, the path-driven states
+        following it. (A HASEL chamber's top film is a function of the chamber's own angle along
+        any path, so this reaches the equilibrium the path from rest reaches, to the midpoint
+        rule's error; in general a path-driven state remembers the path.)
 
     Raises
     ------
@@ -133,12 +144,17 @@ def solve_equilibrium(system: PortHamiltonianSystem, u, *, tol: float = 1e-10, m
     rows = _Rows(system, jacobian)
     xt = system.to_descriptor(system.x0)
     xt[rows.kinetic] = 0.0
+    u_from = np.zeros_like(u)
+    if start is not None:
+        xt, u_from = np.array(system.state_vector(start.xt, "start.xt"), float), np.asarray(start.u, float)
+        if u_from.shape != u.shape:
+            raise EquilibriumError(f"start has {u_from.size} inputs, the system {u.size}")
     lam, step = 0.0, (0.1 if rows.path.size else 1.0)
     limit = max_path_step if rows.path.size else max_load_step
     stats = dict(load_steps=0, newton_iterations=0, rejected=0)
     while lam < 1.0:
         target = min(1.0, lam + step)
-        new, iterations = _newton(jacobian, rows, xt, target * u, tol, max_iterations)
+        new, iterations = _newton(jacobian, rows, xt, u_from + target * (u - u_from), tol, max_iterations)
         stats["newton_iterations"] += iterations
         moved = np.inf if new is None else np.max(np.abs(rows.S @ (new - xt)[rows.unknown]) / rows.paired_scales,
                                                    initial=0.0)
@@ -193,3 +209,54 @@ def _newton(jacobian: _Jacobian, rows: _Rows, xt_old: np.ndarray, u: np.ndarray,
             xt[rows.unknown] = z
             return xt, it
     return None, max_iterations
+
+
+class EquilibriumEquations:
+    """The equations :func:`solve_equilibrium` solves, linearised at a solution (for sensitivities).
+
+    The unknowns ``z = xt[unknown]`` (every state but the velocities, which are zero at rest)
+    satisfy ``f(xt, u)[balance] = 0`` and, on the path rows, ``dx_r = A_r(x) dq`` (a chamber's
+    top film: ``dl_p = eta d(theta, l_p) dtheta``). At a solution the tangent of both is
+    ``T = [df_balance/dz; I_path - A S]`` (``S`` picks the displacement paired with each
+    velocity), so a change ``dp`` of the inputs or of parameters moves the equilibrium by
+    ``dz = -T^-1 dF/dp``, where ``dF/dp`` is ``df_balance/dp`` on the balance rows and zero on
+    the path rows (for parameters that leave ``A_r`` unchanged).
+
+    Parameters
+    ----------
+    system : PortHamiltonianSystem
+    """
+
+    def __init__(self, system: PortHamiltonianSystem) -> None:
+        self.system = system
+        self.jacobian = _Jacobian(system)
+        self._rows = _Rows(system, self.jacobian)
+
+    @property
+    def unknown(self) -> np.ndarray:
+        """Indices (into ``xt``) of the unknowns ``z``."""
+        return self._rows.unknown
+
+    @property
+    def balance(self) -> np.ndarray:
+        """Rows of ``f`` that vanish at an equilibrium."""
+        return self._rows.balance
+
+    @property
+    def path(self) -> np.ndarray:
+        """States (and rows) set by the loading path, not by ``f = 0``."""
+        return self._rows.path
+
+    def tangent(self, xt: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, sp.csc_matrix]:
+        """``(f, T)`` at the equilibrium ``(xt, u)``: the descriptor form's ``f(xt, u)`` (all
+        rows) and the tangent ``T`` (rows: ``balance`` then ``path``; columns: ``unknown``)."""
+        rows = self._rows
+        f, D = self.jacobian(np.asarray(xt, float), np.asarray(u, float))
+        D = D.tocsr()
+        blocks = [D[rows.balance][:, rows.unknown]]
+        if rows.path.size:
+            n_path = rows.path.size
+            I_path = sp.csr_matrix((np.ones(n_path), (np.arange(n_path), rows.path_in_z)),
+                                   shape=(n_path, rows.unknown.size))
+            blocks.append(I_path - D[rows.path][:, rows.kinetic] @ rows.S)
+        return f, sp.vstack(blocks).tocsc()
