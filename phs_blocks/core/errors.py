@@ -54,3 +54,9 @@ class BlockError(InterconnectionError):
 
 class LayoutError(InterconnectionError):
     """Chambers that overlap, stick out of the beam or have no mesh node at their coupling point."""
+
+
+class DesignError(PhsBlocksError):
+    """An inverse design that cannot be posed: a missing or malformed target file, a design
+    variable that names nothing or cannot be designed, bounds with ``LO > HI``. ``path`` names
+    the file (``target.csv:3``) or the variable as the user wrote it (``chambers[0].start``)."""
