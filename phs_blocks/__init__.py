@@ -43,6 +43,7 @@ class _SimulatePackage(type(_simulation_package)):
 
 _simulation_package.__class__ = _SimulatePackage
 from .sweeps import SweepResult, sweep
+from .design import Design, DesignError, Target, design  # binds phs_blocks.design to the function
 
 
 def build_fmu(model, output=None, **options):
@@ -97,5 +98,9 @@ __all__ = [
     "Table",
     "sweep",
     "SweepResult",
+    "design",
+    "Design",
+    "DesignError",
+    "Target",
     "build_fmu",
 ]

@@ -189,7 +189,7 @@ def _progress(t_end: float, quiet: bool) -> Callable[[float], None] | None:
 
 #: Subcommands living in their own modules: each has ``register(subparsers)``.
 EXTENSIONS = ("phs_blocks.equilibrium", "phs_blocks.identify.synthetic", "phs_blocks.identify.command",
-              "phs_blocks.fmu.command", "phs_blocks.sweeps.command")
+              "phs_blocks.fmu.command", "phs_blocks.sweeps.command", "phs_blocks.design.command")
 
 
 def _version() -> str:
