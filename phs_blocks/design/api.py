@@ -49,6 +49,9 @@ class Design:
         The objective at the design (rms^2 plus the penalties).
     peak_voltage, energy : float
         The largest chamber voltage (V) and the supplied energy over the hold time (J).
+    chamber_angles : ndarray
+        Each chamber's angle at the equilibrium (rad; across the chamber, end minus start, when
+        it is coupled ``relative``, else the rotation at its coupling point).
     history : tuple of Record
         Every evaluation of the objective.
     pareto : tuple of ParetoPoint or None
@@ -72,6 +75,7 @@ class Design:
     peak_voltage: float
     energy: float
     history: tuple[Record, ...]
+    chamber_angles: np.ndarray = field(default_factory=lambda: np.zeros(0))
     pareto: tuple[ParetoPoint, ...] | None = None
     stats: dict = field(default_factory=dict)
 
@@ -308,5 +312,10 @@ def _finish(setup: Setup, best: Outcome, variables: Variables, front, wall: floa
                "reach within the limits")
     stats = dict(solves=setup.counter.solves, solve_seconds=setup.counter.seconds, evaluations=len(setup.history),
                  wall_time=time.perf_counter() - wall, message=message)
+    ends = np.array([(c.start, c.end) if c.coupling == "relative" else (c.coupling_point, c.coupling_point)
+                     for c in scenario.chambers]).reshape(-1, 2)
+    rotations = shape.at(point.eq.xt, ends.ravel())[1].reshape(-1, 2)  # nodes sit at these points
+    angles = np.where([c.coupling == "relative" for c in scenario.chambers], rotations[:, 1] - rotations[:, 0],
+                      rotations[:, 0])
     return Design(scenario, point.rms, setup.target, final.s, P, psi, shape.at(point.eq.xt, arc)[0], arc, values,
-                  inputs, point.objective, point.peak_voltage, point.energy, tuple(setup.history), front, stats)
+                  inputs, point.objective, point.peak_voltage, point.energy, tuple(setup.history), angles, front, stats)

@@ -79,6 +79,7 @@ def design_json(design: "Design") -> str:
         "energy": design.energy,
         "values": {k: clean(v) for k, v in design.values.items()},
         "inputs": design.inputs,
+        "chamber_angles": design.chamber_angles.tolist(),
         "stats": {k: clean(v) for k, v in design.stats.items()},
         "target": design.target.to_dict(),
         "history": history,
