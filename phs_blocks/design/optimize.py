@@ -6,6 +6,11 @@ their bounds' span) over the steps ``d`` that keep the bounds and the limits ``A
 solves the equilibrium there, continued from the current one; the step is taken when the
 objective falls, and ``mu`` follows the ratio of the actual to the predicted decrease
 (Nielsen's rule). A trial with no equilibrium on its loading path counts as a failed step.
+
+Chamber voltages of one polarity are searched in ``w = u^2``: the electrostatic torque goes with
+``V^2``, so the shape is nearly linear in ``w``, while in ``u`` it is even and ``u = 0`` is a
+stationary point where a step that overshoots to zero would stay (``w`` is kept above
+``(FLOOR u_max)^2``).
 """
 
 from __future__ import annotations
@@ -20,6 +25,9 @@ from ..core.errors import DesignError
 from ..simulate.equilibrium import EquilibriumError
 from .layout import Limits
 from .problem import DesignProblem, Point
+
+#: The least chamber voltage searched in ``w = u^2``, relative to its upper bound.
+FLOOR = 1e-6
 
 
 @dataclass(frozen=True)
@@ -66,7 +74,12 @@ def minimise(problem: DesignProblem, p0: np.ndarray, lo: np.ndarray, hi: np.ndar
     DesignError
         When the start itself has no equilibrium.
     """
-    span = hi - lo
+    squared = squared_voltages(problem, lo, hi)
+    lo = np.where(squared, np.maximum(lo, FLOOR * hi), lo)
+    p0 = np.clip(p0, lo, hi)
+    coordinates = Coordinates(squared)
+    lo_c, hi_c = coordinates.of(lo), coordinates.of(hi)
+    span = hi_c - lo_c
     free = span > 0
     scale = np.where(free, span, 1.0)
     try:
@@ -78,12 +91,13 @@ def minimise(problem: DesignProblem, p0: np.ndarray, lo: np.ndarray, hi: np.ndar
     for _ in range(max_iterations):
         if point.objective <= goal or not free.any():
             break
-        J = problem.jacobian(point)[:, free] * scale[free]
+        J = (problem.jacobian(point) * coordinates.derivative(point.p))[:, free] * scale[free]
         r = point.residual
         g = J.T @ r
         if mu is None:
             mu = 1e-3 * max(np.max(np.sum(J * J, axis=0)), 1e-30)
-        step = _step(J, r, mu, point.p, lo, hi, limits, free, scale)
+        c = coordinates.of(point.p)
+        step = _step(J, r, mu, c, lo_c, hi_c, limits, free, scale)
         predicted = float(r @ r - np.sum((r + J @ (step[free] / scale[free])) ** 2))
         if predicted <= 1e-12 * point.objective or np.max(np.abs(step[free] / scale[free])) < 1e-12:
             if np.max(np.abs(g)) < 1e-10 * max(point.objective, 1e-300) ** 0.5 or mu < 1e-8:
@@ -93,7 +107,7 @@ def minimise(problem: DesignProblem, p0: np.ndarray, lo: np.ndarray, hi: np.ndar
                 break
             continue
         try:
-            trial = problem.evaluate(point.p + step, point)
+            trial = problem.evaluate(np.clip(coordinates.back(c + step), lo, hi), point)
         except (EquilibriumError, DesignError):
             trial = None
         accepted = trial is not None and trial.objective < point.objective
@@ -110,6 +124,29 @@ def minimise(problem: DesignProblem, p0: np.ndarray, lo: np.ndarray, hi: np.ndar
         if gain <= 1e-10 * point.objective and rho > 0.5:
             break
     return point
+
+
+def squared_voltages(problem: DesignProblem, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Which variables are chamber voltages of one polarity (searched in ``w = u^2``)."""
+    return np.array([v.kind == "input" and v.input in problem.voltage_inputs and v.offset == 0 and v.slope > 0
+                     and a >= 0 and b > 0 for v, a, b in zip(problem.variables, lo, hi)], bool)
+
+
+class Coordinates:
+    """The optimiser's coordinates: ``p`` itself, or ``p^2`` where ``squared``."""
+
+    def __init__(self, squared: np.ndarray) -> None:
+        self.squared = squared
+
+    def of(self, p: np.ndarray) -> np.ndarray:
+        return np.where(self.squared, np.square(p), p)
+
+    def back(self, c: np.ndarray) -> np.ndarray:
+        return np.where(self.squared, np.sqrt(np.maximum(c, 0.0)), c)
+
+    def derivative(self, p: np.ndarray) -> np.ndarray:
+        """``dp/dc`` (one per variable)."""
+        return np.where(self.squared, 0.5 / np.where(self.squared, p, 1.0), 1.0)
 
 
 def _step(J, r, mu, p, lo, hi, limits: Limits, free, scale) -> np.ndarray:
