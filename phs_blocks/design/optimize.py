@@ -87,7 +87,7 @@ def minimise(problem: DesignProblem, p0: np.ndarray, lo: np.ndarray, hi: np.ndar
     except EquilibriumError as err:
         raise DesignError(f"no equilibrium at the start of the design: {err}", "vary") from None
     history.add(stage, point, True, problem.counter.solves)
-    mu, nu = None, 2.0
+    mu, nu, shorter = None, 2.0, None
     for _ in range(max_iterations):
         if point.objective <= goal or not free.any():
             break
@@ -98,6 +98,10 @@ def minimise(problem: DesignProblem, p0: np.ndarray, lo: np.ndarray, hi: np.ndar
             mu = 1e-3 * max(np.max(np.sum(J * J, axis=0)), 1e-30)
         c = coordinates.of(point.p)
         step = _step(J, r, mu, c, lo_c, hi_c, limits, free, scale)
+        while shorter is not None and np.linalg.norm(step[free] / scale[free]) > shorter and mu < 1e20:
+            mu *= 4  # after a failed step the next one must be shorter (a bound may have clipped both alike)
+            step = _step(J, r, mu, c, lo_c, hi_c, limits, free, scale)
+        shorter = None
         predicted = float(r @ r - np.sum((r + J @ (step[free] / scale[free])) ** 2))
         if predicted <= 1e-12 * point.objective or np.max(np.abs(step[free] / scale[free])) < 1e-12:
             if np.max(np.abs(g)) < 1e-10 * max(point.objective, 1e-300) ** 0.5 or mu < 1e-8:
@@ -114,6 +118,7 @@ def minimise(problem: DesignProblem, p0: np.ndarray, lo: np.ndarray, hi: np.ndar
         history.add(stage, trial, accepted, problem.counter.solves)
         if not accepted:
             mu, nu = mu * nu, nu * 2
+            shorter = 0.5 * np.linalg.norm(step[free] / scale[free])
             continue
         rho = (point.objective - trial.objective) / predicted
         gain = point.objective - trial.objective
