@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import copy
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
@@ -13,7 +13,7 @@ import numpy as np
 
 from ..core.errors import DesignError
 from .optimize import Record
-from .problem import Counter, DesignProblem, Objective, Point
+from .problem import DesignProblem, Objective, Point
 from .search import (PARETO_POINTS, InputTemplate, Outcome, ParetoPoint, Setup, Stage, chamber_levels, clusters,
                      derivative_free, grouped_stage, local, multistart, non_dominated, pareto_front)
 from .target import Target
@@ -114,7 +114,8 @@ def design(scenario, target, vary: Mapping[str, Any], *, u_max: float | None = N
         Least distance (m) a moved chamber keeps from its neighbours, the clamp and the free end.
     objective : mapping, optional
         Penalties: ``{"voltage": w_V, "energy": w_E, "hold_time": s, "energy_scale": J}``
-        (:class:`~phs_blocks.design.problem.Objective`).
+        (:class:`~phs_blocks.design.problem.Objective`); ``energy_scale`` defaults to the
+        supplied energy of the start design.
     pareto : bool or int
         Also trace the front of shape error against peak voltage (an int: its number of points).
     starts : int, optional
@@ -162,6 +163,12 @@ def design(scenario, target, vary: Mapping[str, Any], *, u_max: float | None = N
     stage = _voltage_limits(stage, u_max)
     setup = Setup(data, scenario.source, target, objective, float(min_gap), scenario.beam.max_element_length,
                   max_iterations, progress=progress)
+    if objective.energy > 0 and objective.energy_scale is None:  # one scale for every stage of the design
+        start = _starting_voltages(stage)
+        probe = DesignProblem(start.with_values(start.values()), setup.source, (), None, target, Objective(),
+                              start.voltage_inputs, setup.counter)
+        energy = probe.evaluate(np.zeros(0)).energy
+        setup.objective = replace(objective, energy_scale=energy if energy > 0 else 1.0)
     if starts is None:
         starts = 3 if stage.layout else 1
     if not isinstance(starts, (int, np.integer)) or starts < 1:

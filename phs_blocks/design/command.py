@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import textwrap
 
 EPILOG = """\
 examples:
@@ -31,10 +32,11 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "design", help="inverse design: voltages (and placements, sizes) whose equilibrium holds a target shape",
         formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG,
-        description="Find the values of the --vary variables within their bounds whose equilibrium reproduces the "
-                    "target shape: adjoint gradients of the equilibrium for continuous variables, re-meshing and "
-                    "multistart for placements. Writes DIR/design.yaml (runs as it is), design.csv (achieved "
-                    "beside target), design.json (values, history) and design.png.")
+        description=textwrap.fill(
+            "Find the values of the --vary variables within their bounds whose equilibrium reproduces the target "
+            "shape: adjoint gradients of the equilibrium for continuous variables, re-meshing and multistart for "
+            "placements. Writes DIR/design.yaml (runs as it is), design.csv (achieved beside target), design.json "
+            "(values, history) and design.png.", 88))
     p.add_argument("scenario", help="scenario YAML (a beam scenario, either theory) or shipped name")
     where = p.add_mutually_exclusive_group(required=True)
     where.add_argument("--target", metavar="TARGET.csv", help="the target shape (columns s, x, y[, angle]) or tip pose "
@@ -52,9 +54,10 @@ def register(subparsers) -> None:
     p.add_argument("--hold-time", type=float, default=1.0, metavar="S", help="hold time of the energy penalty (s)")
     p.add_argument("--pareto", nargs="?", const=True, default=False, type=int, metavar="N",
                    help="also the front of shape error against peak voltage (N points, default 8)")
-    p.add_argument("--starts", type=int, help="starting layouts when placements vary (default 3)")
+    p.add_argument("--starts", type=int, metavar="N", help="starting layouts when placements vary (default 3)")
     p.add_argument("--seed", type=int, default=0, help="seed of the random starting layouts (default 0)")
-    p.add_argument("--tolerance", type=float, default=1e-3, help="shape error aimed at, relative to the length")
+    p.add_argument("--tolerance", type=float, default=1e-3, metavar="RMS",
+                   help="shape error aimed at, relative to the length (default 1e-3)")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.add_argument("--no-plots", action="store_true", help="no design.png / pareto.png")
     p.add_argument("--quiet", action="store_true", help="print only the result")

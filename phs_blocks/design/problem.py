@@ -320,7 +320,7 @@ class DesignProblem:
         ``d F(x(p), p)/dp`` (its path rows ``(I - A S) dx/dp``) and ``dr`` is
         ``d r(x(p), p)/dp``, which gives the same total derivative.
         """
-        system, xt, u = point.system, point.eq.xt, point.eq.u
+        system, u = point.system, point.eq.u
         n_r, n_p = point.residual.size, len(self.variables)
         df = np.zeros((system.n_states, n_p))
         dr = np.zeros((n_r, n_p))

@@ -32,7 +32,7 @@ from .layout import Limits, Topology, chamber_spans, layout_limits, project
 from .optimize import History, minimise
 from .problem import Counter, DesignProblem, Objective, Point
 from .target import Target
-from .variables import Variable, Variables, put_value
+from .variables import Variable, put_value
 
 #: Rounds of re-meshing at most (a placement near a count's edge may flip it back and forth).
 REMESH_ROUNDS = 4
