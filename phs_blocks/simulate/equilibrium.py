@@ -143,12 +143,12 @@ def solve_equilibrium(system: PortHamiltonianSystem, u, *, tol: float = 1e-10, m
     jacobian = _Jacobian(system)
     rows = _Rows(system, jacobian)
     xt = system.to_descriptor(system.x0)
-    xt[rows.kinetic] = 0.0
     u_from = np.zeros_like(u)
     if start is not None:
         xt, u_from = np.array(system.state_vector(start.xt, "start.xt"), float), np.asarray(start.u, float)
         if u_from.shape != u.shape:
             raise EquilibriumError(f"start has {u_from.size} inputs, the system {u.size}")
+    xt[rows.kinetic] = 0.0
     lam, step = 0.0, (0.1 if rows.path.size else 1.0)
     limit = max_path_step if rows.path.size else max_load_step
     stats = dict(load_steps=0, newton_iterations=0, rejected=0)
