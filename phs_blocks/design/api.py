@@ -79,13 +79,6 @@ class Design:
     pareto: tuple[ParetoPoint, ...] | None = None
     stats: dict = field(default_factory=dict)
 
-    def write(self, out: str | Path, plots: bool = True) -> list[Path]:
-        """Write ``design.yaml``, ``design.csv``, ``design.json`` and (``plots``) ``design.png``
-        (and the Pareto files) to the folder ``out`` (:func:`phs_blocks.design.files.write_design`)."""
-        from .files import write_design
-
-        return write_design(self, out, plots=plots)
-
 
 def design(scenario, target, vary: Mapping[str, Any], *, u_max: float | None = None, min_gap: float = 1e-3,
            objective: Mapping[str, float] | Objective | None = None, pareto: bool | int = False,

@@ -99,6 +99,7 @@ def cmd_design(args: argparse.Namespace) -> int:
     from ..core.errors import DesignError
     from ..reporting import check_output_folder
     from .api import design
+    from .files import write_design
     from .target import Target
 
     sc = _scenario(args.scenario)
@@ -111,7 +112,7 @@ def cmd_design(args: argparse.Namespace) -> int:
     say = None if args.quiet else (lambda line: print(line, flush=True))
     result = design(sc, target, vary, u_max=args.u_max, min_gap=args.min_gap, objective=objective,
                     pareto=args.pareto, starts=args.starts, seed=args.seed, tolerance=args.tolerance, progress=say)
-    files = result.write(out, plots=not args.no_plots)
+    files = write_design(result, out, plots=not args.no_plots)
     print(f"scenario {sc.name}: shape error {result.rms:.3g} of the length ({result.rms * sc.beam.length:.3g} m), "
           f"peak voltage {result.peak_voltage:.6g} V")
     for key, value in result.values.items():

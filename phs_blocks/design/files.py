@@ -4,7 +4,8 @@ provenance), ``design.png`` (both shapes, the chambers drawn on the strip) and, 
 front, ``pareto.csv`` and ``pareto.png``.
 
 Everything is rendered in memory first and then written through temporary files, so a failure
-leaves no half-written set.
+leaves no half-written set. (A module apart from :class:`~phs_blocks.design.api.Design`: the
+package is imported with ``phs_blocks``, and an FMU carries what that imports, not the plots.)
 """
 
 from __future__ import annotations
