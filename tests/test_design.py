@@ -369,6 +369,14 @@ def test_bad_variables_raise_naming_the_key(small, vary, key, reason):
     assert err.value.path == key and reason in err.value.message
 
 
+@pytest.mark.parametrize("option, value", [("u_max", -5.0), ("min_gap", 0.0), ("tolerance", float("nan")),
+                                           ("starts", 0), ("pareto", 1), ("max_iterations", 2.5)])
+def test_bad_options_raise_naming_the_option(small, option, value):
+    with pytest.raises(DesignError) as err:
+        pb.design(small, Target.tip_pose(0.1, 0.01), {"inputs.u_A.value": (0, 2000)}, **{option: value})
+    assert err.value.path == option
+
+
 def test_a_fixed_mesh_cannot_follow_moved_chambers():
     sc = pb.load_scenario("scenarios/paper-6-chambers-pulse.yaml")
     with pytest.raises(DesignError) as err:

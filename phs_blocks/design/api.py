@@ -140,11 +140,14 @@ def design(scenario, target, vary: Mapping[str, Any], *, u_max: float | None = N
     objective = Objective.from_mapping(objective)
     length = scenario.beam.length
     target.arc_lengths(length)  # rows off the strip fail before anything runs
-    for name, value, low in (("u_max", u_max, 0.0), ("min_gap", min_gap, 0.0), ("tolerance", tolerance, 0.0)):
-        if value is not None and not (np.isfinite(value) and value > low):
+    for name, value in (("u_max", u_max), ("min_gap", min_gap), ("tolerance", tolerance)):
+        if value is not None and not (isinstance(value, (int, float, np.integer, np.floating)) and np.isfinite(value)
+                                      and value > 0):
             raise DesignError(f"must be a positive number, got {value!r}", name)
-    if not isinstance(max_iterations, (int, np.integer)) or max_iterations < 1:
-        raise DesignError(f"must be a whole number >= 1, got {max_iterations!r}", "max_iterations")
+    for name, value in (("max_iterations", max_iterations), ("starts", starts),
+                        ("pareto", None if isinstance(pareto, bool) else pareto)):
+        if value is not None and (not isinstance(value, (int, np.integer)) or value < (2 if name == "pareto" else 1)):
+            raise DesignError(f"must be a whole number >= {2 if name == 'pareto' else 1}, got {value!r}", name)
     data = scenario.to_dict()
     data.pop("controller", None)  # the design is of the rest shape the inputs hold, open loop
     moves = any(v.kind == "layout" for v in variables.items) or any(v.field in ("L_v",) for v in variables.of_kind("path"))
@@ -154,7 +157,7 @@ def design(scenario, target, vary: Mapping[str, Any], *, u_max: float | None = N
     smooth = variables.of_kind("input", "layout", "parameter")
     stage = Stage(data, smooth, np.array([v.lo for v in smooth]), np.array([v.hi for v in smooth]))
     stage = _voltage_limits(stage, u_max)
-    setup = Setup(data, scenario.source, target, objective, float(min_gap), scenario.beam.max_element_length,
+    setup = Setup(scenario.source, target, objective, float(min_gap), scenario.beam.max_element_length,
                   max_iterations, progress=progress)
     if objective.energy > 0 and objective.energy_scale is None:  # one scale for every stage of the design
         start = _starting_voltages(stage)
@@ -164,8 +167,6 @@ def design(scenario, target, vary: Mapping[str, Any], *, u_max: float | None = N
         setup.objective = replace(objective, energy_scale=energy if energy > 0 else 1.0)
     if starts is None:
         starts = 3 if stage.layout else 1
-    if not isinstance(starts, (int, np.integer)) or starts < 1:
-        raise DesignError(f"must be a whole number >= 1, got {starts!r}", "starts")
 
     def inner(stage: Stage) -> Outcome:
         if variables.n_inputs is not None:
@@ -177,8 +178,6 @@ def design(scenario, target, vary: Mapping[str, Any], *, u_max: float | None = N
     front = None
     if pareto:
         points = PARETO_POINTS if pareto is True else int(pareto)
-        if points < 2:
-            raise DesignError(f"a front needs at least 2 points, got {points}", "pareto")
         front = tuple(non_dominated([_pareto_point(cap, o) for cap, o in pareto_front(setup, best, points)]))
     return _finish(setup, best, variables, front, wall, tolerance)
 

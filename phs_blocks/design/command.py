@@ -108,6 +108,12 @@ def cmd_design(args: argparse.Namespace) -> int:
     out = check_output_folder(args.out)
     if args.pareto is not False and args.pareto is not True and args.pareto < 2:
         raise DesignError(f"a front needs at least 2 points, got {args.pareto}", "--pareto")
+    for flag, value in (("--u-max", args.u_max), ("--min-gap", args.min_gap), ("--tolerance", args.tolerance),
+                        ("--hold-time", args.hold_time)):
+        if value is not None and not (value > 0 and value != float("inf")):
+            raise DesignError(f"must be a positive number, got {value:g}", flag)
+    if args.starts is not None and args.starts < 1:
+        raise DesignError(f"must be a whole number >= 1, got {args.starts}", "--starts")
     objective = {"voltage": args.voltage_penalty, "energy": args.energy_penalty, "hold_time": args.hold_time}
     say = None if args.quiet else (lambda line: print(line, flush=True))
     result = design(sc, target, vary, u_max=args.u_max, min_gap=args.min_gap, objective=objective,

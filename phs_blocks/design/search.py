@@ -45,7 +45,6 @@ PARETO_POINTS = 8
 class Setup:
     """What every stage of one design shares."""
 
-    data: dict
     source: str | None
     target: Target
     objective: Objective
