@@ -36,6 +36,7 @@ from .interconnect import Chamber, Interconnection, curling_actuator, low_scale_
 from .scenario import Scenario, load_scenario
 from .simulate import Constant, Pulse, Ramp, Result, Signal, Sine, Square, Step, Table
 from .sweeps import SweepResult, sweep
+from .inverse_design import Design, DesignError, Target, design
 
 # ``pb.simulate`` is the function that runs any model; the simulation subpackage stays
 # ``phs_blocks.simulate`` for imports (``from phs_blocks.simulate import state_scales``).
@@ -84,5 +85,9 @@ __all__ = [
     "Table",
     "sweep",
     "SweepResult",
+    "design",
+    "Design",
+    "DesignError",
+    "Target",
     "build_fmu",
 ]

@@ -35,7 +35,7 @@ LAYERS: dict[str, int] = {
     "simulate": 4,
     "control": 5,
     "scenario": 6,
-    "sweeps": 7, "identify": 7, "fmu": 7, "design": 7, "run_files": 7, "run_figures": 7,
+    "sweeps": 7, "identify": 7, "fmu": 7, "inverse_design": 7, "run_files": 7, "run_figures": 7,
     "cli": 8, "equilibrium_command": 8,
     "": 9,  # phs_blocks/__init__.py: the public API
 }

@@ -112,3 +112,9 @@ class IdentificationError(PhsBlocksError):
 class IdentifiedParameterError(ParameterError):
     """A parameter list that cannot be identified (unknown name, zero start value, overlap);
     ``phs_blocks.identify.ParameterError``."""
+
+
+class DesignError(PhsBlocksError):
+    """An inverse design that cannot be posed: a missing or malformed target file, a design
+    variable that names nothing or cannot be designed, bounds with ``LO > HI``. ``path`` names
+    the file (``target.csv:3``) or the variable as the user wrote it (``chambers[0].start``)."""
