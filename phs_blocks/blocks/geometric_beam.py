@@ -49,6 +49,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..core.block import Block, Port, State, check_parameters
+from ..core.errors import DampingWarning
 from .beam import ANGLE_SCALE, check_nodes
 from ..core.plan import CompiledKernel
 
@@ -114,11 +115,6 @@ def _span(low: float, high: float, spec: str) -> str:
 
 #: The damping ratio an element's rotation mode gets at least (GeometricallyExactBeam.bending_damping).
 ROTATION_DAMPING_RATIO = 0.1
-
-
-class DampingWarning(UserWarning):
-    """A strip damped less than its elements' rotation modes need (see
-    :meth:`GeometricallyExactBeam.bending_damping`)."""
 
 
 @dataclass(frozen=True)
@@ -234,7 +230,7 @@ class GeometricallyExactBeam(Block):
             warnings.warn(
                 f"GeometricallyExactBeam: a_K = {self.a_K:.3g} s would leave its elements' rotation modes "
                 f"undamped (each element's end rotations ringing against its chord on the rotary inertia, "
-                f"{_span(*khz, '.3g')} kHz on this mesh: modes of the discretisation, not of the strip, which an "
+                f"{_span(float(khz[0]), float(khz[1]), '.3g')} kHz on this mesh: modes of the discretisation, not of the strip, which an "
                 "integrator would have to follow step by step for the whole run). The bending damping is raised "
                 f"to {_span(floor.min(), floor.max(), '.2g')} s where a_K is smaller: a damping ratio of "
                 f"{ROTATION_DAMPING_RATIO:g} for those modes, {floor.max() * omega_1 / 2:.0e} for the first bending "

@@ -20,12 +20,9 @@ from ..engine import Model, kernel_id
 from ..engine import library as L
 from ..engine.binding import hold
 from ..engine.model_file import write
+from .errors import PythonBlocksWarning
 from .ordering import band_order
 from .plan import EvaluationPlan
-
-
-class PythonBlocksWarning(UserWarning):
-    """A model has blocks whose nonlinear hooks run in Python (a callback per evaluation)."""
 
 
 def _kernel_name(block_class, attribute: str) -> str | None:

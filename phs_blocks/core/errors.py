@@ -118,3 +118,12 @@ class DesignError(PhsBlocksError):
     """An inverse design that cannot be posed: a missing or malformed target file, a design
     variable that names nothing or cannot be designed, bounds with ``LO > HI``. ``path`` names
     the file (``target.csv:3``) or the variable as the user wrote it (``chambers[0].start``)."""
+
+
+class DampingWarning(UserWarning):
+    """A geometrically exact strip damped less than its elements' rotation modes need (see
+    ``GeometricallyExactBeam.bending_damping``)."""
+
+
+class PythonBlocksWarning(UserWarning):
+    """A model has blocks whose nonlinear hooks run in Python (a callback per evaluation)."""
