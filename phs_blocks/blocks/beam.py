@@ -28,11 +28,13 @@ from ..core.errors import ParameterError
 ANGLE_SCALE = 1e-2
 
 
-def element_matrices(h: np.ndarray, EI: float, rhoA: float) -> tuple[np.ndarray, np.ndarray]:
-    """Hermite cubic element stiffness and consistent mass for lengths ``h``: (n_el, 4, 4) each."""
+def element_coefficients(h: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The geometry of Hermite cubic elements of lengths ``h``: ``(h, h^3, cK, cM)``, each
+    (n_el, 1, 1) or (n_el, 4, 4), with ``K = EI / h^3 cK`` and ``M = rhoA h / 420 cM`` (the C
+    engine recomputes the matrices from these numbers when a material value changes)."""
     h = np.asarray(h, float)[:, None, None]
     one = np.ones_like(h)
-    K = EI / h**3 * np.block(
+    cK = np.block(
         [
             [12 * one, 6 * h, -12 * one, 6 * h],
             [6 * h, 4 * h**2, -6 * h, 2 * h**2],
@@ -40,7 +42,7 @@ def element_matrices(h: np.ndarray, EI: float, rhoA: float) -> tuple[np.ndarray,
             [6 * h, 2 * h**2, -6 * h, 4 * h**2],
         ]
     )
-    M = rhoA * h / 420 * np.block(
+    cM = np.block(
         [
             [156 * one, 22 * h, 54 * one, -13 * h],
             [22 * h, 4 * h**2, 13 * h, -3 * h**2],
@@ -48,7 +50,13 @@ def element_matrices(h: np.ndarray, EI: float, rhoA: float) -> tuple[np.ndarray,
             [-13 * h, -3 * h**2, -22 * h, 4 * h**2],
         ]
     )
-    return K, M
+    return h, h**3, cK, cM
+
+
+def element_matrices(h: np.ndarray, EI: float, rhoA: float) -> tuple[np.ndarray, np.ndarray]:
+    """Hermite cubic element stiffness and consistent mass for lengths ``h``: (n_el, 4, 4) each."""
+    h, h3, cK, cM = element_coefficients(h)
+    return EI / h3 * cK, rhoA * h / 420 * cM
 
 
 def assemble_cantilever(nodes: np.ndarray, EI: float, rhoA: float) -> tuple[sp.csr_matrix, sp.csr_matrix]:

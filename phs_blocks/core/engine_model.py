@@ -132,18 +132,24 @@ def engine_model(plan: EvaluationPlan) -> Model:
     on the plan; shareable by threads)."""
     model = plan.cache.get("engine_model")
     if model is None:
-        kernels = []
-        for i, g in enumerate(plan.energy_groups):
-            if _builtin(g.block_class, "energy")[0] == 0:
-                kernels.append((L.ENERGY, i, L.ENERGY_FN(_energy_callback(g.block_class, g.params))))
-        for i, g in enumerate(plan.port_groups):
-            if _builtin(g.block_class, "ports")[0] == 0:
-                kernels.append((L.PORTS, i, L.PORTS_FN(_ports_callback(g.block_class, g.params, g.port_names))))
-        for i, g in enumerate(plan.dissipation_groups):
-            if _builtin(g.block_class, "dissipation")[0] == 0:
-                kernels.append((L.DISSIPATION, i, L.DISSIPATION_FN(_dissipation_callback(g.block_class, g.params))))
-        model = plan.cache["engine_model"] = Model(model_file(plan), kernels)
+        model = plan.cache["engine_model"] = Model(model_file(plan), python_kernels(plan))
     return model
+
+
+def python_kernels(plan: EvaluationPlan) -> list:
+    """The ctypes callbacks of the plan's groups whose hooks exist only in Python:
+    ``[(kind, group, fn)]`` for :class:`~phs_blocks.engine.Model`."""
+    kernels = []
+    for i, g in enumerate(plan.energy_groups):
+        if _builtin(g.block_class, "energy")[0] == 0:
+            kernels.append((L.ENERGY, i, L.ENERGY_FN(_energy_callback(g.block_class, g.params))))
+    for i, g in enumerate(plan.port_groups):
+        if _builtin(g.block_class, "ports")[0] == 0:
+            kernels.append((L.PORTS, i, L.PORTS_FN(_ports_callback(g.block_class, g.params, g.port_names))))
+    for i, g in enumerate(plan.dissipation_groups):
+        if _builtin(g.block_class, "dissipation")[0] == 0:
+            kernels.append((L.DISSIPATION, i, L.DISSIPATION_FN(_dissipation_callback(g.block_class, g.params))))
+    return kernels
 
 
 def say_python_blocks(plan: EvaluationPlan, stacklevel: int = 3) -> list[str]:

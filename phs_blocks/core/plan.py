@@ -84,6 +84,31 @@ class Pattern:
         return sp.csr_matrix((values, (self.rows, self.cols)), shape=self.shape)
 
 
+def summed_csr(rows: np.ndarray, cols: np.ndarray, values: np.ndarray, shape: tuple[int, int]) -> sp.csr_matrix:
+    """The CSR matrix of triplets, duplicates summed left to right in the order given,
+    ``((0 + v_0) + v_1) + ...``: one defined order of the sums (scipy's does not fix it for
+    three or more terms), which the C engine's value programs follow when it recomputes an
+    assembled matrix from its blocks' parameters (engine/values.c)."""
+    rows = np.asarray(rows, np.int64).ravel()
+    cols = np.asarray(cols, np.int64).ravel()
+    values = np.asarray(values, float).ravel()
+    key = rows * shape[1] + cols
+    order = np.argsort(key, kind="stable")
+    key, values = key[order], values[order]
+    first = np.ones(key.size, dtype=bool)
+    first[1:] = key[1:] != key[:-1]
+    group = np.cumsum(first) - 1
+    start = np.flatnonzero(first)
+    rank = np.arange(key.size) - start[group]
+    data = np.zeros(start.size)
+    for k in range(int(rank.max(initial=-1)) + 1):
+        at = rank == k
+        data[group[at]] += values[at]
+    unique = key[first]
+    indptr = np.searchsorted(unique // shape[1], np.arange(shape[0] + 1)).astype(np.int64)
+    return sp.csr_matrix((data, (unique % shape[1]).astype(np.int64), indptr), shape=shape)
+
+
 @dataclass(frozen=True)
 class Triplets:
     """``out[c] += coef * left[a] * right[b]`` (``left`` or ``right`` absent for constant factors)."""
@@ -212,6 +237,9 @@ class JacobianProgram:
     jr_hessian: Triplets  # df += (J - R) d2H: coef, b in de
     p_cdy: Triplets  # df += P (C dy): a in P, b in cdy
     de_T_at: np.ndarray  # for each entry of de, its column (for de^T v)
+    # df_constant = (J - R)(K + I_kin) as products ``df[c] += JR[a] de_constant[b]`` (a in JR's
+    # values, in the order scipy's product sums them): how the C engine recomputes it
+    df_product: Triplets | None = None
 
 
 @dataclass(frozen=True)
@@ -371,10 +399,12 @@ def build_plan(
         np.zeros(0, np.int64)
     touched = np.isin(b_jd, hess_positions)
     a_h, b_h = a_jd[touched], b_jd[touched]
-    jr_hessian = Triplets(a=np.zeros(0, np.int64), b=b_h, c=DF.find(JRp.rows[a_h], DE.cols[b_h]), coef=JR_values[a_h])
+    jr_hessian = Triplets(a=a_h, b=b_h, c=DF.find(JRp.rows[a_h], DE.cols[b_h]), coef=JR_values[a_h])
+    df_product = Triplets(a=a_jd, b=b_jd, c=DF.find(JRp.rows[a_jd], DE.cols[b_jd]))
     p_cdy = Triplets(a=a_pc, b=b_pc, c=DF.find(P.rows[a_pc], CDY.cols[b_pc]))
     program = JacobianProgram(de=DE, de_constant=de_constant, dy=DY, p_de=p_de, cdy=CDY, c_dy=c_dy, df=DF,
-                              df_constant=df_constant, jr_hessian=jr_hessian, p_cdy=p_cdy, de_T_at=DE.cols)
+                              df_constant=df_constant, jr_hessian=jr_hessian, p_cdy=p_cdy, de_T_at=DE.cols,
+                              df_product=df_product)
 
     energy_groups = []
     for cls, blocks, idx in energy_members:

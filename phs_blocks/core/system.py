@@ -40,6 +40,26 @@ class ScaleSource:
     port_inputs: dict[str, str]  # local port name -> system input name
 
 
+@dataclass(frozen=True)
+class BlockLayout:
+    """Where one block sits in the assembled system (what the C engine needs to recompute the
+    plan's values from the block's parameters, :mod:`phs_blocks.core.values`).
+
+    ``local_index``: the global indices of its local variables (own states, then references);
+    ``energy`` / ``dissipation``: per energy (dissipation) part, in the order of its parts (the
+    block itself for a nonlinear block without parts), ``(group, row)`` in the plan's groups;
+    ``ports``: ``(group, row)`` of its state-dependent ports, or None.
+    """
+
+    name: str
+    block: Block
+    local_index: np.ndarray
+    n_own: int
+    energy: tuple[tuple[int, int], ...] = ()
+    dissipation: tuple[tuple[int, int], ...] = ()
+    ports: tuple[int, int] | None = None
+
+
 class PortHamiltonianSystem:
     """An assembled port-Hamiltonian system ``x' = (J(x) - R) grad_H(x) + G(x) u``.
 
@@ -75,6 +95,8 @@ class PortHamiltonianSystem:
         rate_pairs: np.ndarray,
         blocks: Mapping[str, slice],
         output_units: Sequence[str] | None = None,
+        layout: Sequence[BlockLayout] = (),
+        resistive_ports: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
     ) -> None:
         self.plan = plan
         self.state_names = list(state_names)
@@ -87,6 +109,9 @@ class PortHamiltonianSystem:
         self.blocks = dict(blocks)
         self.scale_sources = list(scale_sources)
         self.rate_pairs = np.asarray(rate_pairs, int).reshape(-1, 2)
+        self.layout = tuple(layout)
+        #: ``(rows, cols, values)`` that resistive ports add to R after the blocks' own
+        self.resistive_ports = resistive_ports
         self._index = {name: i for i, name in enumerate(self.state_names)}
         self._mass_lu = None
 

@@ -67,6 +67,21 @@ class Model:
         for kind, group, fn in self._kernels:
             if setters[kind](handle, group, fn, None) != L.OK:
                 raise EngineError(f"cannot set the kernel of group {group} (kind {kind})")
+        self._describe()
+
+    @classmethod
+    def adopt(cls, handle: C.c_void_p, base: "Model") -> "Model":
+        """A Model owning ``handle``, a C model made from ``base`` (a variant, which shares
+        ``base``'s structure and kernels: ``base`` is kept alive with it)."""
+        self = cls.__new__(cls)
+        self._handle = handle
+        self._kernels = base._kernels
+        self._base = base
+        self._describe()
+        return self
+
+    def _describe(self) -> None:
+        handle = self._handle
         sizes = (C.c_int64 * 8)()
         lib.phs_model_sizes(handle, sizes)
         self.n, self.m, self.n_ports, self.n_kinetic, self.n_df, self.n_p, self.n_de, self.n_dy = map(int, sizes)

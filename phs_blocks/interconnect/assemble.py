@@ -16,8 +16,8 @@ import scipy.sparse as sp
 
 from ..core.block import entries
 from ..core.errors import InterconnectionError
-from ..core.plan import build_plan
-from ..core.system import PortHamiltonianSystem, ScaleSource
+from ..core.plan import build_plan, summed_csr
+from ..core.system import BlockLayout, PortHamiltonianSystem, ScaleSource
 from ..core.validation import check_hooks
 
 if TYPE_CHECKING:
@@ -36,9 +36,10 @@ def _max_abs(matrix: sp.spmatrix) -> float:
 
 
 def _matrix(rows: list, cols: list, vals: list, shape: tuple[int, int]) -> sp.csr_matrix:
+    """The blocks' contributions summed, in the order of the blocks (see ``summed_csr``)."""
     if not rows:
         return sp.csr_matrix(shape)
-    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=shape)
+    return summed_csr(np.concatenate(rows), np.concatenate(cols), np.concatenate(vals), shape)
 
 
 def assemble(model: "Interconnection") -> PortHamiltonianSystem:
@@ -91,6 +92,7 @@ def assemble(model: "Interconnection") -> PortHamiltonianSystem:
     energy_members, port_members, dissipation_members = defaultdict(list), defaultdict(list), defaultdict(list)
     scale_sources = []
     block_slices = {}
+    layout = []
 
     for name, block in blocks:
         idx = local_index(name, block)
@@ -133,22 +135,31 @@ def assemble(model: "Interconnection") -> PortHamiltonianSystem:
             p_cols.append(np.full(nz.size, columns[node]))
             p_vals.append(g[nz])
         key = (type(block), n_own, n_local)
+        in_energy, in_dissipation, in_ports = [], [], None
         parts = block.energy_parts()
         if parts is not None:
             for part, local in parts:
                 local = np.asarray(local, dtype=int)
-                energy_members[(type(part), 0, local.size)].append((name, part, idx[local]))
+                members = energy_members[(type(part), 0, local.size)]
+                in_energy.append(((type(part), 0, local.size), len(members)))
+                members.append((name, part, idx[local]))
         elif block.nonlinear_energy:
+            in_energy.append((key, len(energy_members[key])))
             energy_members[key].append((name, block, idx))
         for part, acted, local in block.dissipation_parts():
             acted, local = np.asarray(acted, dtype=int), np.asarray(local, dtype=int)
             if not all(states[a].kinetic for a in acted):
                 raise InterconnectionError("a dissipation part must act on kinetic states", name)
-            dissipation_members[(type(part), acted.size, local.size)].append((part, own[acted], idx[local]))
+            members = dissipation_members[(type(part), acted.size, local.size)]
+            in_dissipation.append(((type(part), acted.size, local.size), len(members)))
+            members.append((part, own[acted], idx[local]))
         if dynamic:
+            in_ports = (key, len(port_members[key]))
             port_members[key].append((name, block, idx))
         scale_sources.append(ScaleSource(block, block_slices[name], port_inputs))
+        layout.append((name, block, idx, in_energy, in_dissipation, in_ports))
 
+    n_block_r = len(r_rows)  # the blocks' R; resistive ports add theirs after
     # Connections: the port taking an effort as input receives minus the other's output.
     conn_r, conn_c, conn_v = [], [], []
     for a, b in model.edges("power"):
@@ -169,6 +180,8 @@ def assemble(model: "Interconnection") -> PortHamiltonianSystem:
                 r_cols.append(coo.col)
                 r_vals.append(coo.data)
     connection = sp.csr_matrix((conn_v, (conn_r, conn_c)), shape=(n_ports, n_ports))
+    resistive = tuple(np.concatenate(part[n_block_r:]) if len(part) > n_block_r else np.zeros(0)
+                      for part in (r_rows, r_cols, r_vals))
 
     inputs = model.input_names
     in_r, in_c = [], []
@@ -201,6 +214,14 @@ def assemble(model: "Interconnection") -> PortHamiltonianSystem:
     if _max_abs(R_total - R_total.T) > 1e-12 * _max_abs(R_total):
         raise InterconnectionError("a block's R is not symmetric", model.name)
 
+    # where each block's parts sit in the plan's groups: (group index, row)
+    groups = [{k: g for g, k in enumerate(members)} for members in (energy_members, dissipation_members, port_members)]
+    layout = [BlockLayout(name, block, idx, len(block.states()),
+                          tuple((groups[0][k], row) for k, row in in_energy),
+                          tuple((groups[1][k], row) for k, row in in_dissipation),
+                          None if in_ports is None else (groups[2][in_ports[0]], in_ports[1]))
+              for name, block, idx, in_energy, in_dissipation, in_ports in layout]
+
     plan = build_plan(
         x_rest=np.array(rest, float),
         kinetic=np.array(kinetic, dtype=int),
@@ -227,6 +248,8 @@ def assemble(model: "Interconnection") -> PortHamiltonianSystem:
         scale_sources=scale_sources,
         rate_pairs=rate_pairs,
         blocks=block_slices,
+        layout=layout,
+        resistive_ports=resistive,
     )
 
 
