@@ -111,6 +111,8 @@ typedef struct {
     int* epos;  /* band positions of the mass matrix' entries */
 } phs_band_layout;
 
+typedef struct phs_values phs_values;
+
 struct phs_model {
     int n, m, n_ports, n_kin;
     double* x_rest;
@@ -150,6 +152,10 @@ struct phs_model {
     phs_port_group* portg;
     phs_dissipation_group* diss;
     phs_band_layout band;
+    /* a parametric model: its blocks' parameters and the programs recomputing its values
+     * (values.c; NULL otherwise); a variant shares the structure of its base (NULL: owns all) */
+    phs_values* values;
+    const struct phs_model* base;
 };
 
 /* -- the evaluation workspace --------------------------------------------------------------- */
@@ -327,6 +333,30 @@ double phs_blob_real(const phs_entry* e, int64_t i);
 int64_t phs_blob_int(const phs_entry* e, int64_t i);
 uint32_t phs_read_u32(const unsigned char* p);
 uint64_t phs_read_u64(const unsigned char* p);
+
+/* -- the shipped blocks' values from their parameters (blocks_linear.c) ---------------------- */
+typedef struct {
+    int npar, nout, nstates, nmag;
+} phs_block_sizes_t;
+/* The sizes of an instance of class cls with geometry geom (checked: PHS_BADDATA otherwise). */
+int phs_block_sizes(int cls, const double* geom, int ngeom, phs_block_sizes_t* sizes, char* err, size_t err_size);
+/* Refuse parameters out of their physical range (PHS_BADARG), naming block.field. */
+int phs_block_check(int cls, const double* par, const double* geom, const char* block, char* err, size_t err_size);
+int phs_block_compute(int cls, const double* par, const double* geom, double* out);
+int phs_block_natural_scales(int cls, const double* par, const double* geom, const double* out, const double* mag,
+                             double* scales);
+int phs_block_parameter_name(int cls, const double* geom, int k, char* buf, size_t size);
+const char* phs_block_class_name(int cls);
+
+/* -- parametric models (values.c) ------------------------------------------------------------- */
+int phs_values_load(const phs_blob* b, phs_model* M);
+void phs_values_free(phs_values* V);
+void phs_variant_free(phs_model* M);
+/* The instances' outputs at the model's current parameters (what tolerances.c reads). */
+const double* phs_values_pool(const phs_model* M);
+const double* phs_values_slots(const phs_model* M);
+/* The natural scales of the model's states at the inputs' magnitudes (phs_model_scales). */
+int phs_values_scales(const phs_model* M, const double* magnitudes, double* scales, char* err, size_t err_size);
 
 /* -- messages ------------------------------------------------------------------------------- */
 void phs_message(char* err, size_t err_size, const char* format, ...);

@@ -372,6 +372,9 @@ static int load(const phs_blob* b, phs_model* M) {
         }
     }
     free(order);
+    if (status == PHS_OK && phs_blob_find(b, "values.version") != NULL) {
+        status = phs_values_load(b, M); /* a parametric model (values.c) */
+    }
     return status;
 }
 
@@ -404,6 +407,11 @@ void phs_model_free(phs_model* M) {
     if (M == NULL) {
         return;
     }
+    if (M->base != NULL) { /* a variant: it owns its values only (values.c) */
+        phs_variant_free(M);
+        return;
+    }
+    phs_values_free(M->values);
     free(M->x_rest);
     free(M->kin);
     free_csr(&M->K);

@@ -112,6 +112,61 @@ PHS_API int phs_model_band(const phs_model* model, int* kl, int* ku);
 /* The Jacobian's pattern (rows, cols of df, n_df entries each). */
 PHS_API int phs_model_df_pattern(const phs_model* model, int64_t* rows, int64_t* cols);
 
+/* -- a model's values from its blocks' parameters (values.c, blocks_linear.c, tolerances.c) ----
+ * A *parametric* model file (written by phs_blocks.core.values) carries, besides the plan, every
+ * block's class and numeric parameters, the geometry its structure fixes, and the programs that
+ * assemble the plan's values from them: stiffness, mass, damping, J - R, the descriptor matrix,
+ * the rest state, the kernels' parameter rows and the Jacobian program's constant parts. Its
+ * *parameters* are named (beam.E, chamber3.hydraulics.K_f, and the scenario's E, K_f, K_f_3,
+ * spring.k, ...): set some, then rebuild, and the model's values are those Python assembles
+ * from the same values, number for number. A parameter that would change the structure (nodes,
+ * L_e, L_v, a value that is 0 in the build where 0 removes an entry) is fixed and refused.
+ *
+ * A model is immutable while evaluators, integrators or variants use it: set parameters and
+ * rebuild before creating them, or make a *variant* (a new model sharing the base's structure,
+ * with values of its own; threads may make and run variants of one base concurrently; the base
+ * must outlive its variants). A parameter counts as set when its value differs from its start;
+ * where several set parameters reach one block parameter, the higher priority wins (a block's
+ * own name, then a per-chamber name, then a shared one). */
+enum { PHS_PARAM_FIXED = 1, PHS_PARAM_POSITIVE = 2, PHS_PARAM_NONNEGATIVE = 4, PHS_PARAM_BLOCK = 8 };
+
+/* Named parameters of a model (0: not parametric); the index of `name` (-1: none). */
+PHS_API int phs_model_parameter_count(const phs_model* model);
+PHS_API int phs_model_parameter_index(const phs_model* model, const char* name);
+/* Parameter i: name, value, start (its value in the build), flags (PHS_PARAM_*) and, for a fixed
+ * one, why (static storage of the model; any pointer may be NULL). */
+PHS_API int phs_model_parameter(const phs_model* model, int i, const char** name, double* value, double* start,
+                                int* flags, const char** why);
+/* Set parameter i (applied by phs_model_rebuild); a fixed one is refused unless value is its start. */
+PHS_API int phs_model_set_parameter(phs_model* model, int i, double value, char* err, size_t err_size);
+/* Recompute every value of the model from its parameters (the blocks check theirs). */
+PHS_API int phs_model_rebuild(phs_model* model, char* err, size_t err_size);
+/* A new model with the structure of `model` and its parameters, then count of them set
+ * (index[k] to values[k]), rebuilt. */
+PHS_API int phs_model_variant(const phs_model* model, int count, const int* index, const double* values,
+                              phs_model** out, char* err, size_t err_size);
+/* The model's array `name` as the model file names it ("K.data", "R.data", "JR.data",
+ * "mass.data", "x_rest", "de_const", "df_const", "jrh_coef", "E_vals", "energy.0.par", ...):
+ * writes at most cap values, returns how many it has (-1: none). */
+PHS_API int64_t phs_model_values(const phs_model* model, const char* name, double* out, int64_t cap);
+/* The natural scale of every descriptor state (the blocks' natural_scales and the rate rule
+ * sqrt(K_qq / M_pp)) for the inputs' magnitudes (m); a parametric model only. */
+PHS_API int phs_model_scales(const phs_model* model, const double* magnitudes, double* scales, char* err,
+                             size_t err_size);
+/* The energy the inputs put in (phs_blocks.simulate.tolerances.input_energy) from the states'
+ * scales (n): any model. 0 when it cannot be formed. */
+PHS_API int phs_model_input_energy(const phs_model* model, const double* magnitudes, const double* scales,
+                                   double* energy);
+/* The absolute tolerances (n + 2) of a run: atol_factor rtol [scales, E, E]. */
+PHS_API int phs_model_tolerances(const phs_model* model, const double* magnitudes, double rtol, double atol_factor,
+                                 double* atol, char* err, size_t err_size);
+/* One shipped block class's values (the order of blocks_linear.c) and natural scales, for tests. */
+PHS_API int phs_block_class(const char* name);
+PHS_API int phs_block_values(int cls, int npar, const double* par, int ngeom, const double* geom, int nout,
+                             double* out, char* err, size_t err_size);
+PHS_API int phs_block_scales(int cls, int npar, const double* par, int ngeom, const double* geom, int nmag,
+                             const double* magnitudes, int nstates, double* scales, char* err, size_t err_size);
+
 /* -- evaluation at a state ----------------------------------------------------------------- */
 typedef struct phs_eval phs_eval;
 
