@@ -277,7 +277,7 @@ static int refuse(const char* block, int cls, const double* g, int k, double v, 
                   size_t err_size) {
     char field[48];
     phs_block_parameter_name(cls, g, k, field, sizeof field);
-    phs_message(err, err_size, "%s.%s = %.17g: %s", block, field, v, why);
+    phs_message(err, err_size, "%s.%s = %.10g: %s", block, field, v, why);
     return PHS_BADARG;
 }
 
@@ -406,7 +406,7 @@ int phs_block_check(int cls, const double* par, const double* g, const char* blo
         PHS_CHECK(check_rules(block, cls, g, par, electric ? 13 : 5, electric ? electrics : hydraulics, err,
                               err_size));
         if (!(par[0] > par[1])) {
-            phs_message(err, err_size, "%s.L_p = %.17g: must exceed L_v (%.17g m): the passive compartment is a "
+            phs_message(err, err_size, "%s.L_p = %.10g: must exceed L_v (%.10g m): the passive compartment is a "
                         "triangle on the bottom film", block, par[0], par[1]);
             return PHS_BADARG;
         }

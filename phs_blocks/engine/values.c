@@ -708,11 +708,11 @@ int phs_model_set_parameter(phs_model* M, int i, double value, char* err, size_t
         }
     }
     if ((P->par_flags[i] & PHS_PARAM_POSITIVE) && !(value > 0)) {
-        phs_message(err, err_size, "%s = %.17g must be positive", name, value);
+        phs_message(err, err_size, "%s = %.10g must be positive", name, value);
         return PHS_BADARG;
     }
     if ((P->par_flags[i] & PHS_PARAM_NONNEGATIVE) && !(value >= 0)) {
-        phs_message(err, err_size, "%s = %.17g must not be negative", name, value);
+        phs_message(err, err_size, "%s = %.10g must not be negative", name, value);
         return PHS_BADARG;
     }
     M->values->value[i] = value;
