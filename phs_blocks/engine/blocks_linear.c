@@ -656,10 +656,10 @@ int phs_block_natural_scales(int cls, const double* par, const double* g, const 
         scales[0] = ANGLE_SCALE * par[1] / 2;
         return PHS_OK;
     case CLS_SHEET: {
-        /* sqrt(max(min eig(M^-1 K), 1e-12)): the generalised symmetric problem by Cholesky and
-         * Jacobi (numpy's eigvals of solve(M, K) agree to rounding; for a diagonal M both are
-         * K_i / M_ii); the velocities' scales are replaced by the rate rule of the assembled
-         * model whenever K_f > 0 */
+        /* sqrt(max(min eig(M^-1 K), 1e-12)): for a diagonal M the smallest K_i (1 / M_ii), else
+         * the generalised symmetric problem by Cholesky and Jacobi (numpy's eigvals of
+         * solve(M, K) agree to rounding); the velocities' scales are replaced by the rate rule
+         * of the assembled model whenever K_f > 0 */
         int n = (int)g[0];
         const double* K = par;
         const double* M = par + n;
@@ -676,10 +676,10 @@ int phs_block_natural_scales(int cls, const double* par, const double* g, const 
             }
         }
         double low;
-        if (diagonal) {
-            low = K[0] / M[0];
+        if (diagonal) { /* numpy's solve through OpenBLAS multiplies by the pivots' reciprocals */
+            low = K[0] * (1.0 / M[0]);
             for (int i = 1; i < n; i++) {
-                double v = K[i] / M[i * n + i];
+                double v = K[i] * (1.0 / M[i * n + i]);
                 low = v < low ? v : low;
             }
         } else {

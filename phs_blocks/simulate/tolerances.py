@@ -12,10 +12,10 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Mapping, Sequence
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
+from ..core.engine_model import engine_model
 from ..core.system import PortHamiltonianSystem
+from ..engine import parametric
 from .signals import Signal
 
 if TYPE_CHECKING:
@@ -54,43 +54,26 @@ def input_energy(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end
     audit, for mechanical and electrical inputs alike; 0 without inputs (or when it cannot be
     formed).
 
-    The response is the least-squares one in the states' natural units, regularised (Tikhonov,
-    sparse normal equations): directions without a restoring force at rest (a chamber's free
-    film length) take no share, and the cost stays that of one sparse factorisation."""
+    The response is the least-squares one in the states' natural units, rows scaled to 1,
+    regularised (Tikhonov, the normal equations ``(A^T A + delta I) dx = -A^T b`` with ``delta =
+    1e-14 max diag A^T A``): directions without a restoring force at rest (a chamber's free film
+    length) take no share. Computed by the C engine (``engine/tolerances.c``, the band LU in the
+    model's ordering), so that a standalone FMU, which computes it there too, takes the same
+    tolerances as the in-process run. The normal equations' condition is about 1e14: another
+    factorisation (scipy's SuperLU, which this used before) gives the energy of a badly
+    conditioned response, a tip force's, to ~1e-8 relative, the voltage's to rounding."""
     m = len(signals)
     if m == 0:
         return 0.0
-    x_rest = system.plan.x_rest
     magnitudes = np.array([float(s.magnitude(t_end)) for s in signals])
     if not np.all(np.isfinite(magnitudes)) or not np.any(magnitudes > 0):
         return 0.0
     scales = state_scales(system, dict(zip(system.input_names, magnitudes)))
     try:
         with np.errstate(all="ignore"):
-            ev = system.evaluate(x_rest, np.zeros(m), jacobian=True)
-            U = np.diag(magnitudes)
-            b = (system.evaluate(np.tile(x_rest, (m, 1)), U).f - ev.f).T  # one batched evaluation
-            A = sp.csr_matrix(ev.df) @ sp.diags(scales)
-            rows = np.asarray(abs(A).max(axis=1).todense()).ravel()
-            rows[rows == 0] = 1.0
-            A = sp.diags(1.0 / rows) @ A
-            b = b / rows[:, None]
-            normal = (A.T @ A).tocsc()
-            delta = 1e-14 * max(float(normal.diagonal().max(initial=0.0)), np.finfo(float).tiny)
-            lu = spla.splu((normal + delta * sp.identity(system.n_states)).tocsc())
-            dx = lu.solve(np.asarray(-(A.T @ b))) * scales[:, None]
-            # the quadratic energy of the response, evaluated close to rest (inside the domain)
-            reach = np.max(np.abs(dx) / scales[:, None], axis=0, initial=0.0)
-            moved = reach > 0
-            energies = np.zeros(m)
-            if np.any(moved):
-                eps = np.minimum(1.0, 1e-3 / reach[moved])
-                H = system.evaluate(x_rest + (eps * dx[:, moved]).T, np.zeros((int(moved.sum()), m))).H
-                energies[moved] = (H - ev.H) / eps**2
+            return parametric.input_energy(engine_model(system.plan), magnitudes, scales)
     except (RuntimeError, FloatingPointError, ValueError):
         return 0.0
-    total = float(np.sum(np.abs(energies)))
-    return total if np.isfinite(total) else 0.0
 
 
 def tolerances(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end: float,
