@@ -468,3 +468,124 @@ def test_a_damaged_values_entry_is_refused_with_a_message():
         damaged[name] = change(np.asarray(data[name]))
         with pytest.raises(EngineError, match="model file"):
             Model(write(damaged))
+
+
+# -- the engine alone, under the sanitizers -----------------------------------------------------------
+HOST = __import__("pathlib").Path(__file__).parent / "c" / "values_model.c"
+ENGINE = __import__("pathlib").Path(__file__).resolve().parents[1] / "phs_blocks" / "engine"
+#: long enough to cross the inputs' first jumps, short enough for valgrind
+T_SHORT = 0.6
+
+
+def _build_host(tmp, flags):
+    import os
+    import shutil
+    import subprocess
+
+    compiler = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if compiler is None:
+        pytest.skip("no C compiler")
+    out = tmp / ("values_model_" + "_".join(f.strip("-").replace("=", "").replace(",", "") for f in flags))
+    done = subprocess.run([compiler, "-std=c99", "-Wall", "-Wextra", "-Werror", *flags, f"-I{ENGINE}", str(HOST),
+                           *sorted(map(str, ENGINE.glob("*.c"))), "-lm", "-o", str(out)],
+                          capture_output=True, text=True)
+    assert done.returncode == 0 or "sanitize" in " ".join(flags), done.stderr[-3000:]
+    return out if done.returncode == 0 else None
+
+
+@pytest.fixture(scope="module")
+def hosts(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("values_host")
+    sanitized = _build_host(tmp, ["-g", "-O1", "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
+                                  "-fno-omit-frame-pointer"])
+    plain = _build_host(tmp, ["-g", "-O2"])
+    return tmp, sanitized, plain
+
+
+HOST_CASES = {
+    "paper-6-chambers-tip-load": ({"K_f": 2.4, "E": 3.1e7, "alpha_3": 27.0, "eta_2": 0.35},
+                                  {"a_K": 0.03, "L_ind_6": 120.0}, {"L_e_2": 0.011}, {"L_p_4": 0.009}),
+    "paper-6-chambers-curl": ({"K_f": 2.4, "E": 3.1e7, "beta_3": 1.5}, {"rho": 2100.0, "a_M": 7e-6},
+                              {"L_v": 0.011}, {"L_p": 0.0099}),
+    "low-scale-4-chambers": ({"K_f_2": 2.2, "L_e": 0.011}, {"alpha": 29.0, "r_1": 25.0}, {"start_1": 0.01},
+                             {"L_p_3": 0.008}),
+}
+
+
+def _host_file(name):
+    from phs_blocks.engine import library
+    from phs_blocks.engine.model_file import signal_entries
+    from phs_blocks.simulate.run import TIME_TOL, output_times
+    from phs_blocks.simulate.signals import engine_spec
+
+    sc = pb.load_scenario(shipped_scenario(name))
+    set_, var, fixed, refused = HOST_CASES[name]
+    system = sc.build()
+    data = dict(SV.parametric_entries(sc, system))
+    settings = sc.simulation.solver()
+    signals = sc.input_signals(system)
+    times = output_times(T_SHORT, T_SHORT / 12)
+    data.update({"run.method": library.RADAU, "run.stages": settings.radau_stages, "run.rtol": settings.rtol,
+                 "run.max_step": settings.max_step, "run.max_steps": settings.max_steps, "run.t_end": T_SHORT,
+                 "run.time_tol": TIME_TOL, "run.atol_factor": settings.atol_factor,
+                 "run.magnitudes": [s.magnitude(T_SHORT) for s in signals],
+                 "run.y0": np.concatenate([system.to_descriptor(system.x0), [0.0, 0.0]]), "run.times": times})
+    for i, s in enumerate(signals):
+        data.update(signal_entries(i, engine_spec(s, T_SHORT)[0]))
+    for what, values in (("set", set_), ("variant", var), ("fixed", fixed), ("refused", refused)):
+        names = list(values)
+        data[f"test.{what}"] = np.frombuffer("".join(names).encode(), np.uint8).astype(np.int64)
+        data[f"test.{what}_at"] = np.concatenate([[0], np.cumsum([len(k) for k in names])]).astype(np.int64)
+        data[f"test.{what}_values"] = np.array([values[k] for k in names], float)
+    # in process, from Python's assembly of the scenario with those values (L_e of the low-scale
+    # model is not an FMU parameter: Scenario.with_values reads every name)
+    expected = []
+    for values in (set_, {**set_, **var}):
+        python = sc.with_values(values).build()
+        atol = tolerances(python, signals, T_SHORT, settings)
+        traj = simulate_system(python, signals, T_SHORT, T_SHORT / 12, settings)
+        expected.append((atol, np.column_stack([traj.x, traj.E_supplied, traj.E_dissipated])))
+    return write(data), expected, system.n_states + 2, times.size
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(HOST_CASES))
+def test_the_rebuild_runs_clean_in_a_c_host_under_the_sanitizers_and_valgrind(hosts, name):
+    import os
+    import shutil
+    import subprocess
+
+    tmp, sanitized, plain = hosts
+    if sanitized is None and shutil.which("valgrind") is None:
+        pytest.skip("neither AddressSanitizer nor valgrind is available here")
+    blob, expected, N, nt = _host_file(name)
+    model = tmp / f"{name}.bin"
+    model.write_bytes(blob)
+    runs = []
+    if sanitized is not None:
+        env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:exitcode=3",
+                   UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:exitcode=4")
+        command = [str(sanitized), str(model), str(tmp / f"{name}-asan.out")]
+        done = subprocess.run(command, capture_output=True, text=True, env=env, timeout=600)
+        if "LeakSanitizer has encountered a fatal error" in done.stderr:  # ptrace not allowed here
+            env["ASAN_OPTIONS"] = env["ASAN_OPTIONS"].replace("detect_leaks=1", "detect_leaks=0")
+            done = subprocess.run(command, capture_output=True, text=True, env=env, timeout=600)
+        assert done.returncode == 0, done.stderr[-3000:]
+        assert "runtime error" not in done.stderr and "AddressSanitizer" not in done.stderr
+        runs.append(tmp / f"{name}-asan.out")
+    if shutil.which("valgrind") is not None and plain is not None:
+        out = tmp / f"{name}-valgrind.out"
+        done = subprocess.run(["valgrind", "--error-exitcode=5", "--leak-check=full", "--errors-for-leak-kinds=all",
+                               "--quiet", str(plain), str(model), str(out)], capture_output=True, text=True,
+                              timeout=1800)
+        assert done.returncode == 0, done.stderr[-3000:]
+        runs.append(out)
+    assert runs
+    for out in runs:
+        values = np.fromfile(out, dtype=np.float64)
+        at = 0
+        for atol, Y in expected:  # the C host's tolerances and runs are the in-process ones, bit for bit
+            assert np.array_equal(values[at:at + N], atol)
+            at += N
+            assert np.array_equal(values[at:at + nt * N].reshape(nt, N), Y)
+            at += nt * N

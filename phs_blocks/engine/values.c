@@ -537,12 +537,14 @@ static int new_state(phs_vprog* P, phs_values** out) {
 
 /* The instances' outputs into pool from the blocks' parameters slots (checked); no model array is
  * written. */
-static int compute_pool(const phs_vprog* P, const double* slots, double* pool, char* err, size_t err_size) {
+static int compute_pool(const phs_vprog* P, const double* slots, double* pool, int* failed, char* err,
+                        size_t err_size) {
     memcpy(pool + P->n_out, P->pool_const, (size_t)(P->n_pool - P->n_out) * sizeof(double));
     for (int i = 0; i < P->n_inst; i++) {
         const phs_inst* T = &P->inst[i];
         const double* par = slots + T->par_at;
         const double* geom = P->geom + T->geom_at;
+        *failed = i;
         PHS_CHECK(phs_block_check(T->cls, par, geom, T->name, err, err_size));
         PHS_CHECK(phs_block_compute(T->cls, par, geom, pool + T->out_at));
         for (int k = 0; k < T->nout; k++) {
@@ -552,7 +554,38 @@ static int compute_pool(const phs_vprog* P, const double* slots, double* pool, c
             }
         }
     }
+    *failed = -1;
     return PHS_OK;
+}
+
+/* Append to err the names of the set parameters that reach instance i. */
+static void name_the_set(const phs_values* V, int i, char* err, size_t err_size) {
+    const phs_vprog* P = V->prog;
+    if (err == NULL || err_size == 0 || i < 0) {
+        return;
+    }
+    const phs_inst* T = &P->inst[i];
+    size_t at = strlen(err);
+    int listed = 0;
+    for (int p = 0; p < P->n_par && listed < 6; p++) {
+        if (V->value[p] == P->par_start[p]) {
+            continue;
+        }
+        for (int t = P->par_tat[p]; t < P->par_tat[p + 1]; t++) {
+            int slot = P->par_target[t];
+            if (slot >= T->par_at && slot < T->par_at + T->npar) {
+                if (at + 1 < err_size) {
+                    at += (size_t)snprintf(err + at, err_size - at, "%s%s", listed ? ", " : " (set: ", P->par_name[p]);
+                    at = at < err_size ? at : err_size - 1;
+                }
+                listed++;
+                break;
+            }
+        }
+    }
+    if (listed && at + 1 < err_size) {
+        snprintf(err + at, err_size - at, ")");
+    }
 }
 
 int phs_values_load(const phs_blob* b, phs_model* M) {
@@ -576,7 +609,8 @@ int phs_values_load(const phs_blob* b, phs_model* M) {
     }
     memcpy(V->slots, P->slot_base, (size_t)P->n_slots * sizeof(double));
     char why[256] = "";
-    if (compute_pool(P, V->slots, V->pool, why, sizeof why) != PHS_OK) {
+    int failed = -1;
+    if (compute_pool(P, V->slots, V->pool, &failed, why, sizeof why) != PHS_OK) {
         phs_message(b->err, b->err_size, "model file: the blocks' parameters of the build are refused (%s)", why);
         return PHS_BADDATA;
     }
@@ -851,7 +885,11 @@ int phs_model_rebuild(phs_model* M, char* err, size_t err_size) {
     }
     phs_values* V = M->values;
     resolve(V, V->slots_new);
-    PHS_CHECK(compute_pool(V->prog, V->slots_new, V->pool_new, err, err_size));
+    int failed = -1, status = compute_pool(V->prog, V->slots_new, V->pool_new, &failed, err, err_size);
+    if (status != PHS_OK) {
+        name_the_set(V, failed, err, err_size);
+        return status;
+    }
     PHS_CHECK(fits(M, V->slots_new, V->pool_new, err, err_size));
     double* t = V->slots;
     V->slots = V->slots_new;
