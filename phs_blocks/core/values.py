@@ -139,12 +139,9 @@ def _geometric(b) -> BlockValues:
              [("energy", e, k) for e in range(n_el) for k in range(3)] +
              [("dissipation", e, k) for e in range(n_el) for k in range(5)])
     names = ["E", "I", "rho", "A", "a_M", "a_K", "axial_penalty"]
-    from ..blocks.geometric_beam import CorotationalDamper, CorotationalElement
-
     return BlockValues("GeometricallyExactBeam", names, np.array([getattr(b, k) for k in names], float), geom,
                        slots, _scalar_remake(names),
-                       kernel_columns={"energy": ("h", "EA", "EI"), "dissipation": ("h", "EA", "EI", "a_K", "c_axial"),
-                                       "classes": (CorotationalElement, CorotationalDamper)})
+                       kernel_columns={"energy": ("h", "EA", "EI"), "dissipation": ("h", "EA", "EI", "a_K", "c_axial")})
 
 
 _ELECTRICS = ["L_p", "L_v", "L_e", "X_h", "w", "h_f", "eps_r", "eps0", "R", "r", "L_ind", "alpha", "beta"]
@@ -382,7 +379,7 @@ def _parametric(system: PortHamiltonianSystem, names: Sequence[NamedParameter] =
                 contrib[kind][0].append(gr[rr])
                 contrib[kind][1].append(gc[cc])
                 contrib[kind][2].append(off + k)
-        ports_columns = spec.kernel_columns
+        columns_of = spec.kernel_columns
         for k, s in enumerate(spec.slots):
             kind = s[0]
             if kind in ("K", "R", "M"):
@@ -408,9 +405,9 @@ def _parametric(system: PortHamiltonianSystem, names: Sequence[NamedParameter] =
                 from .engine_model import _builtin
 
                 kid, columns = _builtin(g.block_class, kind)
-                if kid == 0 or tuple(columns) != tuple(ports_columns[kind]):
+                if kid == 0 or tuple(columns) != tuple(columns_of[kind]):
                     raise NotParametric(f"internal: {g.block_class.__name__}'s {kind} kernel reads {columns}, the C "
-                                        f"formulas write {ports_columns[kind]}")
+                                        f"formulas write {columns_of[kind]}")
                 npar = len(columns)
                 pos = row * npar + col
                 have = float(np.asarray(base[f"{kind}.{group}.par"]).ravel()[pos])

@@ -352,9 +352,6 @@ const char* phs_block_class_name(int cls);
 int phs_values_load(const phs_blob* b, phs_model* M);
 void phs_values_free(phs_values* V);
 void phs_variant_free(phs_model* M);
-/* The instances' outputs at the model's current parameters (what tolerances.c reads). */
-const double* phs_values_pool(const phs_model* M);
-const double* phs_values_slots(const phs_model* M);
 /* The natural scales of the model's states at the inputs' magnitudes (phs_model_scales). */
 int phs_values_scales(const phs_model* M, const double* magnitudes, double* scales, char* err, size_t err_size);
 

@@ -617,14 +617,6 @@ int phs_values_load(const phs_blob* b, phs_model* M) {
     return PHS_OK;
 }
 
-const double* phs_values_pool(const phs_model* M) {
-    return M && M->values ? M->values->pool : NULL;
-}
-
-const double* phs_values_slots(const phs_model* M) {
-    return M && M->values ? M->values->slots : NULL;
-}
-
 int phs_values_scales(const phs_model* M, const double* magnitudes, double* scales, char* err, size_t err_size) {
     const phs_values* V = M->values;
     const phs_vprog* P = V->prog;
