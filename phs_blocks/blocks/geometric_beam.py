@@ -52,6 +52,7 @@ from ..core.block import Block, Port, State, check_parameters
 from ..core.errors import DampingWarning
 from .beam import ANGLE_SCALE, check_nodes
 from ..core.plan import CompiledKernel
+from ..core.values import BlockValues, csr_keys, positions, scalar_remake
 
 # Local variables of an element: (u_a, v_a, psi_a, u_b, v_b, psi_b); the root element (node a
 # clamped) has (u_b, v_b, psi_b). z = (dx, dy, psi_a, psi_b), dx = h + u_b - u_a, dy = v_b - v_a.
@@ -189,6 +190,36 @@ class CorotationalDamper(Block):
         return CompiledKernel(dissipation="corotational_damping", parameters=("h", "EA", "EI", "a_K", "c_axial"))
 
 
+def _geometric(b) -> BlockValues:
+    nodes = np.asarray(b.nodes, float)
+    h = np.diff(nodes)
+    n_el = h.size
+    n = 3 * n_el
+    rows, cols = csr_keys(b._mass)
+    contributions = []
+    for e in range(n_el):
+        for dof in range(3):
+            idx = [3 * (e - 1) + dof, 3 * e + dof]
+            for i in range(2):
+                for j in range(2):
+                    if idx[i] >= 0 and idx[j] >= 0:
+                        p = int(positions(rows, cols, (n, n), [idx[i]], [idx[j]])[0])
+                        contributions.append((p, 0 if dof < 2 else 1, e, 0 if i == j else 1))
+    h2 = [he ** 2 for he in np.diff(np.asarray(b.nodes))]
+    diag = positions(rows, cols, (n, n), np.arange(n), np.arange(n))
+    L = b.length
+    q = np.tile([ANGLE_SCALE * L, ANGLE_SCALE * L, ANGLE_SCALE], b.n_free_nodes)
+    geom = np.concatenate([[n_el, rows.size], np.column_stack([h, h2]).ravel(), [len(contributions)],
+                           np.array(contributions, float).ravel(), diag, q])
+    slots = ([("M", r, c) for r, c in zip(rows, cols)] + [("R", r, c) for r, c in zip(rows, cols)] +
+             [("energy", e, k) for e in range(n_el) for k in range(3)] +
+             [("dissipation", e, k) for e in range(n_el) for k in range(5)])
+    names = ["E", "I", "rho", "A", "a_M", "a_K", "axial_penalty"]
+    return BlockValues("GeometricallyExactBeam", names, np.array([getattr(b, k) for k in names], float), geom,
+                       slots, scalar_remake(names),
+                       kernel_columns={"energy": ("h", "EA", "EI"), "dissipation": ("h", "EA", "EI", "a_K", "c_axial")})
+
+
 @dataclass(frozen=True)
 class GeometricallyExactBeam(Block):
     """Clamped-free planar co-rotational strip on any sorted node list (SI units).
@@ -218,6 +249,9 @@ class GeometricallyExactBeam(Block):
     a_M: float = 0.0
     a_K: float = 0.0
     axial_penalty: float = 100.0
+
+    #: the C formulas of this class's values (engine/blocks_linear.c)
+    value_formulas = _geometric
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "nodes", check_nodes(self))

@@ -24,8 +24,20 @@ from ..core.errors import ParameterError
 from .beam import ANGLE_SCALE
 from .chamber_geometry import coupling
 from ..core.plan import CompiledKernel
+from ..core.values import BlockValues, scalar_remake
 
 L_P, THETA = range(2)
+
+
+_HYDRAULICS = ["L_p", "L_v", "K_l", "K_f", "eta"]
+
+
+def _hydraulics(b) -> BlockValues:
+    relative = type(b).__name__ == "RelativeHydraulicCoupling"
+    K = [("K", 0, 0), ("K", 1, 1)] + ([("K", 1, 2), ("K", 2, 1), ("K", 2, 2)] if relative else [])
+    slots = K + [("x", 0), ("ports", 0, 0), ("ports", 0, 1)]
+    return BlockValues(type(b).__name__, list(_HYDRAULICS), np.array([getattr(b, k) for k in _HYDRAULICS], float),
+                       np.zeros(0), slots, scalar_remake(_HYDRAULICS), kernel_columns={"ports": ("L_v", "eta")})
 
 
 @dataclass(frozen=True)
@@ -51,6 +63,9 @@ class HydraulicCoupling(Block):
     K_l: float
     K_f: float
     eta: float = 1.0
+
+    #: the C formulas of this class's values (engine/blocks_linear.c)
+    value_formulas = _hydraulics
 
     def __post_init__(self) -> None:
         check_parameters(self, positive=("L_p", "L_v", "K_l", "eta"), nonnegative=("K_f",))

@@ -10,7 +10,7 @@ Ports ``torque[i]`` (torque in, angular velocity out) at every angle, i = 1 .. l
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Mapping
 
 import numpy as np
@@ -18,6 +18,7 @@ import numpy as np
 from ..core.block import Block, Port, State
 from ..core.errors import ParameterError
 from .beam import ANGLE_SCALE
+from ..core.values import BlockValues
 
 
 def _matrix(value, n: int, name: str) -> tuple[tuple[float, ...], ...]:
@@ -39,6 +40,22 @@ def _matrix(value, n: int, name: str) -> tuple[tuple[float, ...], ...]:
     return tuple(tuple(row) for row in a)
 
 
+def _sheet(b) -> BlockValues:
+    n = b.n_angles
+    names = ([f"K_f[{i + 1}]" for i in range(n)] + [f"M_H[{i + 1},{j + 1}]" for i in range(n) for j in range(n)] +
+             [f"b[{i + 1},{j + 1}]" for i in range(n) for j in range(n)])
+    par = np.concatenate([np.asarray(b.K_f, float), np.asarray(b.M_H, float).ravel(), np.asarray(b.b, float).ravel()])
+    slots = ([("K", n + i, n + i) for i in range(n)] + [("M", i, j) for i in range(n) for j in range(n)] +
+             [("R", i, j) for i in range(n) for j in range(n)])
+
+    def remake(block, p):
+        if np.array_equal(p, par):
+            return block
+        return replace(block, K_f=tuple(float(v) for v in p[:n]), M_H=p[n:n + n * n].reshape(n, n),
+                       b=p[n + n * n:].reshape(n, n))
+    return BlockValues("LumpedSheet", names, par, np.array([n], float), slots, remake)
+
+
 @dataclass(frozen=True)
 class LumpedSheet(Block):
     """Lumped sheet of the low-scale curling HASEL model.
@@ -56,6 +73,9 @@ class LumpedSheet(Block):
     K_f: tuple[float, ...]
     M_H: tuple[tuple[float, ...], ...]
     b: tuple[tuple[float, ...], ...]
+
+    #: the C formulas of this class's values (engine/blocks_linear.c)
+    value_formulas = _sheet
 
     def __post_init__(self) -> None:
         try:

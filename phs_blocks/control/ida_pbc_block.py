@@ -34,6 +34,7 @@ import numpy as np
 
 from ..core.block import Block, Port, State, check_parameters
 from ..core.errors import ParameterError
+from ..core.values import BlockValues, scalar_remake
 
 
 @dataclass(frozen=True)
@@ -43,6 +44,17 @@ class ControllerStep:
     x: np.ndarray
     supplied: float
     dissipated: float
+
+
+_IDA_PBC = ["k_P", "k_D", "k_I", "velocity_filter", "k_v", "tip_filter", "tip_stiffness", "xi_stiffness"]
+
+
+def _ida_pbc(b) -> BlockValues:
+    n = b.n_angles
+    slots = [("K", i, i) for i in range(n + 2)] + [("R", i, i) for i in range(n + 1)]
+    return BlockValues("IdaPbcController", list(_IDA_PBC), np.array([getattr(b, k) for k in _IDA_PBC], float),
+                       np.array([n], float), slots, scalar_remake(_IDA_PBC),
+                       fixed={"n_angles": (float(n), "the number of controlled angles fixes the controller's states")})
 
 
 @dataclass(frozen=True)
@@ -80,6 +92,9 @@ class IdaPbcController(Block):
     tip_filter: float = 30.0
     tip_stiffness: float = 1.0
     xi_stiffness: float = 1.0
+
+    #: the C formulas of this class's values (engine/blocks_linear.c)
+    value_formulas = _ida_pbc
 
     def __post_init__(self) -> None:
         if not (isinstance(self.n_angles, int) and self.n_angles >= 1):
