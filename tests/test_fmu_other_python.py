@@ -8,6 +8,7 @@ import json
 import shutil
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -45,13 +46,20 @@ def paper_fmu(tmp_path_factory) -> Path:
     return out
 
 
-def host(python: Path, folder: Path) -> Path:
-    """A fresh venv of ``python`` with fmpy and what the FMU's requirements.txt lists."""
+def requirements(fmu: Path) -> list[str]:
+    """What the FMU's resources/requirements.txt asks of the host's Python."""
+    with zipfile.ZipFile(fmu) as archive:
+        text = archive.read("resources/requirements.txt").decode()
+    return [line.strip() for line in text.splitlines() if line.strip() and not line.startswith("#")]
+
+
+def host(python: Path, folder: Path, fmu: Path) -> Path:
+    """A fresh venv of ``python`` with fmpy (and its own needs) and what the FMU's requirements.txt lists."""
     done = subprocess.run([str(python), "-m", "venv", str(folder)], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     exe = folder / "bin" / "python"
-    requirements = ["numpy", "scipy", "networkx", "pyyaml", "lxml", "attrs", "msgpack"]
-    for args in (["--no-deps", "fmpy"], requirements):
+    packages = ["lxml", "attrs", "msgpack", *requirements(fmu)]
+    for args in (["--no-deps", "fmpy"], packages):
         done = subprocess.run([str(exe), "-m", "pip", "install", "-q", "--disable-pip-version-check", *args],
                               capture_output=True, text=True, env=bare_environment(), timeout=900)
         assert done.returncode == 0, done.stderr[-2000:]
@@ -67,7 +75,7 @@ def test_the_fmu_runs_on_the_c_engine_in_another_python(paper_fmu, tmp_path, ver
         pytest.skip(f"no CPython {version} here")
     runs = {}
     for name, exe in (("this", None), ("other", None)):
-        exe = Path(sys.executable) if name == "this" else host(python, tmp_path / "venv")
+        exe = Path(sys.executable) if name == "this" else host(python, tmp_path / "venv", paper_fmu)
         done = subprocess.run([str(exe), "-c", SCRIPT, str(paper_fmu)], capture_output=True, text=True,
                               env=bare_environment() if name == "other" else None, timeout=600, cwd=tmp_path)
         assert done.returncode == 0, done.stderr[-3000:]
