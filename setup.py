@@ -80,6 +80,6 @@ else:
     FLAGS, LIBS = ["-std=c99", "-O2", "-g0", "-fvisibility=hidden", "-ffp-contract=off"], ["m"]
 
 ENGINE_LIBRARY = Extension("phs_blocks.engine._library", SOURCES, extra_compile_args=FLAGS, libraries=LIBS,
-                           depends=[os.path.join(ENGINE, "phs_engine.h"), os.path.join(ENGINE, "internal.h")])
+                           depends=sorted(os.path.join(ENGINE, f) for f in os.listdir(ENGINE) if f.endswith(".h")))
 
 setup(ext_modules=[ENGINE_LIBRARY], cmdclass=COMMANDS)

@@ -10,6 +10,7 @@
  * simplified, on E - (h/2) df/dx at the step's start, in band LU after the model's ordering,
  * until the update reaches the rounding level. */
 #include "internal.h"
+#include "detmath.h"
 
 #define NEWTON_TOL 1e-12
 #define NEWTON_MAXITER 12
@@ -231,7 +232,7 @@ static double initial_step(phs_dg* d, double t0, const double* x) {
     if (dmax(d1, d2) <= 1e-15) {
         h1 = dmax(1e-6, h0 * 1e-3);
     } else if (isfinite(d2)) {
-        h1 = pow(0.01 / dmax(d1, d2), 1.0 / 3.0);
+        h1 = phs_pow(0.01 / dmax(d1, d2), 1.0 / 3.0);
     } else {
         h1 = h0;
     }
@@ -302,13 +303,13 @@ int phs_dg_step(phs_dg* d, double t_bound) {
             continue;
         }
         if (error_norm > 1.0) {
-            h_abs = h * dmax(MIN_FACTOR, SAFETY * pow(error_norm, -1.0 / 3.0));
+            h_abs = h * dmax(MIN_FACTOR, SAFETY * phs_pow(error_norm, -1.0 / 3.0));
             d->nreject += 1;
             continue;
         }
         break;
     }
-    double factor_ = error_norm == 0 ? MAX_FACTOR : dmin(MAX_FACTOR, SAFETY * pow(error_norm, -1.0 / 3.0));
+    double factor_ = error_norm == 0 ? MAX_FACTOR : dmin(MAX_FACTOR, SAFETY * phs_pow(error_norm, -1.0 / 3.0));
     double h_next = h * factor_;
     if (clipped) { /* a step cut short (an output instant, a breakpoint) says little about the next */
         h_next = dmax(h_next, d->h_abs);

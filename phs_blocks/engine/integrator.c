@@ -1,6 +1,7 @@
 /* One face for both methods (Radau IIA, the discrete gradient) and the problems they integrate:
  * the plan's descriptor form with its energy quadratures, or a problem given by callbacks. */
 #include "internal.h"
+#include "detmath.h"
 
 struct phs_integrator {
     int method;
@@ -32,7 +33,7 @@ int phs_plan_inputs(phs_plan_problem* pp, double t, double* u) {
                 return PHS_CALLBACK;
             }
         } else {
-            u[i] = p[0] + p[1] * (t - p[2]) + p[3] * sin(p[4] * t + p[5]);
+            u[i] = p[0] + p[1] * (t - p[2]) + p[3] * phs_sin(p[4] * t + p[5]);
         }
     }
     return PHS_OK;

@@ -7,6 +7,7 @@
  *   co-rotational element: h, EA, EI (energy); h, EA, EI, a_K, c_axial (damping)
  */
 #include "internal.h"
+#include "detmath.h"
 
 /* -- chamber geometry (4), (3): blocks/chamber_geometry.py, line by line ---------------------- */
 typedef struct {
@@ -17,7 +18,7 @@ typedef struct {
 
 static int chamber_geometry(double theta, double l_p, double L_v, int order, geometry* out) {
     double half = 0.5 * theta;
-    double c = cos(half), sn = sin(half);
+    double c = phs_cos(half), sn = phs_sin(half);
     double s = L_v * c / l_p;
     if (!(s < 1.0)) {
         return 1; /* l_p <= L_v cos(theta/2): the top film is shorter than the base */
@@ -104,10 +105,10 @@ static int chamber_ports(void* ctx, int nb, int npar, const double* par, int nl,
         const double* p = par + i * npar;
         double theta = w[i * nl + 2];
         g[i * 2 + 0] = 0.0;
-        g[i * 2 + 1] = p[4] * cos(p[5] * theta) / p[6];
+        g[i * 2 + 1] = p[4] * phs_cos(p[5] * theta) / p[6];
         if (dg != NULL) {
             memset(dg + i * 2 * nl, 0, (size_t)(2 * nl) * sizeof(double));
-            dg[i * 2 * nl + 1 * nl + 2] = -p[4] * p[5] * sin(p[5] * theta) / p[6];
+            dg[i * 2 * nl + 1 * nl + 2] = -p[4] * p[5] * phs_sin(p[5] * theta) / p[6];
         }
     }
     return 0;
@@ -236,7 +237,7 @@ static void chord(double h, int nl, const double* w, int second, chord_jet* out)
     double l = sqrt(l2);
     out->d[0] = l - h;
     double pm = 0.5 * (pa + pb);
-    double phi = atan2(-sin(pm) * dx + cos(pm) * dy, cos(pm) * dx + sin(pm) * dy);
+    double phi = phs_atan2(-phs_sin(pm) * dx + phs_cos(pm) * dy, phs_cos(pm) * dx + phs_sin(pm) * dy);
     out->d[1] = 0.5 * (pa - pb) - phi;
     out->d[2] = 0.5 * (pb - pa) - phi;
     double bx = -dy / l2, by = dx / l2;

@@ -13,6 +13,7 @@
  * Radau quadrature of the powers at the converged stages. All of the integrator's memory is
  * plain arrays, captured and restored bit for bit by the state functions. */
 #include "internal.h"
+#include "detmath.h"
 
 #define NEWTON_MAXITER 7
 #define NEWTON_RATE_TARGET 0.1  /* the Newton rate the step-size control aims below */
@@ -238,7 +239,7 @@ static double initial_step(phs_radau* r, double t0) {
     if (d1 <= 1e-15 && d2 <= 1e-15) {
         h1 = dmax(1e-6, h0 * 1e-3);
     } else if (isfinite(d2)) {
-        h1 = pow(0.01 / dmax(d1, d2), 1.0 / (order + 1));
+        h1 = phs_pow(0.01 / dmax(d1, d2), 1.0 / (order + 1));
     } else {
         h1 = h0;
     }
@@ -277,7 +278,7 @@ static int newton(phs_radau* r, double t, double h, int* n_iter, double* rate_ou
     for (int i = 0; i < s; i++) {
         r->times[i + 1] = t + h * r->tab.c[i];
     }
-    faccon = pow(dmax(r->faccon, EPS), 0.8);
+    faccon = phs_pow(dmax(r->faccon, EPS), 0.8);
     for (int it = 0; it < NEWTON_MAXITER; it++) {
         *n_iter = it + 1;
         *rate_out = rate;
@@ -351,7 +352,7 @@ static int newton(phs_radau* r, double t, double h, int* n_iter, double* rate_ou
                 faccon = INFINITY; /* a first ratio near 1: no convergence yet, the next one decides */
             } else {
                 faccon = rate / (1 - rate);
-                if (!first && faccon * dW_norm * pow(rate, NEWTON_MAXITER - 1 - it) > r->newton_tol) {
+                if (!first && faccon * dW_norm * phs_pow(rate, NEWTON_MAXITER - 1 - it) > r->newton_tol) {
                     return 0;
                 }
             }
@@ -411,9 +412,9 @@ static double predict_factor(const phs_radau* r, double h_abs, double h_abs_old,
     if (isnan(error_norm_old) || isnan(h_abs_old)) {
         multiplier = 1.0;
     } else {
-        multiplier = h_abs / h_abs_old * pow(error_norm_old / error_norm, k);
+        multiplier = h_abs / h_abs_old * phs_pow(error_norm_old / error_norm, k);
     }
-    return dmin(1.0, multiplier) * pow(error_norm, -k);
+    return dmin(1.0, multiplier) * phs_pow(error_norm, -k);
 }
 
 static void predictor(phs_radau* r, double t, double h) {

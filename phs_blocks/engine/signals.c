@@ -2,6 +2,7 @@
  * meaning): values with left limits, breakpoints, and on each segment between breakpoints the
  * form c0 + c1 (t - t0) + amp sin(omega t + phase) that the integrators evaluate. */
 #include "internal.h"
+#include "detmath.h"
 
 #define PHS_PI 3.141592653589793
 
@@ -82,7 +83,7 @@ double phs_signal_at(const phs_signal* s, double t, int left) {
         return p[0] * (c - p[1]);
     }
     case PHS_SIG_SINE: /* amplitude, frequency, offset, phase */
-        return p[2] + p[0] * sin(2 * PHS_PI * p[1] * t + p[3]);
+        return p[2] + p[0] * phs_sin(2 * PHS_PI * p[1] * t + p[3]);
     case PHS_SIG_SQUARE: { /* amplitude, period, duty, offset */
         if (t < 0 || (left && t <= 0)) {
             return p[3];

@@ -46,7 +46,7 @@ from .variables import Interface, check_value, variable_bounds
 ENGINE = Path(__file__).resolve().parents[1] / "engine"
 #: The C files of a standalone FMU: the engine, then the instance and the FMI wrapper.
 ENGINE_SOURCES = tuple(sorted(p.name for p in ENGINE.glob("*.c")))
-HEADERS = ("phs_engine.h", "internal.h")
+HEADERS = tuple(sorted(p.name for p in ENGINE.glob("*.h")))
 FMI_SHARED = ("fmi/fmu_model.c",)
 FMI_HEADERS = ("fmi/fmu_model.h", "fmi/fmi_common.h")
 MODEL_FILE = "phs_model.bin"
