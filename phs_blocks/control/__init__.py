@@ -10,13 +10,13 @@ Nothing here reads scenario files: the scenario package parses a ``controller:``
 
 from .closed_loop import ClosedLoopRun, run_closed_loop
 from .ida_pbc import IdaPbcLaw
-from .ida_pbc_block import ControllerStep, IdaPbcController
+from .ida_pbc_block import ControllerStep, IdaPbcController, ShapeIntegrator
 from .law_data import law_data, law_from_data
 from .pi import PI_GAINS, PiLaw, pi_step
 from .plant import ChamberModel, Plant, plant_of
 from .sampled import SampledLaw, SampledTrajectory, simulate_sampled
 from .spec import DEFAULT_GAINS, KINDS, ControllerSpec
-from .targets import EXTEND, Family, ShapeTarget, equilibrium_family, shape_target
+from .targets import EXTEND, Family, ShapeReference, ShapeTarget, equilibrium_family, shape_reference, shape_target
 
 __all__ = [
     "ControllerSpec",
@@ -30,6 +30,9 @@ __all__ = [
     "EXTEND",
     "equilibrium_family",
     "shape_target",
+    "ShapeReference",
+    "shape_reference",
+    "ShapeIntegrator",
     "IdaPbcLaw",
     "IdaPbcController",
     "ControllerStep",

@@ -24,7 +24,7 @@ from .pi import PiLaw
 from .plant import Plant
 from .sampled import SampledTrajectory, simulate_sampled
 from .spec import ControllerSpec
-from .targets import Family, ShapeTarget, equilibrium_family, shape_target
+from .targets import Family, ShapeReference, equilibrium_family, shape_reference
 
 LAWS = {"ida_pbc": IdaPbcLaw, "pi": PiLaw}
 
@@ -40,7 +40,7 @@ class ClosedLoopRun:
 
     trajectory: SampledTrajectory
     family: Family | None
-    shape: ShapeTarget | None
+    shape: ShapeReference | None
     columns: dict[str, np.ndarray] = field(default_factory=dict)
     units: dict[str, str] = field(default_factory=dict)
     info: dict[str, Any] = field(default_factory=dict)
@@ -91,8 +91,8 @@ def run_closed_loop(
     """
     design = design or plant
     shape = None
-    if spec.shape:
-        shape = shape_target(design, spec.shape, spec.u_min, spec.u_max)
+    if spec.profiles:
+        shape = shape_reference(design, spec.profiles, spec.u_min, spec.u_max)
         law = IdaPbcLaw(spec, plant.model, family, plant, shape=shape)
     else:
         if family is None:
@@ -122,11 +122,13 @@ def run_closed_loop(
                 max_closed_loop_residual=float(np.max(np.abs(residual))),
                 max_energy_residual=float(np.max(np.abs(traj.energy_residual))))
     if shape is not None:
-        info.update(shape=shape.theta.tolist(), shape_voltages=shape.u.tolist(), shape_tip=shape.tip)
-        if not shape.reachable:
-            warnings.warn(f"the shape {[round(float(a), 6) for a in spec.shape]} rad needs voltages outside "
-                          f"[{spec.u_min:g}, {spec.u_max:g}] V ({shape.message}); the controller holds the nearest "
-                          f"shape it can, {np.round(shape.theta, 6).tolist()} rad", ControlWarning, stacklevel=3)
+        info.update(shape_report(shape, [system.input_names[i] for i in plant.driven],
+                                 [i + 1 for i in plant.chambers]))
+        for (t, _), report in zip(spec.profiles, info["shape_profiles"]):
+            if not report["reachable"]:
+                warnings.warn(f"the shape profile at t = {t:g} s is not reachable ({report['why']}); the controller "
+                              f"holds the nearest one it can, angles {np.round(report['angles'], 6).tolist()} rad at "
+                              f"{np.round(report['voltages'], 1).tolist()} V", ControlWarning, stacklevel=3)
     elif unreachable and family is not None:
         t0, r0 = unreachable[0]
         warnings.warn(
@@ -134,6 +136,33 @@ def run_closed_loop(
             f"(tip {family.y_min * 1e3:.4g} to {family.y_max * 1e3:.4g} mm for {spec.u_min:g} to {spec.u_max:g} V): "
             "the controller saturates there", ControlWarning, stacklevel=3)
     return ClosedLoopRun(traj, family, shape, columns, units, info)
+
+
+def shape_report(shape: ShapeReference, inputs: Sequence[str], chambers: Sequence[int]) -> dict[str, Any]:
+    """What a run holding ``shape`` reports in its ``info``: per profile (``shape_profiles``) the
+    angles asked for and held (rad), the voltages held and needed (V), whether it is reachable,
+    the inputs that saturate and the chambers (their numbers) that miss their angle, and why;
+    the first profile's ``shape``, ``shape_voltages``, ``shape_tip`` as before."""
+    profiles = []
+    for t, target in zip(shape.times, shape.targets):
+        saturated = [inputs[j] for j in target.saturated]
+        unheld = [int(chambers[i]) for i in target.unheld]
+        why = []
+        if saturated:
+            why.append("input" + ("s " if len(saturated) > 1 else " ") + ", ".join(
+                f"{inputs[j]} needs {target.needed[j]:.1f} V" for j in target.saturated) + " (outside the limits)")
+        if unheld:
+            why.append("chamber" + ("s " if len(unheld) > 1 else " ") + ", ".join(map(str, unheld))
+                       + " cannot reach " + ("their" if len(unheld) > 1 else "its") + " angle")
+        if not why and target.message:
+            why.append(target.message)
+        profiles.append({"t": float(t), "reachable": target.reachable, "wanted": target.wanted.tolist(),
+                         "angles": target.theta.tolist(), "voltages": target.u.tolist(),
+                         "needed": target.needed.tolist(), "saturated": saturated, "unheld_chambers": unheld,
+                         "tip": target.tip, "why": "; ".join(why)})
+    first = shape.targets[0]
+    return {"shape": first.theta.tolist(), "shape_voltages": first.u.tolist(), "shape_tip": first.tip,
+            "shape_profiles": profiles}
 
 
 def _unreachable(time: np.ndarray, reference: np.ndarray, reachable: np.ndarray) -> list[tuple[float, float]]:

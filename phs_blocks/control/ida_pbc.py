@@ -12,6 +12,17 @@ to the model's. Chambers sharing an input get the mean of their voltages; each i
 to ``[u_min, u_max]``, and the integrator stops while the limit (or the family's end) holds it
 against the error (conditional integration). The dynamic part (damping-injection filters and
 the integrator) is the port-Hamiltonian block :class:`~.ida_pbc_block.IdaPbcController`.
+
+In the shape mode (a :class:`~.targets.ShapeReference`) the target is the reference's
+``(theta*, tau*)(t)`` through the reference filter, moved along the equilibrium manifold by one
+integrator per driven input (:class:`~.ida_pbc_block.ShapeIntegrator`)::
+
+    dw_j    = z_j / a_j,    a_j = mean over input j's chambers of d theta*_i / d w_j
+    theta_d = theta_f + (d theta*/d w) dw,    tau_d = tau_f + (d tau*/d w) dw
+    z_j'    = k_I e_j,      e_j = mean over input j's chambers of (theta_m,i - theta_i)
+
+(``w = u^2``; ``theta_m`` is the filtered target lagged by ``model_lag``); ``z_j`` is held while
+input ``j`` is at a limit that the error pushes it further into.
 """
 
 from __future__ import annotations
@@ -19,9 +30,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import expm
 
+from .ida_pbc_block import ShapeIntegrator
 from .plant import ChamberModel, Plant
 from .spec import ControllerSpec
-from .targets import Family, ShapeTarget
+from .targets import Family, ShapeReference, ShapeTarget
 
 
 class IdaPbcLaw:
@@ -30,7 +42,9 @@ class IdaPbcLaw:
     them), :meth:`update` the same on a plant state."""
 
     def __init__(self, spec: ControllerSpec, model: ChamberModel, family: Family | None, plant: Plant | None = None,
-                 shape: ShapeTarget | None = None) -> None:
+                 shape: ShapeReference | ShapeTarget | None = None) -> None:
+        if isinstance(shape, ShapeTarget):
+            shape = ShapeReference(np.zeros(1), (shape,))
         self.spec, self.model, self.family, self.plant, self.shape = spec, model, family, plant, shape
         self.driven = plant.driven if plant is not None else ()
         n = len(model.chambers)
@@ -54,6 +68,22 @@ class IdaPbcLaw:
         if self.w_r > 0:  # critically damped second-order reference filter, exact under the hold
             A = np.array([[0.0, 1.0, 0.0], [-self.w_r**2, -2 * self.w_r, self.w_r**2], [0.0, 0.0, 0.0]])
             self.Phi = expm(A * spec.period)
+        self.integrator = ShapeIntegrator(n_inputs=model.n_inputs, k_I=g["k_I"])
+        self.z = np.zeros(model.n_inputs)
+        self.z_flow = np.zeros(model.n_inputs)
+        self.z_supplied = 0.0
+        self.shape_f: np.ndarray | None = None
+        self.theta_m: np.ndarray | None = None
+
+    def filtered_vector(self, r: np.ndarray) -> np.ndarray:
+        """The vector ``r`` through the reference filter, component by component, from rest at 0."""
+        if self.w_r <= 0:
+            return r
+        if self.shape_f is None:
+            self.shape_f = np.zeros((2, r.size))
+        out = self.shape_f[0].copy()
+        self.shape_f = (self.Phi @ np.vstack([self.shape_f, r]))[:2]
+        return out
 
     def filtered(self, r: float, y: float) -> float:
         """The reference through the filter (``w_r = 0``: unfiltered), which starts at rest at
@@ -78,15 +108,21 @@ class IdaPbcLaw:
             step = block.step(self.x, theta - self.theta_prev, y - self.y_prev, self.flow, h)
             self.x, self.supplied, self.dissipated = step.x, self.supplied + step.supplied, \
                 self.dissipated + step.dissipated
+            z_step = self.integrator.step(self.z, self.z_flow, h)
+            self.z, self.z_supplied = z_step.x, self.z_supplied + z_step.supplied
         self.theta_prev, self.y_prev = theta, y
         xi = self.x[-1]
         v_f = block.tip_velocity(self.x)
         fam = self.family
+        n = theta.size
         if self.shape is not None:  # hold a rest shape: the target moves to it through the filter
-            r = self.shape.tip
-            r_f = self.filtered(1.0, 0.0)
-            theta_d, tau_d = r_f * self.shape.theta, r_f * self.shape.torque
-            shifted = r_v = r_f * r
+            th_ref, tq_ref, d_theta, d_torque, r = self.shape.at(t)
+            f = self.filtered_vector(np.concatenate([th_ref, tq_ref, [r]]))
+            theta_f, tau_f, r_f = f[:n], f[n:2 * n], float(f[-1])
+            a = np.bincount(self.group, d_theta[np.arange(n), self.group], minlength=m.n_inputs) / self.counts
+            dw = np.divide(self.z, a, out=np.zeros_like(self.z), where=np.abs(a) > 0)
+            theta_d, tau_d = theta_f + d_theta @ dw, tau_f + d_torque @ dw
+            shifted = r_v = r_f
         else:
             r = float(spec.reference.at(t))
             r_f = self.filtered(min(max(r, fam.y_min), fam.y_max), y)  # the target: the reachable part of r
@@ -113,16 +149,26 @@ class IdaPbcLaw:
             self.r_m = y
         e = self.r_m - y
         self.r_m += (r_f - self.r_m) * (1 - np.exp(-h / self.lag)) if self.lag > 0 else r_f - self.r_m
-        if self.shape is not None:  # the tip integrator has no target: held
-            held, reachable = True, self.shape.reachable
+        extra: dict[str, float] = {}
+        if self.shape is not None:  # the tip integrator has no target: held; one per input instead
+            if self.theta_m is None:
+                self.theta_m = theta.copy()
+            e_in = np.bincount(self.group, self.theta_m - theta, minlength=m.n_inputs) / self.counts
+            self.theta_m = self.theta_m + (theta_f - self.theta_m) * (1 - np.exp(-h / self.lag)) \
+                if self.lag > 0 else theta_f.copy()
+            z_held = ((e_in > 0) & (u >= spec.u_max)) | ((e_in < 0) & (u <= spec.u_min))
+            self.z_flow = np.where(z_held, 0.0, self.integrator.k_I * e_in)
+            held, reachable = bool(np.any(z_held)), self.shape.reachable(t)
+            extra = {f"z_{j + 1}": float(self.z[j]) for j in range(m.n_inputs)}
+            extra["angle_error"] = float(np.sqrt(np.mean((th_ref - theta) ** 2)))
         else:
             held = (e > 0 and (np.all(u >= spec.u_max) or shifted >= fam.tip[-1])) or \
                    (e < 0 and (np.all(u <= spec.u_min) or shifted <= fam.tip[0]))
             reachable = fam.y_min - 1e-12 <= r <= fam.y_max + 1e-12
-        self.flow = 0.0 if held else block.k_I * e
+        self.flow = 0.0 if held or self.shape is not None else block.k_I * e
         rec = {"reference": r, "reference_filtered": r_f, "reference_shifted": r_v, "xi": xi,
-               "tip_velocity_filtered": v_f, "H_c": block.energy(self.x),
-               "E_c_supplied": self.supplied, "E_c_dissipated": self.dissipated,
-               "reachable": float(reachable), "integrator_held": float(held)}
+               "tip_velocity_filtered": v_f, "H_c": block.energy(self.x) + self.integrator.energy(self.z),
+               "E_c_supplied": self.supplied + self.z_supplied, "E_c_dissipated": self.dissipated,
+               "reachable": float(reachable), "integrator_held": float(held), **extra}
         return u, rec
 

@@ -170,3 +170,67 @@ class IdaPbcController(Block):
         x1 = ((1 - a) * x + increment) / (1 + a)
         effort = K * 0.5 * (x + x1)
         return ControllerStep(x1, float(effort @ increment), float(h * effort @ (rdiag * effort)))
+
+
+@dataclass(frozen=True)
+class ShapeIntegrator(Block):
+    """The shape mode's integral action: one integrator per driven voltage input.
+
+    State ``z[j]`` (rad) integrates input ``j``'s shape error, ``z_j' = k_I e_j`` (``e_j`` the
+    mean angle error of the chambers it drives, rad); the law moves the desired equilibrium by
+    ``z_j`` along input ``j``'s direction of the equilibrium manifold (docs/control.md).
+    ``H_z = k_z |z|^2 / 2`` (``k_z``, N m/rad: it scales the audit only), ``J = R = 0``,
+    ``G = I``: a lossless storage whose port ``error[j]`` takes ``k_I e_j`` in.
+
+    Parameters
+    ----------
+    n_inputs : int
+        Driven voltage inputs.
+    k_I : float
+        Integral gain, 1/s (0: no integral action).
+    k_z : float
+        The storage's stiffness, N m/rad.
+    """
+
+    n_inputs: int
+    k_I: float
+    k_z: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.n_inputs, int) and self.n_inputs >= 1):
+            raise ParameterError(f"needs at least one input, got {self.n_inputs!r}", "ShapeIntegrator.n_inputs")
+        check_parameters(self, positive=("k_z",), nonnegative=("k_I",))
+
+    def states(self) -> tuple[State, ...]:
+        return tuple(State(f"z[{j}]", "rad", description=f"integral of input {j}'s shape error")
+                     for j in range(1, self.n_inputs + 1))
+
+    def ports(self) -> tuple[Port, ...]:
+        return tuple(Port(f"error[{j}]", ("torque", "N m"), ("angular velocity", "rad/s"), "flow",
+                          description=f"k_I times input {j}'s shape error in, integrator effort out")
+                     for j in range(1, self.n_inputs + 1))
+
+    def stiffness(self) -> np.ndarray:
+        return self.k_z * np.eye(self.n_inputs)
+
+    def port_vector(self, port: str) -> np.ndarray:
+        g = np.zeros(self.n_inputs)
+        g[int(port[6:-1]) - 1] = 1.0
+        return g
+
+    def natural_scales(self, input_magnitudes) -> np.ndarray:
+        return np.full(self.n_inputs, 1e-3)
+
+    def energy(self, z: np.ndarray) -> float:
+        """``H_z`` in J."""
+        z = np.asarray(z, float)
+        return float(0.5 * self.k_z * z @ z)
+
+    def step(self, z: np.ndarray, error_flow: np.ndarray, h: float) -> ControllerStep:
+        """Advance over one period ``h`` with the flows ``error_flow`` (rad/s, ``k_I`` times the
+        errors, 0 where held): ``z + h flow``; ``supplied = k_z z_mid . (h flow)`` equals the
+        change of ``H_z`` exactly (the midpoint rule on a quadratic storage), nothing dissipated."""
+        z = np.asarray(z, float)
+        increment = h * np.asarray(error_flow, float)
+        z1 = z + increment
+        return ControllerStep(z1, float(self.k_z * (0.5 * (z + z1)) @ increment), 0.0)

@@ -42,7 +42,11 @@ class ControllerSpec:
         Equilibria solved for the feedforward family.
     shape : tuple of float
         A rest shape to hold instead of a tip reference: one angle per controlled chamber, rad
-        (``ida_pbc`` with one input per chamber; ``reference`` is then unused).
+        (``ida_pbc``; ``reference`` is then unused).
+    shape_profiles : tuple of (float, tuple of float)
+        A shape reference that changes in time instead: ``(t, angles)`` pairs, ``t`` (s) not
+        decreasing; the first profile is held until its time, the reference then moves linearly
+        from each profile to the next, and the last is held after its time (a morph).
     """
 
     kind: str = "ida_pbc"
@@ -54,6 +58,7 @@ class ControllerSpec:
     inputs: tuple[str, ...] = ()
     family_points: int = 17
     shape: tuple[float, ...] = ()
+    shape_profiles: tuple[tuple[float, tuple[float, ...]], ...] = ()
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -71,12 +76,31 @@ class ControllerSpec:
             raise ControlError("family_points must be at least 3", "controller.family_points")
         if self.shape and (self.kind != "ida_pbc" or not all(np.isfinite(self.shape))):
             raise ControlError("a shape is a list of finite angles (rad) for the ida_pbc controller", "controller.shape")
+        if self.shape_profiles:
+            if self.shape or self.kind != "ida_pbc":
+                raise ControlError("give one shape or a list of shape profiles for the ida_pbc controller",
+                                   "controller.shape")
+            times = [t for t, _ in self.shape_profiles]
+            sizes = {len(a) for _, a in self.shape_profiles}
+            if not (all(np.isfinite(times)) and times[0] >= 0 and all(np.diff(times) >= 0)):
+                raise ControlError(f"the profiles' times must rise from 0 on, got {times}", "controller.shape")
+            if len(sizes) != 1 or not all(np.all(np.isfinite(a)) for _, a in self.shape_profiles) or 0 in sizes:
+                raise ControlError("every profile is a list of finite angles (rad), one per controlled chamber",
+                                   "controller.shape")
         if self.kind == "ida_pbc":
             try:
                 self.block(1)
             except ParameterError as err:
                 gain = (err.path or "").rsplit(".", 1)[-1]
                 raise ControlError(f"gain {gain}: {err.message}", f"controller.gains.{gain}") from None
+
+    @property
+    def profiles(self) -> tuple[tuple[float, tuple[float, ...]], ...]:
+        """The shape reference as ``(t, angles)`` pairs (``shape`` alone: one profile from 0;
+        empty for a tip reference)."""
+        if self.shape_profiles:
+            return self.shape_profiles
+        return ((0.0, self.shape),) if self.shape else ()
 
     @property
     def gain_values(self) -> dict[str, float]:

@@ -4,7 +4,7 @@ voltages by Newton over the equilibrium solver)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.interpolate import PchipInterpolator
@@ -82,9 +82,38 @@ def equilibrium_family(plant: Plant, u_max: float, points: int, u_min: float = 0
 
 @dataclass(frozen=True)
 class ShapeTarget:
-    """A rest shape to hold: the angles, the chamber torques and voltages of its equilibrium
-    (no load), its tip, and whether the voltages are within the limits (else the nearest shape
-    they give, and why)."""
+    """A rest shape to hold: the equilibrium (no load) whose chamber angles are a given profile.
+
+    Attributes
+    ----------
+    theta, torque : ndarray
+        The controlled chambers' angles (rad) and torques (N m) at the equilibrium held.
+    u : ndarray
+        The voltage of each driven input there, V (within the limits).
+    tip : float
+        Its tip deflection, m.
+    reachable : bool
+        Whether the profile asked for is the one held: every voltage within ``[u_min, u_max]``
+        and every chamber angle matched (chambers sharing a voltage hold only some profiles).
+    message : str
+        What is not reachable, in words ("" when reachable).
+    needed : ndarray
+        The voltages the profile needs without the limits (the least-squares ones where chambers
+        share a voltage), V.
+    saturated : tuple of int
+        Driven inputs (positions among them) whose needed voltage is outside the limits.
+    unheld : tuple of int
+        Controlled chambers (positions among them) whose angle the voltages held miss by more
+        than the tolerance.
+    wanted : ndarray
+        The angles asked for, rad.
+    d_theta, d_torque : ndarray
+        ``(chambers, inputs)``: derivatives of the held equilibrium's angles (rad/V^2) and
+        torques (N m/V^2) with respect to each input's squared voltage: the directions along
+        which the shape integrators move the desired equilibrium.
+    state : ndarray
+        The held equilibrium's descriptor state.
+    """
 
     theta: np.ndarray
     torque: np.ndarray
@@ -92,54 +121,155 @@ class ShapeTarget:
     tip: float
     reachable: bool
     message: str = ""
+    needed: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    saturated: tuple[int, ...] = ()
+    unheld: tuple[int, ...] = ()
+    wanted: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    d_theta: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    d_torque: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    state: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+#: A chamber's angle counts as held when within this fraction of the profile's largest angle.
+HELD_TOLERANCE = 1e-3
 
 
 def shape_target(plant: Plant, theta: tuple[float, ...], u_min: float, u_max: float,
                  iterations: int = 12) -> ShapeTarget:
-    """The equilibrium with the chamber angles ``theta``: Newton on the per-chamber voltages,
-    in ``w = u^2`` (the angles are nearly linear in it), with a finite-difference Jacobian of the
-    equilibrium solver. Outside ``[u_min, u_max]`` the voltages are clipped and the shape they
-    hold is returned with ``reachable=False``."""
+    """The equilibrium with the chamber angles ``theta``: Gauss-Newton on the driven inputs'
+    squared voltages ``w = u^2`` (the angles are nearly linear in it) with a finite-difference
+    Jacobian of the equilibrium solver; least squares where chambers share an input.
+
+    When the voltages it needs are outside ``[u_min, u_max]``, those inputs are held at their
+    limit and the others solved again (the nearest profile within the limits): the result says
+    which inputs saturate (``saturated``) and which chambers miss their angle (``unheld``), with
+    ``reachable=False``.
+
+    Raises
+    ------
+    ControlError
+        For a profile of the wrong length.
+    """
     system = plant.system
     group = np.asarray(plant.model.group)
+    n_in = int(plant.model.n_inputs)
     target = np.asarray(theta, float)
     if target.size != group.size:
         raise ControlError(f"{target.size} angles for {group.size} controlled chambers", "controller.shape")
-    if np.unique(group).size != group.size:
-        raise ControlError("a shape needs one input per controlled chamber", "controller.shape")
+    driven = np.asarray(plant.driven)
+    scale = max(float(np.max(np.abs(target))), 1e-6)
 
     def solve(w):
         vec = np.zeros(len(system.input_names))
-        vec[np.asarray(plant.driven)[group]] = np.sqrt(np.maximum(w, 0.0))
+        vec[driven] = np.sqrt(np.maximum(w, 0.0))
         return solve_equilibrium(system, vec)
 
-    w = np.full(group.size, (0.5 * u_max) ** 2)
-    message = ""
-    try:
+    def torque_of(eq):
+        th, l_p = plant.angles(eq.xt), eq.xt[plant.l_p]
+        return plant.model.kappa(th, l_p) * eq.e[plant.Q] ** 2 / 2
+
+    def jacobian(w, eq, free):
+        jt, jq = np.zeros((group.size, n_in)), np.zeros((group.size, n_in))
+        base_t, base_q = plant.angles(eq.xt), torque_of(eq)
+        for j in range(n_in):
+            if not free[j]:
+                continue
+            dw = np.zeros(n_in)
+            dw[j] = 1e-3 * max(abs(w[j]), (0.01 * u_max) ** 2)
+            if w[j] + dw[j] > hi[j] and w[j] - dw[j] >= lo[j]:
+                dw[j] = -dw[j]  # stay within the bounds
+            other = solve(w + dw)
+            jt[:, j] = (plant.angles(other.xt) - base_t) / dw[j]
+            jq[:, j] = (torque_of(other) - base_q) / dw[j]
+        return jt, jq
+
+    def gauss_newton(w, free):
         for _ in range(iterations):
             eq = solve(w)
             residual = plant.angles(eq.xt) - target
-            if np.max(np.abs(residual)) <= 1e-9 * max(np.max(np.abs(target)), 1e-6):
+            jt, _ = jacobian(w, eq, free)
+            step = np.zeros(n_in)
+            if np.any(free):
+                step[free] = np.linalg.lstsq(jt[:, free], -residual, rcond=None)[0]
+            w = np.clip(w + step, lo, hi)
+            if np.max(np.abs(step)) <= 1e-10 * max(float(np.max(np.abs(w))), (0.01 * u_max) ** 2):
                 break
-            jac = np.empty((group.size, group.size))
-            for j in range(group.size):
-                dw = np.zeros(group.size)
-                dw[j] = 1e-3 * max(w[j], (0.01 * u_max) ** 2)
-                jac[:, j] = (plant.angles(solve(w + dw).xt) - plant.angles(eq.xt)) / dw[j]
-            w = w - np.linalg.solve(jac, residual)
-            w = np.clip(w, -(2 * u_max) ** 2, (2 * u_max) ** 2)
-        else:
-            message = "Newton on the voltages did not converge"
+        return w
+
+    lo, hi = np.full(n_in, -(2 * u_max) ** 2), np.full(n_in, (2 * u_max) ** 2)
+    message = ""
+    w = np.full(n_in, (0.5 * u_max) ** 2)
+    try:
+        w = gauss_newton(w, np.ones(n_in, bool))
     except (EquilibriumError, np.linalg.LinAlgError) as err:
         message = f"no equilibrium: {err}"
-    u = np.sign(w) * np.sqrt(np.abs(w))
-    reachable = not message and bool(np.all((u >= u_min - 1e-9 * u_max) & (u <= u_max * (1 + 1e-9))))
-    if not reachable:
-        if not message:
-            message = f"voltages {np.round(u, 1).tolist()} V"
-        u = np.clip(u, u_min, u_max)
-    eq = solve(u**2)
-    th, l_p = plant.angles(eq.xt), eq.xt[plant.l_p]
-    V = eq.e[plant.Q]
-    return ShapeTarget(th, plant.model.kappa(th, l_p) * V**2 / 2, u, float(eq.xt[plant.tip]), reachable, message)
+    needed = np.sign(w) * np.sqrt(np.abs(w))
+    tol = 1e-9 * u_max
+    saturated = tuple(int(j) for j in np.nonzero((needed < u_min - tol) | (needed > u_max + tol))[0])
+    lo, hi = np.full(n_in, u_min**2), np.full(n_in, u_max**2)
+    w = np.clip(w, lo, hi)
+    if saturated and not message:  # the others again, the saturated ones at their limit
+        free = np.ones(n_in, bool)
+        free[list(saturated)] = False
+        try:
+            w = gauss_newton(w, free)
+        except (EquilibriumError, np.linalg.LinAlgError) as err:
+            message = f"no equilibrium within the limits: {err}"
+    eq = solve(w)
+    th = plant.angles(eq.xt)
+    jt, jq = jacobian(w, eq, np.ones(n_in, bool))
+    unheld = tuple(int(i) for i in np.nonzero(np.abs(th - target) > HELD_TOLERANCE * scale)[0])
+    reachable = not message and not saturated and not unheld
+    if not message and saturated:
+        message = "needs " + ", ".join(f"input {j + 1} at {needed[j]:.1f} V" for j in saturated)
+    if not message and unheld:
+        message = "chambers sharing a voltage cannot hold it"
+    u = np.sqrt(np.maximum(w, 0.0))
+    return ShapeTarget(th, torque_of(eq), u, float(eq.xt[plant.tip]), bool(reachable), message, needed,
+                       saturated, unheld, target, jt, jq, np.array(eq.xt))
 
+
+@dataclass(frozen=True)
+class ShapeReference:
+    """A shape reference over time: profiles held at times ``times`` (s, rising), the target
+    moving linearly from one profile's equilibrium to the next in between (angles, torques and
+    their sensitivities interpolated), the first held before its time, the last after."""
+
+    times: np.ndarray
+    targets: tuple[ShapeTarget, ...]
+
+    def weights(self, t: float) -> tuple[int, int, float]:
+        """``(k, k+1, s)``: the profiles around ``t`` and the fraction ``s`` of the way."""
+        times = self.times
+        if t <= times[0] or len(times) == 1:
+            return 0, 0, 0.0
+        if t >= times[-1]:
+            return len(times) - 1, len(times) - 1, 0.0
+        k = int(np.searchsorted(times, t, side="right") - 1)
+        return k, k + 1, float((t - times[k]) / (times[k + 1] - times[k]))
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
+        """``(theta*, tau*, d_theta, d_torque, tip)`` of the reference at ``t``."""
+        a, b, s = self.weights(t)
+        A, B = self.targets[a], self.targets[b]
+        return ((1 - s) * A.theta + s * B.theta, (1 - s) * A.torque + s * B.torque,
+                (1 - s) * A.d_theta + s * B.d_theta, (1 - s) * A.d_torque + s * B.d_torque,
+                (1 - s) * A.tip + s * B.tip)
+
+    def reachable(self, t: float) -> bool:
+        """Whether the profiles the reference is between at ``t`` are both reachable."""
+        a, b, _ = self.weights(t)
+        return self.targets[a].reachable and self.targets[b].reachable
+
+
+def shape_reference(plant: Plant, profiles: tuple[tuple[float, tuple[float, ...]], ...], u_min: float,
+                    u_max: float) -> ShapeReference:
+    """The :class:`ShapeReference` of ``(t, angles)`` profiles: each profile's equilibrium by
+    :func:`shape_target` (a profile repeated is solved once)."""
+    solved: dict[tuple[float, ...], ShapeTarget] = {}
+    for _, angles in profiles:
+        key = tuple(float(a) for a in angles)
+        if key not in solved:
+            solved[key] = shape_target(plant, key, u_min, u_max)
+    return ShapeReference(np.array([float(t) for t, _ in profiles]),
+                          tuple(solved[tuple(float(a) for a in angles)] for _, angles in profiles))

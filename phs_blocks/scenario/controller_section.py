@@ -3,7 +3,7 @@ with the key path and line of what is wrong (the controller itself is :mod:`phs_
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Any, Mapping, Sequence
 
 from ..control import DEFAULT_GAINS, KINDS, ControllerSpec
 from ..core.errors import ControlError
@@ -30,14 +30,19 @@ def parse_controller(r: Reader, chambers: Sequence[Chamber], has_beam: bool, sou
     if kind not in KINDS:
         r.fail(f"unknown controller kind {kind!r} (kinds: {', '.join(KINDS)})", "kind")
     shape: tuple[float, ...] = ()
+    profiles: tuple[tuple[float, tuple[float, ...]], ...] = ()
     if r.has("shape"):
         if r.has("reference"):
             r.fail("give a tip 'reference' or a 'shape', not both", "shape")
         if kind != "ida_pbc":
             r.fail("a shape is held by the ida_pbc controller only", "shape")
-        shape = r.numbers("shape")
-        if not shape:
-            r.fail("expected one angle (rad) per controlled chamber", "shape")
+        entries = r.items("shape")
+        if entries and all(isinstance(item, Mapping) for _, item, _ in entries):
+            profiles = _profiles(r, entries)
+        else:
+            shape = r.numbers("shape") or ()
+            if not shape:
+                r.fail("expected one angle (rad) per controlled chamber, or a list of {t, angles} profiles", "shape")
         reference = Constant(0.0)
     else:
         reference = read_signal(r.mapping("reference", required=True), source)
@@ -70,19 +75,35 @@ def parse_controller(r: Reader, chambers: Sequence[Chamber], has_beam: bool, sou
                 r.fail(f"input {name!r} drives no chamber (chamber inputs: {', '.join(sorted(chamber_inputs))})",
                        "inputs")
         inputs = tuple(value)
-    if shape:
-        controlled = [c for c in chambers if not inputs or c.input in inputs]
-        if len(shape) != len(controlled):
-            r.fail(f"{len(shape)} angles for {len(controlled)} controlled chambers", "shape")
-        if len({c.input for c in controlled}) != len(controlled):
-            r.fail("a shape needs one input per controlled chamber (chambers sharing a voltage hold only the "
-                   "shapes of the tip family: give a tip 'reference')", "shape")
+    controlled = [c for c in chambers if not inputs or c.input in inputs]
+    if shape and len(shape) != len(controlled):
+        r.fail(f"{len(shape)} angles for {len(controlled)} controlled chambers", "shape")
+    for k, (_, angles) in enumerate(profiles):
+        if len(angles) != len(controlled):
+            r.fail(f"{len(angles)} angles for {len(controlled)} controlled chambers", f"shape[{k}].angles")
     points = r.raw("family_points", 17)
     if isinstance(points, bool) or not isinstance(points, int) or points < 3:
         r.fail(f"family_points must be an integer of at least 3, got {points!r}", "family_points")
     r.finish()
     try:
         return ControllerSpec(kind=kind, reference=reference, gains=tuple(gains), period=period, u_min=u_min,
-                              u_max=u_max, inputs=inputs, family_points=points, shape=shape)
+                              u_max=u_max, inputs=inputs, family_points=points, shape=shape,
+                              shape_profiles=profiles)
     except ControlError as err:
         r.fail(err.message, "gains" if "gain" in err.message else None)
+
+
+def _profiles(r: Reader, entries: list[tuple[int, Any, int | None]]) -> tuple[tuple[float, tuple[float, ...]], ...]:
+    """``shape: [{t: 0, angles: [...]}, {t: 1.0, angles: [...]}]``: the profiles of a morph."""
+    out: list[tuple[float, tuple[float, ...]]] = []
+    for k, item, line in entries:
+        entry = Reader(item, r.key_path(f"shape[{k}]"), r.source, line).allow({"t", "angles"})
+        t = entry.number("t", required=True, nonnegative=True)
+        angles = entry.numbers("angles", required=True) or ()
+        entry.finish()
+        if not angles:
+            entry.fail("expected one angle (rad) per controlled chamber", "angles")
+        if out and t is not None and t < out[-1][0]:
+            entry.fail(f"the profiles' times must not decrease ({t:g} s after {out[-1][0]:g} s)", "t")
+        out.append((float(t or 0.0), angles))
+    return tuple(out)

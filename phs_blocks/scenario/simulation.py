@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Callable, Mapping
 import numpy as np
 
 from ..blocks import GeometricallyExactBeam
-from ..control import ControllerSpec, Family, Plant, plant_of, run_closed_loop
+from ..control import ControllerSpec, Family, Plant, ShapeReference, plant_of, run_closed_loop
 from ..core.errors import ControlError, ScenarioError
 from ..core.system import PortHamiltonianSystem
 from ..simulate import Result, SolverSettings, Trajectory, simulate_system
@@ -162,7 +162,27 @@ def simulate_closed_loop(
     columns.update(run.columns)
     units.update(run.units)
     info = dict(run.info, scenario=scenario.name, states=system.n_states)
-    return Result(traj.time, columns, units, info, *shapes(scenario, system, traj.x))
+    beam, centreline = shapes(scenario, system, traj.x)
+    if run.shape is not None and centreline is not None:
+        columns["shape_error"] = shape_error(scenario, system, run.shape, traj.time, centreline)
+        units["shape_error"] = "1"
+    return Result(traj.time, columns, units, info, beam, centreline)
+
+
+def shape_error(scenario: Scenario, system: PortHamiltonianSystem, shape: ShapeReference, time: np.ndarray,
+                centreline: np.ndarray) -> np.ndarray:
+    """The strip's distance from the shape reference at each sample: the root mean square, over
+    the mesh nodes, of the distance between the node and where it is in the reference's
+    equilibrium (the profiles' equilibria interpolated as the reference is), divided by the
+    strip's length."""
+    profiles = np.stack([shapes(scenario, system, target.state[None])[1][0] for target in shape.targets])
+    out = np.empty(time.size)
+    for k, t in enumerate(time):
+        a, b, w = shape.weights(float(t))
+        ref = (1 - w) * profiles[a] + w * profiles[b]
+        out[k] = np.sqrt(np.mean(np.sum((centreline[k] - ref) ** 2, axis=-1)))
+    assert scenario.beam is not None
+    return out / scenario.beam.length
 
 
 def shapes(scenario: Scenario, system: PortHamiltonianSystem, x: np.ndarray):

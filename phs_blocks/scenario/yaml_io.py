@@ -231,4 +231,7 @@ def controller_to_dict(controller: ControllerSpec) -> dict[str, Any]:
     if controller.shape:
         out["shape"] = list(controller.shape)
         del out["reference"]
+    if controller.shape_profiles:
+        out["shape"] = [{"t": t, "angles": list(a)} for t, a in controller.shape_profiles]
+        del out["reference"]
     return out
