@@ -68,12 +68,12 @@ class IdaPbcLaw:
         if self.w_r > 0:  # critically damped second-order reference filter, exact under the hold
             A = np.array([[0.0, 1.0, 0.0], [-self.w_r**2, -2 * self.w_r, self.w_r**2], [0.0, 0.0, 0.0]])
             self.Phi = expm(A * spec.period)
-        self.integrator = ShapeIntegrator(n_inputs=model.n_inputs, k_I=g["k_I"])
+        self.integrator = ShapeIntegrator(n_inputs=model.n_inputs, k_I=g["k_S"])
         self.z = np.zeros(model.n_inputs)
         self.z_flow = np.zeros(model.n_inputs)
         self.z_supplied = 0.0
         self.shape_f: np.ndarray | None = None
-        self.theta_m: np.ndarray | None = None
+        self.d_m: np.ndarray | None = None
 
     def filtered_vector(self, r: np.ndarray) -> np.ndarray:
         """The vector ``r`` through the reference filter, component by component, from rest at 0."""
@@ -97,11 +97,16 @@ class IdaPbcLaw:
         return out
 
     def update(self, t: float, xt: np.ndarray) -> tuple[np.ndarray, dict[str, float]]:
-        return self.command(t, *self.plant.measure(xt))
+        assert self.plant is not None
+        points = self.plant.displacements(xt) if self.shape is not None else None
+        return self.command(t, *self.plant.measure(xt), displacement=points)
 
     def command(self, t: float, theta: np.ndarray, l_p: np.ndarray, i_L: np.ndarray, V_meas: np.ndarray,
-                y: float) -> tuple[np.ndarray, dict[str, float]]:
-        """The voltages to hold from ``t`` (one per driven input) and the values to record."""
+                y: float, displacement: np.ndarray | None = None) -> tuple[np.ndarray, dict[str, float]]:
+        """The voltages to hold from ``t`` (one per driven input) and the values to record.
+
+        ``displacement`` (shape mode: ``(chambers, 2)``, m) is how far each controlled chamber's
+        measured node has moved from its place on the undeformed strip."""
         m, block, h, spec = self.model, self.block, self.spec.period, self.spec
         theta, l_p, i_L, V_meas = (np.asarray(a, float) for a in (theta, l_p, i_L, V_meas))
         if self.theta_prev is not None:
@@ -116,12 +121,15 @@ class IdaPbcLaw:
         fam = self.family
         n = theta.size
         if self.shape is not None:  # hold a rest shape: the target moves to it through the filter
-            th_ref, tq_ref, d_theta, d_torque, r = self.shape.at(t)
-            f = self.filtered_vector(np.concatenate([th_ref, tq_ref, [r]]))
-            theta_f, tau_f, r_f = f[:n], f[n:2 * n], float(f[-1])
-            a = np.bincount(self.group, d_theta[np.arange(n), self.group], minlength=m.n_inputs) / self.counts
-            dw = np.divide(self.z, a, out=np.zeros_like(self.z), where=np.abs(a) > 0)
-            theta_d, tau_d = theta_f + d_theta @ dw, tau_f + d_torque @ dw
+            ref = self.shape.at(t)
+            th_ref, r = ref["theta"], float(ref["tip"])
+            f = self.filtered_vector(np.concatenate([th_ref, ref["torque"], ref["displacement"].ravel(), [r]]))
+            theta_f, tau_f, d_f, r_f = f[:n], f[n:2 * n], f[2 * n:4 * n].reshape(n, 2), float(f[-1])
+            # input j's output (its chambers' mean normal displacement) per squared voltage of input k
+            N = np.stack([np.bincount(self.group, col, minlength=m.n_inputs) for col in ref["d_normal"].T],
+                         axis=1) / self.counts[:, None]
+            dw = np.linalg.lstsq(N, self.z, rcond=1e-12)[0] if np.any(self.z) else np.zeros_like(self.z)
+            theta_d, tau_d = theta_f + ref["d_theta"] @ dw, tau_f + ref["d_torque"] @ dw
             shifted = r_v = r_f
         else:
             r = float(spec.reference.at(t))
@@ -151,16 +159,19 @@ class IdaPbcLaw:
         self.r_m += (r_f - self.r_m) * (1 - np.exp(-h / self.lag)) if self.lag > 0 else r_f - self.r_m
         extra: dict[str, float] = {}
         if self.shape is not None:  # the tip integrator has no target: held; one per input instead
-            if self.theta_m is None:
-                self.theta_m = theta.copy()
-            e_in = np.bincount(self.group, self.theta_m - theta, minlength=m.n_inputs) / self.counts
-            self.theta_m = self.theta_m + (theta_f - self.theta_m) * (1 - np.exp(-h / self.lag)) \
-                if self.lag > 0 else theta_f.copy()
+            d = np.zeros((n, 2)) if displacement is None else np.asarray(displacement, float).reshape(n, 2)
+            if self.d_m is None:
+                self.d_m = d.copy()
+            e_pt = np.sum(ref["normal"] * (self.d_m - d), axis=1)  # along the strip's normal, m
+            e_in = np.bincount(self.group, e_pt, minlength=m.n_inputs) / self.counts
+            self.d_m = self.d_m + (d_f - self.d_m) * (1 - np.exp(-h / self.lag)) \
+                if self.lag > 0 else d_f.copy()
             z_held = ((e_in > 0) & (u >= spec.u_max)) | ((e_in < 0) & (u <= spec.u_min))
             self.z_flow = np.where(z_held, 0.0, self.integrator.k_I * e_in)
             held, reachable = bool(np.any(z_held)), self.shape.reachable(t)
             extra = {f"z_{j + 1}": float(self.z[j]) for j in range(m.n_inputs)}
             extra["angle_error"] = float(np.sqrt(np.mean((th_ref - theta) ** 2)))
+            extra["point_error"] = float(np.sqrt(np.mean(np.sum((ref["displacement"] - d) ** 2, axis=1))))
         else:
             held = (e > 0 and (np.all(u >= spec.u_max) or shifted >= fam.tip[-1])) or \
                    (e < 0 and (np.all(u <= spec.u_min) or shifted <= fam.tip[0]))

@@ -69,6 +69,17 @@ class Plant:
     tip: int
     tip_velocity: int
     tip_force: int | None
+    points: tuple = ()                  # (u index or None, v index, psi index, s) per controlled chamber
+
+    def displacements(self, xt: np.ndarray) -> np.ndarray:
+        """``(chambers, 2)``: how far each controlled chamber's measured node (its coupling
+        point) has moved from its place on the undeformed strip, m (what the actuator FMU
+        outputs as ``x_<i> - s_i`` and ``y_<i>``)."""
+        return np.array([[0.0 if iu is None else xt[iu], xt[iv]] for iu, iv, _, _ in self.points])
+
+    def point_rotations(self, xt: np.ndarray) -> np.ndarray:
+        """The strip's rotation at each controlled chamber's measured node, rad."""
+        return np.array([xt[ip] for _, _, ip, _ in self.points])
 
     def angles(self, xt: np.ndarray) -> np.ndarray:
         return np.array([xt[i] if kind == "x" else xt[i[0]] - xt[i[1]] for kind, i in self.theta])
@@ -82,7 +93,7 @@ class Plant:
 
 
 def plant_of(system: PortHamiltonianSystem, chambers: Sequence[Chamber], probes: Mapping[str, tuple[str, Any, str]],
-             inputs: Sequence[str] = ()) -> Plant:
+             inputs: Sequence[str] = (), points: Sequence[tuple[int | None, int, int, float]] = ()) -> Plant:
     """The plant of a curling actuator for a controller driving ``inputs`` (default: every
     chamber's input).
 
@@ -97,6 +108,9 @@ def plant_of(system: PortHamiltonianSystem, chambers: Sequence[Chamber], probes:
         ``tip_deflection`` and ``tip_velocity`` are read.
     inputs : sequence of str
         The driven inputs.
+    points : sequence, optional
+        Per chamber, the node a shape controller measures: ``(u index or None, v index, psi
+        index, s)`` (the scenario's ``chamber_points``); without them the shape mode cannot run.
 
     Raises
     ------
@@ -127,4 +141,5 @@ def plant_of(system: PortHamiltonianSystem, chambers: Sequence[Chamber], probes:
         tip=pr["tip_deflection"][1],
         tip_velocity=pr["tip_velocity"][1],
         tip_force=system.input_names.index("tip_force") if "tip_force" in system.input_names else None,
+        points=tuple(points[i] for i in controlled) if points else (),
     )

@@ -16,7 +16,7 @@ KINDS = ("ida_pbc", "pi")
 #: Default gains of each controller kind (SI units: N m/rad, N m s/rad, 1/s, 1/s; V/m, V/(m s), 1/s).
 DEFAULT_GAINS: dict[str, dict[str, float]] = {
     "ida_pbc": {"k_P": 0.5, "k_D": 0.02, "velocity_filter": 50.0, "k_v": 0.04, "tip_filter": 30.0,
-                "k_I": 5.0, "model_lag": 0.05, "reference_filter": 15.0, "gain_lag": 0.1},
+                "k_I": 5.0, "model_lag": 0.05, "reference_filter": 15.0, "gain_lag": 0.1, "k_S": 2.0},
     "pi": dict(PI_GAINS),  # the PI controller FMU's start values
 }
 

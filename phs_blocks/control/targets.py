@@ -113,6 +113,13 @@ class ShapeTarget:
         which the shape integrators move the desired equilibrium.
     state : ndarray
         The held equilibrium's descriptor state.
+    displacement : ndarray
+        ``(chambers, 2)``: each controlled chamber's measured node's displacement there, m.
+    normal : ndarray
+        ``(chambers, 2)``: the strip's unit normal at those nodes there.
+    d_normal : ndarray
+        ``(chambers, inputs)``: derivative of each node's displacement along its normal with
+        respect to each input's squared voltage, m/V^2.
     """
 
     theta: np.ndarray
@@ -128,6 +135,9 @@ class ShapeTarget:
     d_theta: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     d_torque: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     state: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    displacement: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    normal: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    d_normal: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
 
 #: A chamber's angle counts as held when within this fraction of the profile's largest angle.
@@ -168,9 +178,11 @@ def shape_target(plant: Plant, theta: tuple[float, ...], u_min: float, u_max: fl
         th, l_p = plant.angles(eq.xt), eq.xt[plant.l_p]
         return plant.model.kappa(th, l_p) * eq.e[plant.Q] ** 2 / 2
 
-    def jacobian(w, eq, free):
+    def jacobian(w, eq, free, normal=None):
         jt, jq = np.zeros((group.size, n_in)), np.zeros((group.size, n_in))
+        jn = np.zeros((group.size, n_in))
         base_t, base_q = plant.angles(eq.xt), torque_of(eq)
+        base_d = plant.displacements(eq.xt) if normal is not None else None
         for j in range(n_in):
             if not free[j]:
                 continue
@@ -181,7 +193,9 @@ def shape_target(plant: Plant, theta: tuple[float, ...], u_min: float, u_max: fl
             other = solve(w + dw)
             jt[:, j] = (plant.angles(other.xt) - base_t) / dw[j]
             jq[:, j] = (torque_of(other) - base_q) / dw[j]
-        return jt, jq
+            if normal is not None:
+                jn[:, j] = np.sum(normal * (plant.displacements(other.xt) - base_d), axis=1) / dw[j]
+        return (jt, jq, jn) if normal is not None else (jt, jq)
 
     def gauss_newton(w, free):
         for _ in range(iterations):
@@ -217,7 +231,15 @@ def shape_target(plant: Plant, theta: tuple[float, ...], u_min: float, u_max: fl
             message = f"no equilibrium within the limits: {err}"
     eq = solve(w)
     th = plant.angles(eq.xt)
-    jt, jq = jacobian(w, eq, np.ones(n_in, bool))
+    if plant.points:
+        psi = plant.point_rotations(eq.xt)
+        normal = np.stack([-np.sin(psi), np.cos(psi)], axis=-1)
+        displacement = plant.displacements(eq.xt)
+        jt, jq, jn = jacobian(w, eq, np.ones(n_in, bool), normal)
+    else:
+        normal, displacement = np.zeros((group.size, 2)), np.zeros((group.size, 2))
+        jt, jq = jacobian(w, eq, np.ones(n_in, bool))
+        jn = np.zeros((group.size, n_in))
     unheld = tuple(int(i) for i in np.nonzero(np.abs(th - target) > HELD_TOLERANCE * scale)[0])
     reachable = not message and not saturated and not unheld
     if not message and saturated:
@@ -226,7 +248,7 @@ def shape_target(plant: Plant, theta: tuple[float, ...], u_min: float, u_max: fl
         message = "chambers sharing a voltage cannot hold it"
     u = np.sqrt(np.maximum(w, 0.0))
     return ShapeTarget(th, torque_of(eq), u, float(eq.xt[plant.tip]), bool(reachable), message, needed,
-                       saturated, unheld, target, jt, jq, np.array(eq.xt))
+                       saturated, unheld, target, jt, jq, np.array(eq.xt), displacement, normal, jn)
 
 
 @dataclass(frozen=True)
@@ -248,13 +270,16 @@ class ShapeReference:
         k = int(np.searchsorted(times, t, side="right") - 1)
         return k, k + 1, float((t - times[k]) / (times[k + 1] - times[k]))
 
-    def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
-        """``(theta*, tau*, d_theta, d_torque, tip)`` of the reference at ``t``."""
+    def at(self, t: float) -> dict[str, np.ndarray]:
+        """The reference at ``t``: ``theta``, ``torque``, ``d_theta``, ``d_torque``,
+        ``displacement``, ``normal``, ``d_normal`` (as :class:`ShapeTarget`'s) and ``tip``."""
         a, b, s = self.weights(t)
         A, B = self.targets[a], self.targets[b]
-        return ((1 - s) * A.theta + s * B.theta, (1 - s) * A.torque + s * B.torque,
-                (1 - s) * A.d_theta + s * B.d_theta, (1 - s) * A.d_torque + s * B.d_torque,
-                (1 - s) * A.tip + s * B.tip)
+        out = {k: (1 - s) * getattr(A, k) + s * getattr(B, k)
+               for k in ("theta", "torque", "d_theta", "d_torque", "displacement", "normal", "d_normal", "tip")}
+        norm = np.linalg.norm(out["normal"], axis=-1, keepdims=True)
+        out["normal"] = np.divide(out["normal"], norm, out=np.zeros_like(out["normal"]), where=norm > 0)
+        return out
 
     def reachable(self, t: float) -> bool:
         """Whether the profiles the reference is between at ``t`` are both reachable."""

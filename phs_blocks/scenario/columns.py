@@ -37,6 +37,22 @@ def probes(scenario: "Scenario", system: PortHamiltonianSystem) -> dict[str, tup
     return out
 
 
+def chamber_points(scenario: "Scenario", system: PortHamiltonianSystem) -> list[tuple[int | None, int, int, float]]:
+    """Per chamber, the strip's node whose position a shape controller measures (the coupling
+    point's; the chamber's end, coupled relatively): ``(index of u or None on the linear beam,
+    index of v, index of psi, s)``, ``s`` the node's place along the undeformed strip (m)."""
+    if scenario.beam is None:
+        return []
+    beam = scenario.beam.block(scenario.chambers)
+    exact = scenario.beam.theory != "linear"
+    out = []
+    for c in scenario.chambers:
+        k = beam.node_at(c.end if c.coupling == "relative" else c.coupling_point)
+        out.append((system.index(f"beam.u[{k}]") if exact else None, system.index(f"beam.v[{k}]"),
+                    system.index(f"beam.psi[{k}]"), float(beam.nodes[k])))
+    return out
+
+
 def _theta_states(scenario: "Scenario") -> list[tuple[str, str | None]]:
     """Each chamber's angle: the state it is, or (coupled relatively) ``(end, start)``, its
     difference."""

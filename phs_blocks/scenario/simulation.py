@@ -16,7 +16,7 @@ from ..core.system import PortHamiltonianSystem
 from ..simulate import Result, SolverSettings, Trajectory, simulate_system
 from ..simulate.equilibrium import solve_equilibrium
 from .build import build, input_signals
-from .columns import probes, result_columns
+from .columns import chamber_points, probes, result_columns
 
 if TYPE_CHECKING:
     from .spec import Scenario
@@ -101,7 +101,7 @@ def controller_plant(scenario: Scenario, system: PortHamiltonianSystem, inputs: 
     """
     if scenario.beam is None:
         raise ControlError("tip control needs a beam (the low-scale model has no tip)", "controller")
-    return plant_of(system, scenario.chambers, probes(scenario, system), inputs)
+    return plant_of(system, scenario.chambers, probes(scenario, system), inputs, chamber_points(scenario, system))
 
 
 def simulate_closed_loop(
