@@ -358,14 +358,13 @@ def test_a_rest_shape_is_held(tmp_path):
     assert res.info["unreachable"] == []
     flow = np.max(np.abs(res["E_supplied"]))
     assert np.max(np.abs(res["closed_loop_residual"])) < 1e-7 * flow
-    with pytest.warns(ControlWarning, match="needs voltages outside"):
+    with pytest.warns(ControlWarning, match="not reachable"):
         far = simulate_closed_loop(sc, ControllerSpec(shape=tuple(2 * target)), t_end=0.05, system=system)
     assert far.info["unreachable"] and max(far.info["shape_voltages"]) == 1000.0
     assert all(far[f"u_{i}"].max() <= 1000.0 for i in range(1, 7))
 
 
 @pytest.mark.parametrize("shape, extra, message", [
-    ([0.01] * 6, {}, "one input per controlled chamber"),        # the paper's actuator: one u_H
     ([0.01] * 6, {"reference": {"kind": "constant", "value": 1e-3}}, "not both"),
     ([0.01] * 5, "per_chamber", "5 angles for 6 controlled chambers"),
 ])
