@@ -386,10 +386,6 @@ def test_a_shape_section_round_trips():
     sc = pb.Scenario.from_dict(data)
     assert sc.controller.shape == (0.01, 0.012, 0.014, 0.016, 0.018, 0.02)
     assert pb.Scenario.from_dict(sc.to_dict()) == sc
-    from phs_blocks.fmu.controller_law import controller_data
-
-    with pytest.raises(ControlError, match="shape control runs in process"):
-        controller_data(sc)
 
 
 CONTROLLER_IN_A_BARE_HOST = """

@@ -160,3 +160,85 @@ def test_a_morph_section_parses_and_round_trips():
         with pytest.raises(pb.ScenarioError, match=message) as err:
             pb.Scenario.from_dict(data)
         assert str(err.value).startswith("controller.shape")
+
+
+def shape_scenario(tmp_path, sc, angles, t_end=1.0) -> Path:
+    """``sc`` with a shape controller holding ``angles``, as a scenario file."""
+    from phs_blocks.scenario.yaml_io import dump_yaml
+
+    data = sc.to_dict()
+    data["controller"] = {"kind": "ida_pbc", "shape": list(angles)}
+    data["simulation"] = dict(data["simulation"], t_end=t_end)
+    path = tmp_path / "shape.yaml"
+    path.write_text(dump_yaml(data))
+    return path
+
+
+@pytest.mark.long
+def test_the_shape_law_travels_as_data_and_commands_what_the_in_process_law_does(loaded, tmp_path):
+    """law.json of a shape controller rebuilds a law that commands, on the same measurements,
+    exactly the voltages of the law the in-process loop runs (and the actuator FMU's interface
+    has the measured nodes' positions)."""
+    import json
+
+    from phs_blocks.control import IdaPbcLaw, law_data, shape_reference
+    from phs_blocks.fmu.controller_law import ida_pbc_law, measured
+    from phs_blocks.scenario.yaml_io import controller_to_dict
+    from phs_blocks.fmu.interface import fmu_interface
+    from phs_blocks.scenario import controller_plant
+
+    sc, system, (angles, _) = loaded
+    sc = pb.load_scenario(shape_scenario(tmp_path, sc, angles))
+    plant = controller_plant(sc, system)
+    reference = shape_reference(plant, sc.controller.profiles, 0.0, 1000.0)
+    here = IdaPbcLaw(sc.controller, plant.model, None, plant, shape=reference)
+    data = json.loads(json.dumps(law_data(sc.controller, controller_to_dict(sc.controller), plant, None, reference)))
+    assert measured(data)[-2:] == (("x", "m"), ("y", "m")) and "family" not in data
+    names = {v.name for v in fmu_interface(sc, system).outputs}
+    assert {f"{k}_{i}" for k in "xy" for i in range(1, 7)} <= names
+    there = ida_pbc_law(data)
+    rng = np.random.default_rng(3)
+    x = np.zeros(system.n_states)
+    for k in range(8):  # a plant on its way up: states near the held shape's, a drift current
+        x = 0.1 * k * here.shape.targets[0].state + 1e-5 * rng.standard_normal(system.n_states)
+        x[plant.l_p] = here.shape.targets[0].state[plant.l_p]  # (a top film as long as it is there)
+        u_here, rec_here = here.update(0.005 * k, x)
+        theta, l_p, i_L, V, y = plant.measure(x)
+        d = plant.displacements(x)
+        u_there, rec_there = there.command(0.005 * k, theta, l_p, i_L, V, y, displacement=d)
+        assert np.allclose(u_there, u_here, rtol=1e-12, atol=1e-9)
+        assert rec_there["H_c"] == pytest.approx(rec_here["H_c"], rel=1e-12, abs=1e-300)
+    assert max(u_here) > 0
+
+
+@pytest.mark.fmu
+def test_the_shape_controller_fmu_pair_in_libcosim_matches_the_in_process_loop(loaded, tmp_path):
+    """actuator.fmu + ida_pbc_controller.fmu of a shape-control scenario (``phs-blocks fmu build``
+    and ``--controller``, as for the tip controller), run by libcosim: the tip equals the
+    in-process loop with the co-simulation's one-period hold to 1e-4 of the reference (the tip
+    pair's tolerance), and every voltage to 0.1 V."""
+    pytest.importorskip("libcosimpy")
+    pytest.importorskip("pythonfmu")
+    import json
+    import os
+    import subprocess
+    import sys
+
+    sc, _, (angles, _) = loaded
+    path = shape_scenario(tmp_path, sc, angles)
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(root), os.environ.get("PYTHONPATH")])))
+    done = subprocess.run([sys.executable, str(root / "tests" / "fmu_harness" / "ida_pbc_loop.py"), "--scenario",
+                           str(path), "--out", str(tmp_path), "--t-end", "1.0", "--json", str(tmp_path / "m.json")],
+                          capture_output=True, text=True, env=env, timeout=900)
+    assert done.returncode == 0, done.stderr
+    m = json.loads((tmp_path / "m.json").read_text())
+    assert m["samples"] == 200
+    assert m["relative_tip_difference"] < 1e-4
+    assert m["max_voltage_difference_all"] < 1e-4 * 1000.0
+    law = json.loads(__import__("zipfile").ZipFile(tmp_path / "ida_pbc_controller.fmu").read("resources/law.json"))
+    assert law["inputs"] == [f"u_{i}" for i in range(1, 7)] and "shape" in law
+    from fmpy.ssp.ssd import read_ssd
+
+    ssd = read_ssd(str(tmp_path / "closed_loop_ida_pbc.ssp"), validate=True)
+    assert len(ssd.system.connections) == 1 + 6 * 6 + 6  # tip, 6 measurements x 6 chambers, 6 voltages

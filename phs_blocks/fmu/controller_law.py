@@ -7,13 +7,14 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
-from ..control import ControllerSpec, IdaPbcLaw, equilibrium_family, law_data, law_from_data
+from ..control import ControllerSpec, IdaPbcLaw, equilibrium_family, law_data, law_from_data, shape_reference
 from ..control.pi import PI_GAINS
 from ..core.errors import ControlError
 from ..scenario.simulation import controller_plant
 from ..scenario.spec import Scenario
 from ..scenario.yaml_io import controller_to_dict
 from ..scenario.signal_section import parse_signal
+from ..simulate.signals import Constant
 
 #: The file in the FMU's resources.
 LAW_FILE = "law.json"
@@ -24,12 +25,19 @@ PI_UNITS = {"reference": "m", "measurement": "m", "u": "V", "error": "m", "integ
 
 #: The IDA-PBC controller FMU's measurements of each controlled chamber, and their units.
 MEASURED = (("theta", "rad"), ("l_p", "m"), ("i_L", "A"), ("V", "V"))
+#: A shape controller's too: the position of each controlled chamber's measured node.
+MEASURED_SHAPE = (("x", "m"), ("y", "m"))
+
+
+def measured(law: Mapping[str, Any]) -> tuple[tuple[str, str], ...]:
+    """The per-chamber measurements of the IDA-PBC controller FMU of ``law`` (``law.json``)."""
+    return MEASURED + (MEASURED_SHAPE if "shape" in law else ())
 
 
 def ida_pbc_units(law: dict[str, Any]) -> dict[str, str]:
     """Variable name -> unit of the IDA-PBC controller FMU of ``law`` (``law.json``)."""
     out = {"tip_deflection": "m", "reference": "m", "xi": "m"}
-    for kind, unit in MEASURED:
+    for kind, unit in measured(law):
         out.update({f"{kind}_{n}": unit for n in law["numbers"]})
     out.update({name: "V" for name in law["inputs"]})
     return out
@@ -66,24 +74,26 @@ def controller_data(scenario: Scenario | None, kind: str | None = None) -> dict[
     Raises
     ------
     ControlError
-        As :func:`controller_spec`; for a shape reference (shape control runs in process).
+        As :func:`controller_spec`.
     """
     spec = controller_spec(scenario, kind)
     section = dict(controller_to_dict(spec), gains=spec.gain_values, family_points=spec.family_points)
     if spec.kind == "pi":
         return {"controller": section}
     assert scenario is not None
-    if spec.shape:
-        raise ControlError("the controller FMU follows a tip reference; shape control runs in process", "controller")
     system = scenario.build()
     plant = controller_plant(scenario, system, spec.inputs)
+    if spec.profiles:
+        return law_data(spec, section, plant, None, shape_reference(plant, spec.profiles, spec.u_min, spec.u_max))
     family = equilibrium_family(plant, spec.u_max, spec.family_points, spec.u_min)
     return law_data(spec, section, plant, family)
 
 
 def ida_pbc_law(data: Mapping[str, Any]) -> IdaPbcLaw:
     """A fresh IDA-PBC law from :func:`controller_data`'s mapping."""
-    return law_from_data(data, parse_signal(data["controller"]["reference"], "controller.reference"))
+    c = data["controller"]
+    reference = parse_signal(c["reference"], "controller.reference") if "reference" in c else Constant(0.0)
+    return law_from_data(data, reference)
 
 
 def pi_gains(data: Mapping[str, Any]) -> dict[str, float]:

@@ -8,8 +8,9 @@ PI (``reference``, ``measurement`` in; ``u``, ``error``, ``integral`` out; ``Kp`
 communication step, :func:`phs_blocks.control.pi.pi_step` with period ``h``.
 
 IDA-PBC (``tip_deflection`` and, per controlled chamber ``i``, ``theta_i``, ``l_p_i``, ``i_L_i``,
-``V_i`` in; the driven voltages, ``reference`` and ``xi`` out): at each ``fmi2DoStep(t, h)`` the
-law's command on the measurements at ``t``; ``h`` must be the controller's period.
+``V_i`` in, and for a shape controller ``x_i``, ``y_i``, the position of its measured node; the
+driven voltages, ``reference`` and ``xi`` out): at each ``fmi2DoStep(t, h)`` the law's command on
+the measurements at ``t``; ``h`` must be the controller's period.
 """
 
 from __future__ import annotations
@@ -23,7 +24,9 @@ from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from ..control.pi import pi_step
-from .controller_law import LAW_FILE, MEASURED, ida_pbc_law, pi_gains
+import numpy as np
+
+from .controller_law import LAW_FILE, MEASURED, ida_pbc_law, measured, pi_gains
 
 def _law(resources: str) -> dict[str, Any]:
     return json.loads((Path(resources) / LAW_FILE).read_text())
@@ -85,7 +88,7 @@ class IdaPbcControllerSlave(Fmi2Slave):
     """IDA-PBC tip controller: energy shaping, damping injection, integral action, limited voltages."""
 
     author = "phs_blocks"
-    description = "IDA-PBC tip controller with integral action; voltages limited to [u_min, u_max]"
+    description = "IDA-PBC tip or shape controller with integral action; voltages limited to [u_min, u_max]"
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
@@ -99,7 +102,9 @@ class IdaPbcControllerSlave(Fmi2Slave):
         self.register_variable(Real("tip_deflection", causality=Fmi2Causality.input,
                                     variability=Fmi2Variability.continuous, description="measured tip deflection"))
         self.numbers = list(self.law_data["numbers"])
-        for kind, _ in MEASURED:
+        shape = self.law_data.get("shape")
+        self.point_s = np.array(shape["point_s"], float) if shape is not None else None
+        for kind, _ in measured(self.law_data):
             for n in self.numbers:
                 name = f"{kind}_{n}"
                 setattr(self, name, 0.0)
@@ -129,8 +134,12 @@ class IdaPbcControllerSlave(Fmi2Slave):
                 self.log(f"step {step_size:g} s differs from the controller's period {self.law.spec.period:g} s",
                          Fmi2Status.error)
                 return False
-            measured = [[getattr(self, f"{kind}_{n}") for n in self.numbers] for kind, _ in MEASURED]
-            u, rec = self.law.command(current_time, *measured, self.tip_deflection)
+            values = [[getattr(self, f"{kind}_{n}") for n in self.numbers] for kind, _ in MEASURED]
+            displacement = None
+            if self.point_s is not None:
+                displacement = np.stack([np.array([getattr(self, f"x_{n}") for n in self.numbers]) - self.point_s,
+                                         np.array([getattr(self, f"y_{n}") for n in self.numbers])], axis=-1)
+            u, rec = self.law.command(current_time, *values, self.tip_deflection, displacement=displacement)
             for name, value in zip(self.law_data["inputs"], u):
                 setattr(self, name, float(value))
             self.reference, self.xi = rec["reference"], rec["xi"]

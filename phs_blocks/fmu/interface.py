@@ -19,7 +19,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from ..core.system import PortHamiltonianSystem
-from ..scenario.columns import probes
+from ..scenario.columns import chamber_points, probes
 from ..scenario.names import apply_values, resolve_name
 from ..scenario.sections import BEAM_PARAMETERS, CHAMBER_PARAMETERS, TIP_FORCE, TIP_MOMENT
 from ..scenario.spec import Scenario
@@ -120,6 +120,13 @@ def _outputs(scenario: Scenario, system: PortHamiltonianSystem, voltages: list[s
                                   index=tuple(index), coefficients=(1.0, -1.0)))
             else:
                 out.append(Output(f"{kind}_{i}", "output", unit, text[kind].format(i=i), source=src, index=index))
+    if scenario.controller is not None and scenario.controller.profiles:  # what a shape controller measures
+        for i, (iu, iv, _, s) in enumerate(chamber_points(scenario, system), start=1):
+            out.append(Output(f"x_{i}", "output", "m", f"horizontal position of chamber {i}'s measured node (its "
+                              "coupling point) from the clamp", source="linear", index=() if iu is None else (iu,),
+                              coefficients=() if iu is None else (1.0,), offset=s))
+            out.append(Output(f"y_{i}", "output", "m", f"vertical position of chamber {i}'s measured node",
+                              source="x", index=iv))
     for spec in scenario.blocks:  # the states of the scenario's own blocks, by name
         states = system.blocks.get(spec.name, slice(0, 0))
         out += [state_output(system, i) for i in range(states.start, states.stop)]

@@ -8,8 +8,8 @@ Builds (in a separate process, ``phs-blocks fmu build`` and ``phs-blocks fmu bui
 --controller``) ``actuator.fmu`` and ``ida_pbc_controller.fmu`` from a scenario
 with an ``ida_pbc`` controller section (default: the shipped paper-6-chambers-tip-control),
 writes ``OspSystemStructure.xml`` (both simulators stepping at the controller's period; the
-actuator's ``tip_deflection``, ``theta_i``, ``l_p_i``, ``i_L_i``, ``V_i`` to the controller, its
-voltages back) and the same system as an SSP 1.0 package ``closed_loop_ida_pbc.ssp`` (both FMUs
+actuator's ``tip_deflection``, ``theta_i``, ``l_p_i``, ``i_L_i``, ``V_i`` and, for a shape
+controller, ``x_i``, ``y_i`` to the controller, its voltages back) and the same system as an SSP 1.0 package ``closed_loop_ida_pbc.ssp`` (both FMUs
 inside, the actuator's input nominal bound), runs one of them in libcosim (``--system``), runs the same loop in process with the co-simulation's
 one-period delay (``simulate_closed_loop(..., delay=1)``), and prints the largest tip difference
 relative to the largest reference. Writes ``fmu_loop.csv`` (time, reference, both tips, and
@@ -112,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
     driven, numbers = law["inputs"], law["numbers"]
     connections = [("actuator", "tip_deflection", "controller", "tip_deflection")]
     connections += [("actuator", f"{kind}_{n}", "controller", f"{kind}_{n}")
-                    for kind in ("theta", "l_p", "i_L", "V") for n in numbers]
+                    for kind in ("theta", "l_p", "i_L", "V") + (("x", "y") if "shape" in law else ()) for n in numbers]
     connections += [("controller", name, "actuator", name) for name in driven]
     simulators = {"actuator": folder / "actuator.fmu", "controller": folder / "ida_pbc_controller.fmu"}
     values = {"actuator": {f"{name}_nominal": spec.u_max for name in driven}}
@@ -124,6 +124,7 @@ def main(argv: list[str] | None = None) -> int:
         structure = ssp
     watched = {"tip": ("actuator", "tip_deflection"), "u": ("actuator", driven[0]),
                "reference": ("controller", "reference")}
+    watched.update({f"u:{name}": ("actuator", name) for name in driven[1:]})
     start = time.perf_counter()
     fmu = run_libcosim(structure, args.t_end, spec.period, watched)
     wall = time.perf_counter() - start
@@ -138,6 +139,12 @@ def main(argv: list[str] | None = None) -> int:
     result = {"samples": int(inside.sum()), "relative_tip_difference": deviation, "reference_scale": scale,
               "max_voltage_difference": float(np.max(np.abs(fmu["u"][inside] - u_in))), "wall_time": wall,
               "tip_at_end": float(fmu["tip"][inside][-1]), "reference_at_end": float(inproc["reference"][-1])}
+    # every driven voltage (a shape controller drives several)
+    result["max_voltage_difference_all"] = max(
+        float(np.max(np.abs(fmu["u" if name == driven[0] else f"u:{name}"][inside] - inproc[name][k[inside] - 1])))
+        for name in driven)
+    if "shape_error" in inproc.columns:
+        result["shape_error_at_end"] = float(inproc["shape_error"][-1])
     print(f"IDA-PBC FMU pair in libcosim from {structure.name}, {args.t_end:g} s in {wall:.1f} s wall: the tip differs from the "
           f"in-process loop by at most {deviation:.2e} of the largest reference ({scale * 1e3:.3g} mm); voltages by "
           f"{result['max_voltage_difference']:.3g} V")
