@@ -7,7 +7,7 @@ import copy
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -78,6 +78,57 @@ class Design:
     chamber_angles: np.ndarray = field(default_factory=lambda: np.zeros(0))
     pareto: tuple[ParetoPoint, ...] | None = None
     stats: dict = field(default_factory=dict)
+
+    def hold(self, *, gains: Mapping[str, float] | None = None, u_max: float | None = None, period: float = 0.005,
+             then: Sequence[tuple[float, "Design"]] = ()) -> Any:
+        """The designed scenario under an IDA-PBC shape controller that holds the designed shape
+        (its chamber angles as the ``shape`` reference; docs/control.md): the step from a target
+        picture to a running closed loop (``.simulate()``, ``phs-blocks fmu build``).
+
+        Parameters
+        ----------
+        gains : mapping, optional
+            Controller gains (``k_P``, ``k_S``, ...; the others take their defaults).
+        u_max : float, optional
+            The amplifiers' limit, V (default: 1000 V, or 1.25 times the designed peak voltage
+            if that is higher, leaving the integrators room against a load).
+        period : float
+            Sampling period, s.
+        then : sequence of (float, Design)
+            Morph on to other designs of the same layout: ``(t, design)``, ``t`` rising (s). The
+            reference starts at this design's shape (time 0) and moves linearly from each
+            shape to the next, reaching each design's at its ``t``; the last is held after it.
+
+        Returns
+        -------
+        Scenario
+            ``self.scenario`` with a ``controller`` section.
+
+        Raises
+        ------
+        DesignError
+            If a later design has another number of chambers.
+        """
+        from ..scenario.spec import Scenario
+
+        n = len(self.chamber_angles)
+        for t, other in then:
+            if len(other.chamber_angles) != n:
+                raise DesignError(f"a design to morph to has {len(other.chamber_angles)} chambers, this one {n}",
+                                  "then")
+        limit = float(u_max) if u_max is not None else max(1000.0, 1.25 * float(self.peak_voltage))
+        section: dict[str, Any] = {"kind": "ida_pbc", "limits": {"u_min": 0.0, "u_max": limit}, "period": period}
+        if gains:
+            section["gains"] = {k: float(v) for k, v in gains.items()}
+        angles = [float(a) for a in self.chamber_angles]
+        if then:
+            section["shape"] = [{"t": 0.0, "angles": angles}] + [
+                {"t": float(t), "angles": [float(a) for a in other.chamber_angles]} for t, other in then]
+        else:
+            section["shape"] = angles
+        data = self.scenario.to_dict()
+        data["controller"] = section
+        return Scenario.from_dict(data, source=self.scenario.source)
 
 
 def design(scenario, target, vary: Mapping[str, Any], *, u_max: float | None = None, min_gap: float = 1e-3,
