@@ -107,6 +107,7 @@ def test_a_morph_reaches_the_second_profile():
     assert res["reference"][mid] == pytest.approx(0.5 * (res["reference"][0] + res["reference"][-1]), rel=1e-9)
 
 
+@pytest.mark.long
 def test_a_profile_beyond_the_limits_names_the_inputs_and_holds_the_nearest():
     """Twice the angles of a 900..400 V profile need more than 1 kV on some inputs: the warning
     names them, the info says what is held instead, and the voltages stay within the limits."""
@@ -114,7 +115,8 @@ def test_a_profile_beyond_the_limits_names_the_inputs_and_holds_the_nearest():
     system = sc.build()
     angles, _ = held(sc, system, U_A)
     far = tuple(2 * a for a in angles)
-    with pytest.warns(ControlWarning, match=r"not reachable \(inputs? u_1 needs [0-9.]+ V") as caught:
+    message = r"not reachable \(inputs u_1, u_2 need [0-9.]+, [0-9.]+ V, outside the limits"
+    with pytest.warns(ControlWarning, match=message) as caught:
         res = simulate_closed_loop(sc, ControllerSpec(shape=far), t_end=0.05, system=system)
     report = res.info["shape_profiles"][0]
     assert not report["reachable"] and "u_1" in report["saturated"]
@@ -124,6 +126,7 @@ def test_a_profile_beyond_the_limits_names_the_inputs_and_holds_the_nearest():
     assert res.info["unreachable"] and all(res[f"u_{j}"].max() <= 1000.0 for j in range(1, 7))
 
 
+@pytest.mark.long
 def test_chambers_sharing_a_voltage_report_the_angles_they_cannot_hold():
     """The paper's actuator (one u_H for six chambers) asked for a profile made with six
     different voltages: the shape is accepted, solved in the least-squares sense, and the

@@ -149,8 +149,9 @@ def shape_report(shape: ShapeReference, inputs: Sequence[str], chambers: Sequenc
         unheld = [int(chambers[i]) for i in target.unheld]
         why = []
         if saturated:
-            why.append("input" + ("s " if len(saturated) > 1 else " ") + ", ".join(
-                f"{inputs[j]} needs {target.needed[j]:.1f} V" for j in target.saturated) + " (outside the limits)")
+            many = len(saturated) > 1
+            why.append(f"input{'s' if many else ''} {', '.join(saturated)} need{'' if many else 's'} "
+                       f"{', '.join(f'{target.needed[j]:.1f}' for j in target.saturated)} V, outside the limits")
         if unheld:
             why.append("chamber" + ("s " if len(unheld) > 1 else " ") + ", ".join(map(str, unheld))
                        + " cannot reach " + ("their" if len(unheld) > 1 else "its") + " angle")

@@ -151,8 +151,9 @@ def shape_target(plant: Plant, theta: tuple[float, ...], u_min: float, u_max: fl
     Jacobian of the equilibrium solver; least squares where chambers share an input.
 
     When the voltages it needs are outside ``[u_min, u_max]``, those inputs are held at their
-    limit and the others solved again (the nearest profile within the limits): the result says
-    which inputs saturate (``saturated``) and which chambers miss their angle (``unheld``), with
+    limit and the others solved again (the nearest profile within the limits). Unless every
+    chamber is then still within the tolerance of its angle, the result says which inputs
+    saturate (``saturated``) and which chambers miss their angle (``unheld``), with
     ``reachable=False``.
 
     Raises
@@ -241,7 +242,9 @@ def shape_target(plant: Plant, theta: tuple[float, ...], u_min: float, u_max: fl
         jt, jq = jacobian(w, eq, np.ones(n_in, bool))
         jn = np.zeros((group.size, n_in))
     unheld = tuple(int(i) for i in np.nonzero(np.abs(th - target) > HELD_TOLERANCE * scale)[0])
-    reachable = not message and not saturated and not unheld
+    if not unheld:  # beyond a limit, but the profile is held within the tolerance there all the same
+        saturated = ()
+    reachable = not message and not unheld
     if not message and saturated:
         message = "needs " + ", ".join(f"input {j + 1} at {needed[j]:.1f} V" for j in saturated)
     if not message and unheld:
