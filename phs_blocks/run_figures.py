@@ -215,15 +215,21 @@ def control_figure(scenario, result: Result):
     plt = _pyplot()
     fig, (top, mid, bottom) = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
     t = result.time
-    top.plot(t, result["reference"] * 1e3, color="k", lw=1, label="reference")
-    if "reference_filtered" in result:
-        top.plot(t, result["reference_filtered"] * 1e3, color="0.5", lw=1, ls=":", label="target (filtered)")
-    top.plot(t, result["tip_deflection"] * 1e3, color="C0", label="tip deflection")
-    top.set_ylabel("tip [mm]")
+    kind = (getattr(scenario, "controller", None) and scenario.controller.kind) or "closed loop"
+    if "shape_error" in result:  # a shape controller: the strip's distance from the reference shape
+        top.semilogy(t, np.maximum(result["shape_error"], 1e-12), color="C0", label="shape error (RMS / L)")
+        top.axhline(1e-3, color="0.5", lw=1, ls=":", label="1e-3")
+        top.set_ylabel("shape error [1]")
+        _title(top, f"{scenario.name}: {kind} shape control")
+    else:
+        top.plot(t, result["reference"] * 1e3, color="k", lw=1, label="reference")
+        if "reference_filtered" in result:
+            top.plot(t, result["reference_filtered"] * 1e3, color="0.5", lw=1, ls=":", label="target (filtered)")
+        top.plot(t, result["tip_deflection"] * 1e3, color="C0", label="tip deflection")
+        top.set_ylabel("tip [mm]")
+        _title(top, f"{scenario.name}: {kind} tip control")
     top.legend(fontsize=8)
     top.grid(alpha=0.3)
-    kind = (getattr(scenario, "controller", None) and scenario.controller.kind) or "closed loop"
-    _title(top, f"{scenario.name}: {kind} tip control")
     driven = [c.input for c in scenario.chambers]
     for k, name in enumerate(dict.fromkeys(driven)):
         mid.plot(t, result[name], color=f"C{k + 1}", lw=1, label=name)
