@@ -245,3 +245,29 @@ def test_the_shape_controller_fmu_pair_in_libcosim_matches_the_in_process_loop(l
 
     ssd = read_ssd(str(tmp_path / "closed_loop_ida_pbc.ssp"), validate=True)
     assert len(ssd.system.connections) == 1 + 6 * 6 + 6  # tip, 6 measurements x 6 chambers, 6 voltages
+
+
+@pytest.mark.long
+def test_from_a_target_picture_to_a_running_closed_loop(tmp_path):
+    """A target file (the centreline of the 900..400 V equilibrium, solved here), designed by
+    ``pb.design`` on the per-chamber actuator (voltages free), held by ``Design.hold()``: the
+    designed voltages are the known ones, and the closed loop reaches the target within 1e-3 L."""
+    sc = per_chamber()
+    system = sc.build()
+    _, centreline = held(sc, system, U_A)
+    rows = centreline[1::2]  # every other node, the clamp left out: s = x on the linear strip
+    (tmp_path / "target.csv").write_text("s,x,y\n" + "".join(f"{x:.6f},{x:.6f},{y:.9f}\n" for x, y in rows))
+    vary = {f"inputs.u_{i}.value": (0.0, 1000.0) for i in range(1, 7)}
+    design = pb.design(sc, tmp_path / "target.csv", vary=vary)
+    assert design.rms < 1e-5
+    assert np.allclose([design.inputs[f"u_{i}"] for i in range(1, 7)], U_A, rtol=1e-3)
+    closed = design.hold(gains={"k_S": 2.0})
+    assert closed.controller.shape == tuple(float(a) for a in design.chamber_angles)
+    assert closed.controller.u_max == pytest.approx(1.25 * design.peak_voltage) and closed.controller.u_max > 1000
+    assert closed.controller.gain_values["k_S"] == 2.0
+    res = simulate_closed_loop(closed, t_end=1.0)
+    assert res.info["shape_profiles"][0]["reachable"]
+    error = rms(res, centreline)
+    assert error[-1] < 1e-3 and np.max(np.abs(res["shape_error"] - error)) < 1e-6  # (the design is within 1e-5)
+    morph = design.hold(then=[(0.5, design)])
+    assert morph.controller.profiles == ((0.0, closed.controller.shape), (0.5, closed.controller.shape))
