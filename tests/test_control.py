@@ -350,7 +350,9 @@ def test_a_rest_shape_is_held(tmp_path):
     u[[system.input_names.index(f"u_{i}") for i in range(1, 7)]] = u_true
     eq = sc.equilibrium(dict(zip(system.input_names, u)), system=system)
     target = np.array([eq[f"theta_{i}"][0] for i in range(1, 7)])
-    res = simulate_closed_loop(sc, ControllerSpec(shape=tuple(target)), t_end=1.5, system=system)
+    # the proportional shape mode (the integrators off: tests/test_shape_control.py has them)
+    res = simulate_closed_loop(sc, ControllerSpec(shape=tuple(target), gains=(("k_S", 0.0),)), t_end=1.5,
+                               system=system)
     assert np.allclose(res.info["shape_voltages"], u_true, rtol=1e-6)
     theta = np.array([res[f"theta_{i}"][-1] for i in range(1, 7)])
     assert np.all(np.abs(theta - target) < 0.01 * np.abs(target))

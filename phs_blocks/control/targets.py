@@ -211,7 +211,8 @@ def shape_target(plant: Plant, theta: tuple[float, ...], u_min: float, u_max: fl
                 break
         return w
 
-    lo, hi = np.full(n_in, -(2 * u_max) ** 2), np.full(n_in, (2 * u_max) ** 2)
+    # the angles are even in u: w < 0 means nothing, and the solve's slope vanishes there
+    lo, hi = np.zeros(n_in), np.full(n_in, (2 * u_max) ** 2)
     message = ""
     w = np.full(n_in, (0.5 * u_max) ** 2)
     try:
