@@ -69,7 +69,7 @@ def test_a_held_profile_recovers_from_a_tip_load_step_with_integral_action(loade
     loop's energy audit closes."""
     sc, system, (angles, centreline) = loaded
     runs = {k_S: simulate_closed_loop(sc, ControllerSpec(shape=angles, gains=(("k_S", k_S),)), t_end=t_end,
-                                      system=system) for k_S, t_end in ((2.0, 2.0), (0.0, 1.4))}
+                                      system=system) for k_S, t_end in ((2.0, 2.0), (0.0, 1.2))}
     for k_S, res in runs.items():
         error = rms(res, centreline)
         after = res.time > 0.4
