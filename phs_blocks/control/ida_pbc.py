@@ -17,12 +17,13 @@ In the shape mode (a :class:`~.targets.ShapeReference`) the target is the refere
 ``(theta*, tau*)(t)`` through the reference filter, moved along the equilibrium manifold by one
 integrator per driven input (:class:`~.ida_pbc_block.ShapeIntegrator`)::
 
-    dw_j    = z_j / a_j,    a_j = mean over input j's chambers of d theta*_i / d w_j
-    theta_d = theta_f + (d theta*/d w) dw,    tau_d = tau_f + (d tau*/d w) dw
-    z_j'    = k_I e_j,      e_j = mean over input j's chambers of (theta_m,i - theta_i)
+    theta_d = theta_f + (d theta*/d w) dw,    tau_d = tau_f + (d tau*/d w) dw,    dw = N^-1 z
+    z_j'    = k_S e_j,      e_j = mean over input j's chambers of n_i . (d_m,i - d_i)
 
-(``w = u^2``; ``theta_m`` is the filtered target lagged by ``model_lag``); ``z_j`` is held while
-input ``j`` is at a limit that the error pushes it further into.
+(``w = u^2``; ``d_i`` the displacement of chamber ``i``'s measured node from its place on the
+undeformed strip, ``d_m`` the filtered reference's lagged by ``model_lag``, ``n_i`` the strip's
+normal there at the reference; ``N`` the derivative of the inputs' errors' outputs with respect
+to ``w``); ``z_j`` is held while input ``j`` is at a limit that its error pushes further into.
 """
 
 from __future__ import annotations

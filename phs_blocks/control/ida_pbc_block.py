@@ -176,11 +176,12 @@ class IdaPbcController(Block):
 class ShapeIntegrator(Block):
     """The shape mode's integral action: one integrator per driven voltage input.
 
-    State ``z[j]`` (rad) integrates input ``j``'s shape error, ``z_j' = k_I e_j`` (``e_j`` the
-    mean angle error of the chambers it drives, rad); the law moves the desired equilibrium by
-    ``z_j`` along input ``j``'s direction of the equilibrium manifold (docs/control.md).
-    ``H_z = k_z |z|^2 / 2`` (``k_z``, N m/rad: it scales the audit only), ``J = R = 0``,
-    ``G = I``: a lossless storage whose port ``error[j]`` takes ``k_I e_j`` in.
+    State ``z[j]`` (m) integrates input ``j``'s shape error, ``z_j' = k_I e_j`` (``e_j`` the mean
+    displacement error, along the strip's normal, of the measured nodes of the chambers it
+    drives, m); the law moves the desired equilibrium so that input ``j``'s output moves by
+    ``z_j`` (docs/control.md). ``H_z = k_z |z|^2 / 2`` (``k_z``, N/m: it scales the audit
+    only), ``J = R = 0``, ``G = I``: a lossless storage whose port ``error[j]`` takes ``k_I e_j``
+    in.
 
     Parameters
     ----------
@@ -189,7 +190,7 @@ class ShapeIntegrator(Block):
     k_I : float
         Integral gain, 1/s (0: no integral action).
     k_z : float
-        The storage's stiffness, N m/rad.
+        The storage's stiffness, N/m.
     """
 
     n_inputs: int
@@ -202,11 +203,11 @@ class ShapeIntegrator(Block):
         check_parameters(self, positive=("k_z",), nonnegative=("k_I",))
 
     def states(self) -> tuple[State, ...]:
-        return tuple(State(f"z[{j}]", "rad", description=f"integral of input {j}'s shape error")
+        return tuple(State(f"z[{j}]", "m", description=f"integral of input {j}'s shape error")
                      for j in range(1, self.n_inputs + 1))
 
     def ports(self) -> tuple[Port, ...]:
-        return tuple(Port(f"error[{j}]", ("torque", "N m"), ("angular velocity", "rad/s"), "flow",
+        return tuple(Port(f"error[{j}]", ("force", "N"), ("velocity", "m/s"), "flow",
                           description=f"k_I times input {j}'s shape error in, integrator effort out")
                      for j in range(1, self.n_inputs + 1))
 
@@ -227,7 +228,7 @@ class ShapeIntegrator(Block):
         return float(0.5 * self.k_z * z @ z)
 
     def step(self, z: np.ndarray, error_flow: np.ndarray, h: float) -> ControllerStep:
-        """Advance over one period ``h`` with the flows ``error_flow`` (rad/s, ``k_I`` times the
+        """Advance over one period ``h`` with the flows ``error_flow`` (m/s, ``k_I`` times the
         errors, 0 where held): ``z + h flow``; ``supplied = k_z z_mid . (h flow)`` equals the
         change of ``H_z`` exactly (the midpoint rule on a quadratic storage), nothing dissipated."""
         z = np.asarray(z, float)
