@@ -350,7 +350,9 @@ def test_a_rest_shape_is_held(tmp_path):
     u[[system.input_names.index(f"u_{i}") for i in range(1, 7)]] = u_true
     eq = sc.equilibrium(dict(zip(system.input_names, u)), system=system)
     target = np.array([eq[f"theta_{i}"][0] for i in range(1, 7)])
-    res = simulate_closed_loop(sc, ControllerSpec(shape=tuple(target)), t_end=1.5, system=system)
+    # the proportional shape mode (the integrators off: tests/test_shape_control.py has them)
+    res = simulate_closed_loop(sc, ControllerSpec(shape=tuple(target), gains=(("k_S", 0.0),)), t_end=1.5,
+                               system=system)
     assert np.allclose(res.info["shape_voltages"], u_true, rtol=1e-6)
     theta = np.array([res[f"theta_{i}"][-1] for i in range(1, 7)])
     assert np.all(np.abs(theta - target) < 0.01 * np.abs(target))
@@ -358,14 +360,13 @@ def test_a_rest_shape_is_held(tmp_path):
     assert res.info["unreachable"] == []
     flow = np.max(np.abs(res["E_supplied"]))
     assert np.max(np.abs(res["closed_loop_residual"])) < 1e-7 * flow
-    with pytest.warns(ControlWarning, match="needs voltages outside"):
+    with pytest.warns(ControlWarning, match="not reachable"):
         far = simulate_closed_loop(sc, ControllerSpec(shape=tuple(2 * target)), t_end=0.05, system=system)
     assert far.info["unreachable"] and max(far.info["shape_voltages"]) == 1000.0
     assert all(far[f"u_{i}"].max() <= 1000.0 for i in range(1, 7))
 
 
 @pytest.mark.parametrize("shape, extra, message", [
-    ([0.01] * 6, {}, "one input per controlled chamber"),        # the paper's actuator: one u_H
     ([0.01] * 6, {"reference": {"kind": "constant", "value": 1e-3}}, "not both"),
     ([0.01] * 5, "per_chamber", "5 angles for 6 controlled chambers"),
 ])
@@ -387,10 +388,6 @@ def test_a_shape_section_round_trips():
     sc = pb.Scenario.from_dict(data)
     assert sc.controller.shape == (0.01, 0.012, 0.014, 0.016, 0.018, 0.02)
     assert pb.Scenario.from_dict(sc.to_dict()) == sc
-    from phs_blocks.fmu.controller_law import controller_data
-
-    with pytest.raises(ControlError, match="shape control runs in process"):
-        controller_data(sc)
 
 
 CONTROLLER_IN_A_BARE_HOST = """
