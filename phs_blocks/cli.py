@@ -218,7 +218,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        if getattr(args, "scenario", None):  # every command takes a file or a shipped name
+        if getattr(args, "scenario", None) is not None:  # every command takes a file or a shipped name
             from .scenario.shipped import resolve_scenario
 
             args.scenario = str(resolve_scenario(args.scenario))

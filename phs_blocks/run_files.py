@@ -20,7 +20,7 @@ from typing import Iterator
 
 import numpy as np
 
-from .core.errors import PhsBlocksError
+from .core.paths import writable_folder
 from .simulate.result import Result
 
 #: Every file a run may write; a run replaces the whole set (an earlier plot it does not
@@ -39,27 +39,10 @@ class WrittenRun:
 
 
 def check_output_folder(out: str | Path) -> Path:
-    """Raise :class:`PhsBlocksError` unless results can be written to the folder ``out``.
-
-    ``out`` may not exist yet (it is created when the results are written); then its nearest
-    existing parent must be a folder that can be written. Nothing is left on disk.
-    """
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise PhsBlocksError("exists and is not a folder", str(out))
-    base = out
-    while not base.exists() and base != base.parent:
-        base = base.parent
-    if not base.is_dir():
-        raise PhsBlocksError(f"cannot create a folder here: {base} is a file", str(out))
-    try:  # os.access is no use here (a superuser passes it everywhere): try to write
-        fd, probe = tempfile.mkstemp(dir=base, prefix=".phs-blocks-probe-")
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as err:
-        where = "" if base == out else f" (in {base})"
-        raise PhsBlocksError(f"cannot write there{where}: {err.strerror or err}", str(out)) from None
-    return out
+    """Raise :class:`PhsBlocksError` unless results can be written to the folder ``out``
+    (:func:`phs_blocks.core.paths.writable_folder`: it may not exist yet; an empty string,
+    a file or a folder that takes no file is refused). Nothing is left on disk."""
+    return writable_folder(out, "--out")
 
 
 def write_run(scenario, result: Result, out: str | Path, plots: bool = True, animate: bool = False) -> WrittenRun:

@@ -27,6 +27,7 @@ from typing import Any, Mapping, Sequence
 
 from .._version import __version__
 from ..core.errors import PhsBlocksError
+from ..core.paths import move_into_place, writable_file
 from ..interconnect import Interconnection
 from ..scenario import Scenario, dump_yaml
 from .assembly import ASSEMBLY_FILE, Assembly, make_assembly, pickled_modules, user_top_modules, write_assembly
@@ -318,6 +319,7 @@ def build_fmu(model: Scenario | Interconnection, output: str | Path | None = Non
         subject, assembly = model, None
     else:
         subject = assembly = make_assembly(model, inputs, outputs, **settings)
+    output = _output_path(subject, output)  # before anything is built
     if kind != "python":
         built = _standalone(subject, output, fmi_version, kind)
         if built is not None:
@@ -405,7 +407,7 @@ def build_fmu(model: Scenario | Interconnection, output: str | Path | None = Non
         finish_fmu(built, finished, names.identifier, {v.name: v.unit for v in interface.variables},
                    annotations, attributes, native=native, extra=extra, bounds=variable_bounds(interface),
                    fmi_version=fmi_version)
-        shutil.move(finished, output)
+        move_into_place(finished, output)
     return output
 
 
@@ -479,12 +481,8 @@ def fmu_scenario_dict(scenario: Scenario, user: UserCode, package: str) -> dict:
 
 
 def _output_path(scenario: Scenario | Assembly, output: str | Path | None) -> Path:
-    output = Path(output) if output is not None else Path.cwd() / f"{scenario.name}.fmu"
-    if output.suffix != ".fmu":
-        raise PhsBlocksError("the output file must end in .fmu", str(output))
-    if not output.parent.is_dir():
-        raise PhsBlocksError("no such folder", str(output.parent))
-    return output
+    """The FMU file to write, checked before anything is built (:func:`writable_file`)."""
+    return writable_file(output if output is not None else Path.cwd() / f"{scenario.name}.fmu", "output", ".fmu")
 
 
 @dataclass(frozen=True)

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from .._version import __version__
 from ..core.errors import PhsBlocksError
+from ..core.paths import move_into_place, writable_file
 from ..scenario.spec import Scenario
 from .binary import BINARIES
 from .build import (REQUIREMENTS_FILE, FmuNames, code_digest, finish_fmu, forget_imports, native_binary,
@@ -80,11 +81,7 @@ def build_controller_fmu(scenario: Scenario | None, output: str | Path, *, kind:
         raise PhsBlocksError("building FMUs needs pythonfmu: pip install 'phs_blocks[fmu]'") from None
     if binary not in BINARIES:
         raise PhsBlocksError(f"binary must be one of {', '.join(BINARIES)}, not {binary!r}")
-    output = Path(output)
-    if output.suffix != ".fmu":
-        raise PhsBlocksError("the output file must end in .fmu", str(output))
-    if not output.parent.is_dir():
-        raise PhsBlocksError("no such folder", str(output.parent))
+    output = writable_file(output, "output", ".fmu")
     spec = controller_spec(scenario, kind)
     law = controller_data(scenario, spec.kind)
     identifier, base = SLAVES[spec.kind]
@@ -119,5 +116,5 @@ def build_controller_fmu(scenario: Scenario | None, output: str | Path, *, kind:
                        "requirements": " ".join(reqs)}
         finished = Path(tmp) / "finished.fmu"
         finish_fmu(built, finished, identifier, units, annotations, {}, native=native)
-        shutil.move(finished, output)
+        move_into_place(finished, output)
     return output

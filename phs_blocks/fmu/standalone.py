@@ -34,6 +34,7 @@ import numpy as np
 from .._version import __version__
 from ..core.engine_model import model_file, python_groups
 from ..core.errors import PhsBlocksError
+from ..core.paths import move_into_place
 from ..engine.model_file import read, signal_entries, write
 from ..simulate.run import TIME_TOL
 from ..simulate.signals import Constant, engine_spec
@@ -403,7 +404,7 @@ def build_standalone(subject: Any, system, interface: Interface, output: Path, i
                 info.compress_type = zipfile.ZIP_DEFLATED
                 info.external_attr = (0o755 if name.startswith("binaries/") else 0o644) << 16
                 z.writestr(info, content)
-        shutil.move(str(staged), output)
+        move_into_place(staged, output)
     return folders
 
 

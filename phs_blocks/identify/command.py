@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from pathlib import Path
 from typing import Callable
 
 from .fit import Progress
@@ -50,6 +49,7 @@ def register(subparsers) -> None:
 
 def cmd_identify(args: argparse.Namespace) -> int:
     from ..core.errors import PhsBlocksError
+    from ..core.paths import writable_folder
     from ..scenario import load_scenario
     from .data import read_data
     from .fit import identify
@@ -65,9 +65,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
     if not 0 < args.max_uncertainty < float("inf"):
         raise PhsBlocksError(f"must be a positive finite relative uncertainty (e.g. 0.1; a large value such as 1e6 "
                              f"holds nothing), got {args.max_uncertainty:g}", "--max-uncertainty")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise PhsBlocksError("exists and is not a folder", str(out))
+    out = writable_folder(args.out, "--out")  # before anything runs: a file, a folder that takes none
     scenario = load_scenario(args.scenario)
     parameters = parse_parameters(args.params, scenario)
     data = read_data(args.data, scenario)

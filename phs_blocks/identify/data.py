@@ -27,7 +27,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy import ndimage
 
-from ..core.errors import DataError
+from ..core.errors import DataError, PhsBlocksError
+from ..core.paths import readable_file
 from ..scenario import Scenario, SimulationSpec
 from ..simulate import Table
 
@@ -77,7 +78,10 @@ def read_data(path: str | Path, scenario: Scenario) -> MeasuredData:
         not a finite number (``file:line``), times not strictly increasing or negative, or a
         constant tip deflection.
     """
-    path = Path(path)
+    try:
+        path = readable_file(path, "--data")
+    except PhsBlocksError as err:
+        raise DataError(err.message, err.path) from None
     where = str(path)
     try:
         with open(path, newline="", encoding="utf-8-sig") as f:

@@ -20,6 +20,7 @@ from typing import Mapping
 import numpy as np
 
 from ..core.errors import PhsBlocksError
+from ..core.paths import as_path
 from ..scenario import Scenario, SimulationSpec, load_scenario
 from ..scenario.sections import TIP_FORCE
 from ..scenario.yaml_io import load_yaml_text
@@ -200,9 +201,11 @@ def register(subparsers) -> None:
 
 def cmd_synthesize(args: argparse.Namespace) -> int:
     """Check the output file, simulate, write, and say what was written."""
-    out = Path(args.out)
+    out = as_path(args.out, "--out")
     if out.is_dir():
         raise PhsBlocksError("is a folder; give a file name", str(out))
+    if out.exists() and not out.is_file():
+        raise PhsBlocksError("exists and is not a regular file", str(out))
     from ..run_files import check_output_folder
 
     try:

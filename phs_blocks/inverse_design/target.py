@@ -19,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.errors import DesignError
+from ..core.errors import DesignError, PhsBlocksError
+from ..core.paths import readable_file
 
 #: Columns of a target file.
 POINT_COLUMNS = ("s", "x", "y")
@@ -84,7 +85,10 @@ class Target:
             Naming the file (and ``file:line``): missing or unreadable, no header, a column
             missing or unknown, a value that is not a number.
         """
-        path = Path(path)
+        try:
+            path = readable_file(path, "--target")
+        except PhsBlocksError as err:
+            raise DesignError(err.message, err.path) from None
         try:
             text = path.read_text(encoding="utf-8-sig")
         except FileNotFoundError:

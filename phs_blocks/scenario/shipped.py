@@ -3,10 +3,12 @@ is one, else a shipped scenario's name (``paper-6-chambers-pulse``)."""
 
 from __future__ import annotations
 
+import os
 from importlib import resources
 from pathlib import Path
 
 from ..core.errors import PhsBlocksError
+from ..core.paths import as_path
 from .schema import suggest
 
 #: The scenario that runs when none is named: the paper's actuator, a 1 kV pulse.
@@ -24,19 +26,21 @@ def shipped_scenarios() -> list[str]:
     return sorted(p.name[: -len(".yaml")] for p in folder.iterdir() if p.name.endswith(".yaml"))
 
 
-def resolve_scenario(text: str | None) -> Path:
+def resolve_scenario(text: str | os.PathLike | None) -> Path:
     """A scenario argument as a path: a file if there is one, else a shipped scenario's name
-    (with or without ``.yaml``); no argument: the shipped paper scenario.
+    (with or without ``.yaml``); None: the shipped paper scenario.
 
     Raises
     ------
     PhsBlocksError
-        For neither a file nor a shipped name (with a did-you-mean hint).
+        For an empty string or what is no path, and for neither a file nor a shipped name (with
+        a did-you-mean hint).
     """
-    if not text:
+    if text is None:
         return shipped_scenario()
-    path = Path(text)
-    if path.exists():
+    path = as_path(text, "scenario")
+    text = str(path)
+    if path.exists() or path.is_symlink():
         return path
     name = path.name[: -len(".yaml")] if path.name.endswith(".yaml") else path.name
     if path.parent == Path(".") and name in shipped_scenarios():

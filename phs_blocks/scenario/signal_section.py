@@ -9,7 +9,8 @@ import re
 from pathlib import Path
 from typing import Any, Mapping
 
-from ..core.errors import ScenarioError
+from ..core.errors import PhsBlocksError, ScenarioError
+from ..core.paths import readable_file
 from ..simulate.signals import SIGNAL_KINDS, Constant, Pulse, Ramp, Signal, Sine, Square, Step, Table
 from .schema import Reader, check_magnitude, is_number, is_sequence, suggest
 
@@ -115,8 +116,14 @@ def _table_file(r: Reader, source: str | None) -> list[tuple[float, float]]:
     """Read ``time`` and a value column (``value``, the input's name, or the second column)."""
     name = r.string("file")
     base = Path(source).parent if source else Path.cwd()
+    if not name.strip():
+        r.fail("an empty string names no table file", "file")
     path = base / name
     signal_name = r.path.rsplit(".", 1)[-1]
+    try:
+        readable_file(path)
+    except PhsBlocksError as err:
+        r.fail(f"table file {str(path)!r}: {err.message}", "file")
     try:
         with open(path, newline="", encoding="utf-8") as f:
             rows = [row for row in csv.reader(f) if row and not row[0].lstrip().startswith("#")]

@@ -24,6 +24,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from ..control import ControllerSpec
+from ..core.errors import PhsBlocksError
 from ..core.system import PortHamiltonianSystem
 from ..interconnect import Chamber, Interconnection
 from ..simulate import Result, SolverSettings
@@ -173,7 +174,11 @@ def load_scenario(path: str | Path) -> Scenario:
     ScenarioError
         With the key path, the reason and ``file:line``.
     PhsBlocksError
-        For a file that does not exist and no shipped scenario of that name.
+        For a file that does not exist and no shipped scenario of that name, a path that is no
+        readable regular file (a folder, a FIFO), and an argument that is no path (``None``,
+        ``""``, a number).
     """
-    path = Path(path) if Path(path).exists() else resolve_scenario(str(path))
+    if path is None:
+        raise PhsBlocksError("expected a scenario file or a shipped scenario's name, got None", "path")
+    path = resolve_scenario(path)  # refuses None, an empty string and what is no path
     return Scenario.from_dict(load_yaml(path), source=str(path))

@@ -19,6 +19,7 @@ import yaml
 
 from ..control import ControllerSpec
 from ..core.errors import PhsBlocksError
+from ..core.paths import readable_file
 from ..interconnect import Chamber
 from ..simulate.signals import SIGNAL_KINDS, Signal
 
@@ -118,13 +119,14 @@ def load_yaml_text(text: str, source: str = "<string>") -> Any:
 
 def load_yaml(path: str | Path) -> Any:
     """Read and parse a YAML file."""
-    path = Path(path)
+    path = readable_file(path, "scenario")
     try:
         text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise PhsBlocksError("file not found", str(path)) from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise PhsBlocksError(f"cannot read: {err}", str(path)) from None
+    except OSError as err:
+        raise PhsBlocksError(f"cannot read: {err.strerror or err}", str(path)) from None
+    except UnicodeDecodeError as err:
+        raise PhsBlocksError(f"not UTF-8 text (byte 0x{err.object[err.start]:02x} at offset {err.start})",
+                             str(path)) from None
     return load_yaml_text(text, str(path))
 
 

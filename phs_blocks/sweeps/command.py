@@ -74,6 +74,7 @@ def parse_vary(items: list[str]) -> dict[str, str]:
 def cmd_sweep(args: argparse.Namespace) -> int:
     from ..scenario.shipped import shipped_scenario
     from ..core.errors import PhsBlocksError
+    from ..core.paths import writable_folder
     from ..scenario import load_scenario
     from .files import write_sweep
     from .study import execute, plan
@@ -82,9 +83,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise PhsBlocksError(f"must be at least 1, got {args.workers}", "--workers")
     if args.hold and not args.static:
         raise PhsBlocksError("holds the inputs of a static sweep: give --static too", "--hold")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise PhsBlocksError("exists and is not a folder", str(out))
+    out = writable_folder(args.out, "--out")  # before anything runs: a file, a folder that takes none
     scenario = load_scenario(args.scenario if args.scenario else shipped_scenario())
     metrics = [m.strip() for m in args.metrics.split(",")] if args.metrics else None
     sweep_plan = plan(scenario, parse_vary(args.vary), args.samples, metrics, seed=args.seed,
