@@ -25,6 +25,18 @@ from typing import ClassVar
 import numpy as np
 
 from ..core.block import Block, Reference, check_parameters
+from ..core.values import BlockValues, scalar_remake
+
+
+def _inertia(b) -> BlockValues:
+    name = type(b).mass_field
+    return BlockValues(type(b).__name__, [name], np.array([getattr(b, name)], float), np.zeros(0), [("M", 0, 0)],
+                       scalar_remake([name]))
+
+
+def _spring(b) -> BlockValues:
+    return BlockValues(type(b).__name__, ["k", "c"], np.array([b.k, b.c], float), np.zeros(0),
+                       [("K", 0, 0), ("R", 1, 1)], scalar_remake(["k", "c"]))
 
 
 @dataclass(frozen=True)
@@ -51,6 +63,9 @@ class _Inertia(Block):
 class PointMass(_Inertia):
     """A mass ``m`` (kg) moving with a node: adds ``m`` to the mass of its momentum ``p`` (kg m/s)."""
 
+    #: the C formulas of this class's values (engine/blocks_linear.c)
+    value_formulas = _inertia
+
     m: float
     momentum_unit = "kg m/s"
     mass_field = "m"
@@ -60,6 +75,9 @@ class PointMass(_Inertia):
 class RotaryInertia(_Inertia):
     """A moment of inertia ``J`` (kg m^2) turning with a node: adds ``J`` to the mass of its
     angular momentum ``p`` (kg m^2/s)."""
+
+    #: the C formulas of this class's values (engine/blocks_linear.c)
+    value_formulas = _inertia
 
     J: float
     momentum_unit = "kg m^2/s"
@@ -101,6 +119,9 @@ class SpringDamper(_ToFrame):
     ``k q^2 / 2``, force ``-c v``.
     """
 
+    #: the C formulas of this class's values (engine/blocks_linear.c)
+    value_formulas = _spring
+
     units = ("m", "kg m/s")
 
 
@@ -111,5 +132,8 @@ class TorsionalSpringDamper(_ToFrame):
     References ``q`` (the node's rotation, rad) and ``p`` (its angular momentum, kg m^2/s):
     energy ``k q^2 / 2``, torque ``-c omega``.
     """
+
+    #: the C formulas of this class's values (engine/blocks_linear.c)
+    value_formulas = _spring
 
     units = ("rad", "kg m^2/s")

@@ -23,16 +23,19 @@ import scipy.sparse as sp
 
 from ..core.block import Block, Port, State, check_parameters
 from ..core.errors import ParameterError
+from ..core.values import BlockValues, csr_keys, positions, scalar_remake
 
 #: Beam rotations of a typical run (rad), the base of all mechanical tolerances.
 ANGLE_SCALE = 1e-2
 
 
-def element_matrices(h: np.ndarray, EI: float, rhoA: float) -> tuple[np.ndarray, np.ndarray]:
-    """Hermite cubic element stiffness and consistent mass for lengths ``h``: (n_el, 4, 4) each."""
+def element_coefficients(h: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The geometry of Hermite cubic elements of lengths ``h``: ``(h, h^3, cK, cM)``, each
+    (n_el, 1, 1) or (n_el, 4, 4), with ``K = EI / h^3 cK`` and ``M = rhoA h / 420 cM`` (the C
+    engine recomputes the matrices from these numbers when a material value changes)."""
     h = np.asarray(h, float)[:, None, None]
     one = np.ones_like(h)
-    K = EI / h**3 * np.block(
+    cK = np.block(
         [
             [12 * one, 6 * h, -12 * one, 6 * h],
             [6 * h, 4 * h**2, -6 * h, 2 * h**2],
@@ -40,7 +43,7 @@ def element_matrices(h: np.ndarray, EI: float, rhoA: float) -> tuple[np.ndarray,
             [6 * h, 2 * h**2, -6 * h, 4 * h**2],
         ]
     )
-    M = rhoA * h / 420 * np.block(
+    cM = np.block(
         [
             [156 * one, 22 * h, 54 * one, -13 * h],
             [22 * h, 4 * h**2, 13 * h, -3 * h**2],
@@ -48,7 +51,13 @@ def element_matrices(h: np.ndarray, EI: float, rhoA: float) -> tuple[np.ndarray,
             [-13 * h, -3 * h**2, -22 * h, 4 * h**2],
         ]
     )
-    return K, M
+    return h, h**3, cK, cM
+
+
+def element_matrices(h: np.ndarray, EI: float, rhoA: float) -> tuple[np.ndarray, np.ndarray]:
+    """Hermite cubic element stiffness and consistent mass for lengths ``h``: (n_el, 4, 4) each."""
+    h, h3, cK, cM = element_coefficients(h)
+    return EI / h3 * cK, rhoA * h / 420 * cM
 
 
 def assemble_cantilever(nodes: np.ndarray, EI: float, rhoA: float) -> tuple[sp.csr_matrix, sp.csr_matrix]:
@@ -111,6 +120,28 @@ def check_nodes(beam: Any) -> tuple[float, ...]:
     return tuple(float(z) for z in nodes)
 
 
+def _euler_bernoulli(b) -> BlockValues:
+    nodes = np.asarray(b.nodes, float)
+    n_el = nodes.size - 1
+    n = 2 * n_el
+    h, h3, cK, cM = element_coefficients(np.diff(nodes))
+    K, _ = b.matrices()
+    rows, cols = csr_keys(K)
+    dofs = 2 * np.arange(n_el)[:, None] + np.arange(4)[None, :] - 2
+    er, ec = np.repeat(dofs, 4, axis=1), np.tile(dofs, (1, 4))
+    pos = np.where((er >= 0) & (ec >= 0), positions(rows, cols, (n, n), np.maximum(er, 0), np.maximum(ec, 0)), -1)
+    per_element = np.column_stack([h.reshape(n_el), h3.reshape(n_el), cK.reshape(n_el, 16), cM.reshape(n_el, 16),
+                                   pos.reshape(n_el, 16)])
+    diag = positions(rows, cols, (n, n), np.arange(n), np.arange(n))
+    q = np.tile([ANGLE_SCALE * b.length, ANGLE_SCALE], b.n_free_nodes)
+    geom = np.concatenate([[n_el, rows.size], per_element.ravel(), diag, q])
+    slots = ([("K", n + r, n + c) for r, c in zip(rows, cols)] + [("M", r, c) for r, c in zip(rows, cols)] +
+             [("R", r, c) for r, c in zip(rows, cols)])
+    names = ["E", "I", "rho", "A", "a_M", "a_K"]
+    return BlockValues("EulerBernoulliBeam", names, np.array([getattr(b, k) for k in names], float), geom, slots,
+                       scalar_remake(names))
+
+
 @dataclass(frozen=True)
 class EulerBernoulliBeam(Block):
     """Clamped-free Euler-Bernoulli strip discretised on any sorted node list.
@@ -138,6 +169,9 @@ class EulerBernoulliBeam(Block):
     A: float
     a_M: float = 0.0
     a_K: float = 0.0
+
+    #: the C formulas of this class's values (engine/blocks_linear.c)
+    value_formulas = _euler_bernoulli
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "nodes", check_nodes(self))

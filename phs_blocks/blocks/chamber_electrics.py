@@ -21,9 +21,22 @@ from ..core.block import Block, Port, Reference, State, check_parameters
 from ..core.errors import ParameterError
 from .chamber_geometry import passive_area, total_area
 from ..core.plan import CompiledKernel
+from ..core.values import BlockValues, scalar_remake
 
 # Local variables: own states, then references.
 PHI, Q, THETA, L_P = range(4)
+
+
+_ELECTRICS = ["L_p", "L_v", "L_e", "X_h", "w", "h_f", "eps_r", "eps0", "R", "r", "L_ind", "alpha", "beta"]
+_CHAMBER_COLUMNS = ("L_v", "C_rest", "slope", "A_T", "alpha", "beta", "R")
+
+
+def _electrics(b) -> BlockValues:
+    slots = ([("K", 0, 0), ("R", 0, 0), ("R", 1, 1)] + [("energy", 0, k) for k in range(7)] +
+             [("ports", 0, k) for k in range(7)])
+    return BlockValues(type(b).__name__, list(_ELECTRICS), np.array([getattr(b, k) for k in _ELECTRICS], float),
+                       np.zeros(0), slots, scalar_remake(_ELECTRICS), magnitude_ports=("voltage",),
+                       kernel_columns={"energy": _CHAMBER_COLUMNS, "ports": _CHAMBER_COLUMNS})
 
 
 @dataclass(frozen=True)
@@ -63,6 +76,9 @@ class ChamberElectrics(Block):
     beta: float
 
     nonlinear_energy = True
+
+    #: the C formulas of this class's values (engine/blocks_linear.c)
+    value_formulas = _electrics
 
     def __post_init__(self) -> None:
         check_parameters(self, positive=("L_p", "L_v", "L_e", "X_h", "w", "h_f", "eps_r", "eps0", "R", "L_ind"),

@@ -51,6 +51,9 @@ _HYDRAULIC = _map(3, 2, theta=1, start=1)
 class RelativeChamberElectrics(ChamberElectrics):
     """:class:`ChamberElectrics` whose angle is the rotation across the chamber."""
 
+    #: the same C formulas as the absolute coupling's (their values do not depend on the coupling)
+    value_formulas = ChamberElectrics.value_formulas
+
     def references(self) -> tuple[Reference, ...]:
         return (*_ANGLES, Reference("l_p", "m", "deformed top-film length"))
 
@@ -77,6 +80,9 @@ class RelativeChamberElectrics(ChamberElectrics):
 class RelativeHydraulicCoupling(HydraulicCoupling):
     """:class:`HydraulicCoupling` across the chamber: the volume coupling turns the top film
     with ``theta_end' - theta_start'`` and its torque acts on both ends, as a couple."""
+
+    #: the same C formulas as the absolute coupling's (their values do not depend on the coupling)
+    value_formulas = HydraulicCoupling.value_formulas
 
     def references(self) -> tuple[Reference, ...]:
         return _ANGLES
