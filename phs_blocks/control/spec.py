@@ -20,6 +20,10 @@ DEFAULT_GAINS: dict[str, dict[str, float]] = {
     "pi": dict(PI_GAINS),  # the PI controller FMU's start values
 }
 
+#: Bounds of ``controller.family_points`` (each point is one equilibrium solved before the run).
+MIN_FAMILY_POINTS = 3
+MAX_FAMILY_POINTS = 500
+
 
 @dataclass(frozen=True)
 class ControllerSpec:
@@ -67,8 +71,14 @@ class ControllerSpec:
         if not (0.0 <= self.u_min < self.u_max < np.inf):
             raise ControlError(f"need 0 <= u_min < u_max, got [{self.u_min:g}, {self.u_max:g}] V (HASELs are "
                                "driven by one polarity)", "controller.u_max")
-        if self.family_points < 3:
-            raise ControlError("family_points must be at least 3", "controller.family_points")
+        points = self.family_points
+        if isinstance(points, (bool, np.bool_)) or not isinstance(points, (int, np.integer)):
+            raise ControlError(f"family_points must be a whole number, got {type(points).__name__} ({points!r})"[:120],
+                               "controller.family_points")
+        if not MIN_FAMILY_POINTS <= points <= MAX_FAMILY_POINTS:
+            shown = f"{points}" if abs(points) < 10**20 else f"a {len(str(abs(int(points))))}-digit integer"
+            raise ControlError(f"family_points must be from {MIN_FAMILY_POINTS} to {MAX_FAMILY_POINTS} (equilibria "
+                               f"solved for the feedforward), got {shown}", "controller.family_points")
         if self.shape and (self.kind != "ida_pbc" or not all(np.isfinite(self.shape))):
             raise ControlError("a shape is a list of finite angles (rad) for the ida_pbc controller", "controller.shape")
         if self.kind == "ida_pbc":

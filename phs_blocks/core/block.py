@@ -48,6 +48,8 @@ an implicit Runge-Kutta step). Index the last axis: ``w[..., 0]``.
 
 from __future__ import annotations
 
+import numbers
+import sys
 from dataclasses import dataclass, fields
 from types import SimpleNamespace
 from typing import Any, ClassVar, Literal, Mapping, Sequence, cast
@@ -266,11 +268,36 @@ class Block:
         return ()
 
 
+#: The largest finite double (an integer beyond it cannot be a parameter).
+_LARGEST_FLOAT = sys.float_info.max
+
+#: Annotations of a field that holds one number.
+_NUMBER_TYPES = {"float", "int", "float | None", "int | None", "Optional[float]", "Optional[int]"}
+
+
+def _is_scalar_number_field(f: Any) -> bool:
+    """A dataclass field declared as one number (``float``, ``int``, ``float | None``)."""
+    annotation = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
+    return annotation.replace("typing.", "") in _NUMBER_TYPES
+
+
+def _kind(value: Any) -> str:
+    if isinstance(value, (bool, np.bool_)):
+        return f"a boolean ({value})"
+    if isinstance(value, str):
+        return f"a string ({value!r}; give the number itself)"
+    if value is None:
+        return "nothing (None)"
+    return f"{type(value).__name__} ({value!r})"[:80]
+
+
 def check_parameters(block: Any, *, positive: Sequence[str] = (), nonnegative: Sequence[str] = (),
                      label: str | None = None) -> None:
     """Refuse parameters out of their physical range, naming the class, the field and the reason.
 
-    Every numeric field (a number or a sequence of numbers) must be finite; those in
+    A field declared as a number (``float``, ``int``) must hold one: a string (``"3"``), a
+    boolean or an integer beyond the range of a double is refused. Every numeric field (a
+    number or a sequence of numbers) must be finite; those in
     ``positive`` must be > 0, those in ``nonnegative`` >= 0. ``label`` replaces the class name
     in the message path (``"Chamber.R"``).
 
@@ -281,13 +308,23 @@ def check_parameters(block: Any, *, positive: Sequence[str] = (), nonnegative: S
     owner = label or type(block).__name__
     for f in fields(block):
         value = getattr(block, f.name)
+        where = f"{owner}.{f.name}"
+        if _is_scalar_number_field(f):
+            if value is None and "None" in str(f.type):
+                continue
+            if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+                raise ParameterError(f"expected a number, got {_kind(value)}", where)
+            if isinstance(value, numbers.Integral) and abs(int(value)) > _LARGEST_FLOAT:
+                raise ParameterError(f"a {len(str(abs(int(value))))}-digit integer is beyond the range of a "
+                                     "double (about 1.8e308)", where)
         if isinstance(value, (bool, np.bool_, str)) or value is None:
             continue
         try:
             array = np.asarray(value, dtype=float)
+        except OverflowError:
+            raise ParameterError("holds an integer beyond the range of a double (about 1.8e308)", where) from None
         except (TypeError, ValueError):
             continue
-        where = f"{owner}.{f.name}"
         if not np.all(np.isfinite(array)):
             raise ParameterError(f"must be finite, got {value!r}", where)
         if f.name in positive and not np.all(array > 0):

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -96,6 +96,23 @@ class Chamber:
     def hydraulics(self, K_f: float | None = None, relative: bool = False) -> HydraulicCoupling:
         cls = RelativeHydraulicCoupling if relative else HydraulicCoupling
         return cls(L_p=self.L_p, L_v=self.L_v, K_l=self.K_l, K_f=self.K_f if K_f is None else K_f, eta=self.eta)
+
+
+def chamber_sequence(chambers: Any, where: str) -> tuple[Chamber, ...]:
+    """``chambers`` as a tuple, if it is a list or tuple of :class:`Chamber`.
+
+    Raises
+    ------
+    ParameterError
+        Naming ``where`` (and the index of an item that is no chamber).
+    """
+    if not isinstance(chambers, (list, tuple)):
+        raise ParameterError(f"expected a list of Chamber objects, got {type(chambers).__name__} "
+                             f"({chambers!r})"[:120], where)
+    for i, c in enumerate(chambers):
+        if not isinstance(c, Chamber):
+            raise ParameterError(f"expected a Chamber, got {type(c).__name__} ({c!r})"[:120], f"{where}[{i}]")
+    return tuple(chambers)
 
 
 def check_layout(length: float, chambers: Sequence[Chamber], nodes: Sequence[float] | None = None) -> None:
@@ -239,6 +256,10 @@ def curling_actuator(
     tip_force : str or None
         Name of the input driving the tip's vertical force (None: no tip input).
     """
+    chambers = chamber_sequence(chambers, "curling_actuator.chambers")
+    if not hasattr(beam, "nodes") or not hasattr(beam, "tip_port"):
+        raise ParameterError(f"expected a beam block (EulerBernoulliBeam, GeometricallyExactBeam), got "
+                             f"{type(beam).__name__}", "curling_actuator.beam")
     check_layout(beam.length, chambers, beam.nodes)
     model = Interconnection(name)
     model.add("beam", beam)
@@ -253,6 +274,7 @@ def low_scale_actuator(
 ) -> Interconnection:
     """The low-scale model (6): the chambers' blocks on a lumped sheet with inertia ``M_H``
     (kg m^2) and damping ``b`` (N m s/rad); the sheet carries each chamber's ``K_f``."""
+    chambers = chamber_sequence(chambers, "low_scale_actuator.chambers")
     for i, c in enumerate(chambers):
         if c.coupling != "absolute":
             raise LayoutError("the low-scale model's chambers each have their own angle: the coupling must be "

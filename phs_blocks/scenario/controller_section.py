@@ -6,6 +6,7 @@ from __future__ import annotations
 from typing import Sequence
 
 from ..control import DEFAULT_GAINS, KINDS, ControllerSpec
+from ..control.spec import MAX_FAMILY_POINTS, MIN_FAMILY_POINTS
 from ..core.errors import ControlError
 from ..interconnect import Chamber
 from ..simulate.signals import Constant
@@ -78,8 +79,11 @@ def parse_controller(r: Reader, chambers: Sequence[Chamber], has_beam: bool, sou
             r.fail("a shape needs one input per controlled chamber (chambers sharing a voltage hold only the "
                    "shapes of the tip family: give a tip 'reference')", "shape")
     points = r.raw("family_points", 17)
-    if isinstance(points, bool) or not isinstance(points, int) or points < 3:
-        r.fail(f"family_points must be an integer of at least 3, got {points!r}", "family_points")
+    if isinstance(points, bool) or not isinstance(points, int) or not MIN_FAMILY_POINTS <= points <= MAX_FAMILY_POINTS:
+        shown = repr(points) if not isinstance(points, int) or abs(points) < 10**20 else \
+            f"a {len(str(abs(points)))}-digit integer"
+        r.fail(f"family_points must be a whole number from {MIN_FAMILY_POINTS} to {MAX_FAMILY_POINTS}, got {shown}",
+               "family_points")
     r.finish()
     try:
         return ControllerSpec(kind=kind, reference=reference, gains=tuple(gains), period=period, u_min=u_min,

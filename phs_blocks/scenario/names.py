@@ -249,16 +249,49 @@ def with_values(scenario: "Scenario", values: Mapping[str, Any]) -> "Scenario":
     Names (the module docstring's rule): beam parameters (``E``, ``rho``, ``A``, ``I``, ``a_M``,
     ``a_K``); a chamber parameter alone sets every chamber (``K_f``), with a 1-based suffix one
     chamber (``K_f_3``, like the ``theta_3`` column) or as a key path, 0-based
-    (``chambers[2].K_f``, the same chamber); a user block's as ``block.parameter`` (``spring.k``).
+    (``chambers[2].K_f``, the same chamber); a user block's as ``block.parameter`` (``spring.k``);
+    and, as a sweep takes them, key paths of the YAML format (``simulation.rtol``,
+    ``inputs.u_H.amplitude``).
 
     Raises
     ------
     PhsBlocksError
-        For an unknown name (with a hint) or two names that set the same thing.
+        For an unknown name (with a hint), two names that set the same thing, or a value that
+        is no number (a string, a boolean, an integer beyond the range of a double).
     ScenarioError
         For a value the scenario's rules refuse, at its key path.
     """
-    return apply_values(scenario, [(resolve_name(name, scenario), value) for name, value in values.items()])
+    pairs, paths = [], {}
+    for name, value in values.items():
+        target = find_name(name, scenario)
+        if target is not None:
+            pairs.append((target, value))
+        elif isinstance(name, str) and ("." in name or "[" in name):
+            paths[name] = value  # a key path of the format, as a sweep takes it
+        else:
+            raise PhsBlocksError(unknown_name(name, scenario), name)
+    new = apply_values(scenario, pairs)
+    return _with_key_paths(new, paths) if paths else new
+
+
+def _with_key_paths(scenario: "Scenario", values: Mapping[str, Any]) -> "Scenario":
+    """``scenario`` with values put at key paths of its mapping (``simulation.rtol``,
+    ``inputs.u_H.amplitude``), validated: the sweep's rule (:mod:`phs_blocks.sweeps.keys`)."""
+    from dataclasses import replace as dc_replace
+
+    from ..sweeps.keys import put, resolve
+    from .parse import parse_scenario
+
+    data = scenario.to_dict()
+    for name, value in values.items():
+        target = resolve(name, scenario, data)
+        if target.text:
+            if not isinstance(value, str):
+                raise PhsBlocksError(f"expected a name (a string), got {value!r}"[:120], name)
+            put(data, target, value)
+        else:
+            put(data, target, _number(value, name))
+    return dc_replace(parse_scenario(type(scenario), data, None, folder=scenario.folder), source=scenario.source)
 
 
 def _is_shared(name: str, pairs) -> bool:
@@ -266,7 +299,16 @@ def _is_shared(name: str, pairs) -> bool:
 
 
 def _number(value: Any, name: str) -> float:
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise PhsBlocksError(f"expected a number, got {value!r}", name) from None
+    """``value`` as a float: a number (Python or numpy), not a boolean, a string or an integer
+    beyond the range of a double."""
+    import numbers
+
+    import numpy as np
+
+    if isinstance(value, (bool, np.bool_)):
+        raise PhsBlocksError(f"expected a number, got a boolean ({value})", name)
+    if not isinstance(value, numbers.Real):
+        raise PhsBlocksError(f"expected a number, got {type(value).__name__} ({value!r})"[:120], name)
+    if isinstance(value, numbers.Integral) and abs(int(value)) > 1e308:
+        raise PhsBlocksError(f"a {len(str(abs(int(value))))}-digit integer is beyond the range of a double", name)
+    return float(value)

@@ -76,6 +76,9 @@ def simulate(
     PhsBlocksError
         For an unknown input or setting, a signal or a setting out of range (naming it).
     """
+    if inputs is not None and not isinstance(inputs, Mapping):
+        raise PhsBlocksError(f"expected a mapping {{input name: signal}}, got {type(inputs).__name__} "
+                             f"({inputs!r})"[:120], "inputs")
     run = {k: settings.pop(k) for k in _RUN_SETTINGS if k in settings}
     if isinstance(model, Scenario):
         return _run_scenario(model, inputs or {}, t_end, settings, run)
@@ -141,7 +144,10 @@ def to_signal(value: Any, path: str) -> Signal:
         return value
     if isinstance(value, Mapping):
         return parse_signal(value, path)
-    if isinstance(value, numbers.Real) and not isinstance(value, bool):
+    if isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_)):
+        if isinstance(value, numbers.Integral) and abs(int(value)) > 1e308:
+            raise PhsBlocksError(f"a {len(str(abs(int(value))))}-digit integer is beyond the range of a double",
+                                 path)
         if not math.isfinite(value):
             raise PhsBlocksError(f"expected a finite number, got {value}", path)
         return Constant(float(value))

@@ -5,7 +5,9 @@ columns (docs/scenario-reference.md#results) and the strip's shape."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Callable, Mapping
+import math
+import numbers
+from typing import TYPE_CHECKING, Any, Callable, Mapping
 
 import numpy as np
 
@@ -56,6 +58,24 @@ def simulate(
     return Result(traj.time, columns, units, info, *shapes(scenario, system, traj.x))
 
 
+def input_value(value: Any, name: str) -> float:
+    """A constant input's value: a finite number (not a boolean, a string or an integer beyond
+    the range of a double).
+
+    Raises
+    ------
+    ScenarioError
+        Naming the input.
+    """
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise ScenarioError(f"expected a number, got {type(value).__name__} ({value!r})"[:120], name)
+    if isinstance(value, numbers.Integral) and abs(int(value)) > 1e308:
+        raise ScenarioError(f"a {len(str(abs(int(value))))}-digit integer is beyond the range of a double", name)
+    if not math.isfinite(float(value)):
+        raise ScenarioError(f"expected a finite number, got {value!r}", name)
+    return float(value)
+
+
 def equilibrium(scenario: Scenario, inputs: Mapping[str, float] | None = None,
                 system: PortHamiltonianSystem | None = None) -> Result:
     """The rest state under constant inputs, reached quasi-statically from rest, as a one-row
@@ -76,10 +96,13 @@ def equilibrium(scenario: Scenario, inputs: Mapping[str, float] | None = None,
     system = system or build(scenario)
     t_end = scenario.simulation.t_end
     values = {name: float(s.at(t_end)) for name, s in zip(system.input_names, input_signals(scenario, system))}
+    if inputs is not None and not isinstance(inputs, Mapping):
+        raise ScenarioError(f"expected a mapping {{input name: value}}, got {type(inputs).__name__} "
+                            f"({inputs!r})"[:120], "inputs")
     for name, value in (inputs or {}).items():
         if name not in values:
-            raise ScenarioError(f"no such input (inputs: {', '.join(system.input_names)})", name)
-        values[name] = float(value)
+            raise ScenarioError(f"no such input (inputs: {', '.join(system.input_names)})", str(name))
+        values[name] = input_value(value, name)
     u = np.array([values[name] for name in system.input_names])
     eq = solve_equilibrium(system, u)
     nan = np.array([np.nan])

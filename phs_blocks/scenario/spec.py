@@ -31,6 +31,7 @@ from ..simulate import Result, SolverSettings
 from ..simulate.signals import Signal
 from . import build as _build
 from . import simulation as _simulation
+from .changes import replaced
 from .names import with_values
 from .parse import parse_scenario
 from .sections import BeamSpec, SheetSpec, SimulationSpec
@@ -80,17 +81,23 @@ class Scenario:
 
     # -- changed copies --------------------------------------------------------------------
     def replace(self, **changes: Any) -> Scenario:
-        """A copy with some fields changed (``simulation=...``, ``chambers=...``), validated by
-        the rules of the scenario format.
+        """A copy with some fields changed, validated by the rules of the scenario format
+        (:func:`.changes.replaced`).
+
+        A field is given as the object the scenario holds (``simulation=SimulationSpec(...)``,
+        ``chambers=(Chamber(...), ...)``) or as its section of the YAML format: a mapping for
+        ``simulation``, ``beam``, ``sheet`` or ``controller`` changes the keys it gives
+        (``simulation={"t_end": 0.5}``); ``chambers`` takes a list of mappings, ``inputs``
+        ``{name: signal or its mapping}``.
 
         Raises
         ------
         ScenarioError
-            Naming the key path of what the change broke (``chambers[2].K_f``), as for a file.
+            Naming the field for an unknown field or a value of the wrong kind
+            (``simulation=5``), or the key path of what the change broke (``chambers[2].K_f``),
+            as for a file.
         """
-        new = dataclasses.replace(self, **changes)
-        new.validate()
-        return new
+        return replaced(self, changes)
 
     def with_values(self, values: Mapping[str, float] | None = None, **named: float) -> Scenario:
         """A copy with physical parameters changed by name, validated

@@ -34,6 +34,10 @@ from ..core.system import PortHamiltonianSystem
 from ..core.evaluate import evaluator
 from .tolerances import state_scales
 
+#: Most continuation steps (accepted and rejected) of one equilibrium: a load the structure
+#: cannot carry in fewer is refused (docs/scenario-reference.md, "Limits").
+MAX_CONTINUATION_STEPS = 1_000
+
 
 @dataclass
 class Equilibrium:
@@ -103,7 +107,7 @@ class _Rows:
 
 def solve_equilibrium(system: PortHamiltonianSystem, u, *, tol: float = 1e-10, max_path_step: float = 5.0,
                       max_load_step: float = 50.0, max_iterations: int = 30,
-                      start: Equilibrium | None = None) -> Equilibrium:
+                      start: Equilibrium | None = None, max_steps: int = MAX_CONTINUATION_STEPS) -> Equilibrium:
     """The equilibrium under constant inputs ``u`` (ordered as ``system.input_names``), reached
     quasi-statically from rest.
 
@@ -122,11 +126,14 @@ def solve_equilibrium(system: PortHamiltonianSystem, u, *, tol: float = 1e-10, m
         following it. (A HASEL chamber's top film is a function of the chamber's own angle along
         any path, so this reaches the equilibrium the path from rest reaches, to the midpoint
         rule's error; in general a path-driven state remembers the path.)
+    max_steps : int
+        Most continuation steps, accepted and rejected (:data:`MAX_CONTINUATION_STEPS`).
 
     Raises
     ------
     EquilibriumError
-        When the continuation cannot proceed (no equilibrium on the loading path).
+        When the continuation cannot proceed (no equilibrium on the loading path) or needs
+        more than ``max_steps`` steps.
     """
     u = np.asarray(u, float).reshape(len(system.input_names))
     if not np.all(np.isfinite(u)):
@@ -144,6 +151,10 @@ def solve_equilibrium(system: PortHamiltonianSystem, u, *, tol: float = 1e-10, m
     limit = max_path_step if rows.path.size else max_load_step
     stats = dict(load_steps=0, newton_iterations=0, rejected=0)
     while lam < 1.0:
+        if stats["load_steps"] + stats["rejected"] >= max_steps:
+            raise EquilibriumError(
+                f"no equilibrium within {max_steps} continuation steps: reached {lam:.6g} of the inputs (a load "
+                "this large bends the strip further than quasi-static continuation follows; reduce it)")
         target = min(1.0, lam + step)
         new, iterations = _newton(jacobian, rows, xt, u_from + target * (u - u_from), tol, max_iterations)
         stats["newton_iterations"] += iterations

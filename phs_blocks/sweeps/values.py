@@ -25,6 +25,10 @@ import numpy as np
 
 from ..core.errors import SweepError
 
+#: Most variants one sweep may have (values of a range or list, samples, and their product):
+#: beyond it a sweep would not end in a working day (docs/scenario-reference.md, "Limits").
+MAX_VARIANTS = 100_000
+
 _DISTRIBUTION = re.compile(r"^\s*(?P<kind>[A-Za-z_]+)\s*\((?P<args>.*)\)\s*$")
 
 #: Distributions by name: their two parameters and a check of them.
@@ -79,7 +83,9 @@ def parse_values(key: str, spec: Any, text: bool = False) -> Axis:
     if isinstance(spec, np.ndarray):
         spec = spec.ravel().tolist()
     if not isinstance(spec, (list, tuple)) or not spec:
-        raise SweepError(f"expected a non-empty list of values or a string such as '2:4:5', got {spec!r}", key)
+        raise SweepError(f"expected a non-empty list of values or a string such as '2:4:5', got {spec!r}"[:200], key)
+    if len(spec) > MAX_VARIANTS:
+        raise SweepError(f"{len(spec)} values is more than a sweep may have ({MAX_VARIANTS})", key)
     return Values(key, list(spec), tuple(_value(key, v, text) for v in spec))
 
 
@@ -103,6 +109,8 @@ def _parse_text(key: str, spec: str, text: bool) -> Axis:
         return Distribution(key, stripped, kind, a, b)
     if ":" in stripped and not text:
         return Values(key, stripped, _range(key, stripped))
+    if stripped.count(",") >= MAX_VARIANTS:
+        raise SweepError(f"more values than a sweep may have ({MAX_VARIANTS})", key)
     items = [s.strip() for s in stripped.split(",")]
     if any(not s for s in items):
         raise SweepError(f"empty value in the list {stripped!r}", key)
@@ -124,6 +132,8 @@ def _range(key: str, spec: str) -> tuple[float, ...]:
         num = 0
     if num < 1 or str(num) != parts[2].strip():
         raise SweepError(f"{spec!r}: num (the count of values in {form}) must be a whole number >= 1", key)
+    if num > MAX_VARIANTS:
+        raise SweepError(f"{spec!r}: {num} values is more than a sweep may have ({MAX_VARIANTS})", key)
     if log:
         if not (start > 0 and stop > 0):
             raise SweepError(f"{spec!r}: a log range needs positive start and stop", key)
@@ -165,6 +175,14 @@ def combine(axes: Sequence[Axis], samples: int | None, seed: int | None, zipped:
     if samples is not None and (isinstance(samples, bool) or not isinstance(samples, (int, np.integer))
                                 or samples < 1):
         raise SweepError(f"must be a whole number >= 1, got {samples!r}", "samples")
+    if samples is not None and samples > MAX_VARIANTS:
+        raise SweepError(f"{samples} samples is more than a sweep may have ({MAX_VARIANTS})", "samples")
+    count = math.prod(len(axes[i].values) for i in given) if not zipped else 1
+    if count * (samples or 1) > MAX_VARIANTS:
+        listing = " x ".join(f"{len(axes[i].values)} ({axes[i].key})" for i in given)
+        extra = f" x {samples} samples" if random and samples else ""
+        raise SweepError(f"{listing}{extra} = {count * (samples or 1)} variants, more than a sweep may have "
+                         f"({MAX_VARIANTS}); vary fewer values or zip them", "vary")
     if not random and samples is not None:
         raise SweepError("samples are drawn from distributions: give one, e.g. K_f=normal(3,0.3)", "samples")
     if zipped and given:
