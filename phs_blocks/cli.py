@@ -97,7 +97,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     out = check_output_folder(args.out)
     result = sc.simulate(progress=_progress(sc.simulation.t_end, args.quiet))
     written = write_run(sc, result, out, plots=not args.no_plots, animate=args.animate)
-    print(f"scenario {sc.name}: {sc.model} model, {result.info['states']} states")
+    kind = f"{sc.model} model" if sc.chambers else ("a strip without chambers" if sc.beam is not None
+                                                    else "a sheet without chambers")
+    print(f"scenario {sc.name}: {kind}, {result.info['states']} states")
     print(result.summary())
     _warn_energy_balance(result)
     if written.replaced or written.removed:

@@ -7,21 +7,13 @@ import argparse
 import numpy as np
 
 from .core.errors import PhsBlocksError
+from .core.options import parse_assignments
 
 
 def parse_settings(text: str | None) -> dict[str, float]:
-    """``"u_H=5000,tip_force=0"`` -> ``{"u_H": 5000.0, "tip_force": 0.0}``."""
-    out: dict[str, float] = {}
-    for item in filter(None, (part.strip() for part in (text or "").split(","))):
-        name, sep, value = item.partition("=")
-        try:
-            number = float(value)
-        except ValueError:
-            number = None
-        if not sep or not name.strip() or number is None or not np.isfinite(number):
-            raise PhsBlocksError(f"expected NAME=VALUE with a finite number, got {item!r}", "--set")
-        out[name.strip()] = number
-    return out
+    """``"u_H=5000,tip_force=0"`` -> ``{"u_H": 5000.0, "tip_force": 0.0}``
+    (:func:`phs_blocks.core.options.parse_assignments`: a name given twice is refused)."""
+    return parse_assignments(text, "--set")
 
 
 def cmd_equilibrium(args: argparse.Namespace) -> int:

@@ -255,6 +255,15 @@ _namespace_references = [globals()]
 KINDS = ("auto", "standalone", "python")
 
 
+#: Why a scenario with a ``controller`` section has no FMU of its own: an FMU is the actuator,
+#: the controller is an FMU of its own (docs/fmu.md, "A scenario with a controller").
+CONTROLLER_REFUSAL = (
+    "the FMU of a scenario is its actuator alone and would drop this controller: build the pair and connect "
+    "them in the co-simulation, the actuator with `phs-blocks fmu build {name} --actuator` "
+    "(pb.build_fmu(scenario.replace(controller=None), ...)) and the controller with `phs-blocks fmu build "
+    "{name} --controller` (pb.build_controller_fmu(scenario, ...))")
+
+
 def build_fmu(model: Scenario | Interconnection, output: str | Path | None = None, *,
               inputs: Sequence[str] | Mapping[str, Any] | None = None, outputs: Sequence[str] | None = None,
               binary: str = "auto", fmi_version: int = 2, kind: str = "auto", **settings: Any) -> Path:
@@ -316,6 +325,13 @@ def build_fmu(model: Scenario | Interconnection, output: str | Path | None = Non
             given = [k for k, v in (("inputs", inputs), ("outputs", outputs)) if v is not None] + list(settings)
             raise PhsBlocksError(f"{', '.join(given)}: only for an Interconnection (a scenario's FMU has the "
                                  "scenario's inputs, outputs and experiment)")
+        if model.controller is not None:
+            from ..scenario import shipped_scenarios
+
+            shipped = model.source is None or model.name in shipped_scenarios() and \
+                Path(model.source).name == f"{model.name}.yaml" and Path(model.source).parent.name == "scenarios"
+            raise PhsBlocksError(CONTROLLER_REFUSAL.format(name=model.name if shipped else model.source),
+                                 "controller")
         subject, assembly = model, None
     else:
         subject = assembly = make_assembly(model, inputs, outputs, **settings)

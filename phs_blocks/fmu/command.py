@@ -1,4 +1,4 @@
-"""``phs-blocks fmu build [SCENARIO] [-o FILE.fmu] [--standalone | --python] [--controller [pi|ida_pbc]]``."""
+"""``phs-blocks fmu build [SCENARIO] [-o FILE.fmu] [--standalone | --python] [--controller [pi|ida_pbc] | --actuator]``."""
 
 from __future__ import annotations
 
@@ -22,6 +22,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--controller", nargs="?", const="section", choices=("section", "pi", "ida_pbc"), metavar="KIND",
                    help="build the scenario's controller instead of its actuator: the kind of its controller "
                         "section, or pi / ida_pbc (pi without a section: the default gains)")
+    p.add_argument("--actuator", action="store_true",
+                   help="build the actuator of a scenario with a controller section, without its controller "
+                        "(build the controller with --controller; connect both in the co-simulation)")
     p.add_argument("--binary", choices=("auto", "phs_blocks", "pythonfmu"), default="auto",
                    help="the FMU's binary: phs_blocks' own, compiled now (auto: when a C compiler is found), "
                         "or pythonfmu's prebuilt one")
@@ -45,6 +48,13 @@ def cmd_build(args: argparse.Namespace) -> int:
     from .interface import fmu_interface
 
     scenario = load_scenario(args.scenario if args.scenario else shipped_scenario())
+    if args.actuator and args.controller:
+        raise PhsBlocksError("give --actuator or --controller: each builds one FMU of the pair", "--actuator")
+    if args.actuator:
+        if scenario.controller is None:
+            raise PhsBlocksError("the scenario has no controller section: build it without --actuator",
+                                 "--actuator")
+        scenario = scenario.replace(controller=None)
     if args.controller:
         from .controller_build import build_controller_fmu
 

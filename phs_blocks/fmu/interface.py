@@ -135,7 +135,7 @@ def _parameters(scenario: Scenario, voltages: list[str], signals: Mapping, units
             out.append(Parameter(name, "parameter", unit, text, float(getattr(scenario.beam, name)),
                                  target="beam", field=name))
     chambers = scenario.chambers
-    for name in CHAMBER_FMU_PARAMETERS:
+    for name in CHAMBER_FMU_PARAMETERS if chambers else ():  # a strip without chambers has none
         unit, text = CHAMBER_PARAMETERS[name]
         values = [float(getattr(c, name)) for c in chambers]
         note = "" if len(set(values)) == 1 else " (the scenario's chambers differ: start is chamber 1's)"

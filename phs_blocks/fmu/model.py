@@ -108,6 +108,15 @@ class Snapshot:
     use_scenario_inputs: bool = True
 
 
+#: The FMI calls messages name, per FMI version (FMI 3.0 reads and sets reals as Float64).
+FMI2_CALLS = {"DoStep": "fmi2DoStep", "GetReal": "fmi2GetReal", "SetReal": "fmi2SetReal",
+              "ExitInitializationMode": "fmi2ExitInitializationMode", "SetFMUstate": "fmi2SetFMUstate",
+              "SetupExperiment": "fmi2SetupExperiment"}
+FMI3_CALLS = {"DoStep": "fmi3DoStep", "GetReal": "fmi3GetFloat64", "SetReal": "fmi3SetFloat64",
+              "ExitInitializationMode": "fmi3ExitInitializationMode", "SetFMUstate": "fmi3SetFMUState",
+              "SetupExperiment": "fmi3EnterInitializationMode"}
+
+
 class ScenarioModel:
     """FMU slave of the scenario in ``resources/scenario.yaml``, mixed with a pythonfmu(3) slave
     class by :mod:`.slave` / :mod:`.slave3`, which set :attr:`_fmi`; subclassed per FMU by the
@@ -206,6 +215,18 @@ class ScenarioModel:
     def _error(self, message: str) -> None:
         self.log(message, self._fmi.Status.error)
 
+    def _call(self, name: str) -> str:
+        """The FMI function ``name`` is in this FMU's FMI version (``fmi3DoStep``)."""
+        calls = getattr(self._fmi, "calls", FMI2_CALLS)
+        return calls.get(name, f"fmi2{name}")
+
+    def _known(self, vr: int) -> str | None:
+        """Why ``vr`` is not a value reference of this FMU's real variables, or None."""
+        n = len(self._variables)
+        if isinstance(vr, bool) or not 0 <= vr < n:
+            return f"value reference {vr} is not a variable of this FMU (real variables: 0 .. {n - 1})"
+        return None
+
     # -- FMI calls -------------------------------------------------------------------------
     def setup_experiment(self, start_time: float, stop_time: float | None = None,
                          tolerance: float | None = None) -> None:
@@ -239,7 +260,7 @@ class ScenarioModel:
             if 1e-13 <= self._tolerance < 1:
                 rtol = float(self._tolerance)
             else:
-                self.log(f"tolerance {self._tolerance!r} from fmi2SetupExperiment is outside [1e-13, 1): "
+                self.log(f"tolerance {self._tolerance!r} from {self._call('SetupExperiment')} is outside [1e-13, 1): "
                          f"using the scenario's rtol {rtol:g}", self._fmi.Status.warning)
         settings = (rtol, tuple(sorted(input_magnitudes(self.interface, values).items())))
         self._stepper = self._new_stepper(scenario, settings)
@@ -294,13 +315,13 @@ class ScenarioModel:
         stepper = self._stepper
         t0 = stepper.t
         if abs(current_time - t0) > TIME_TOL * max(1.0, abs(t0)):
-            self._error(f"fmi2DoStep at t = {current_time:.12g} s, but the FMU is at t = {t0:.12g} s")
-            return False
-        if not step_size >= 0:
-            self._error(f"communication step size {step_size!r} must not be negative")
+            self._error(f"{self._call('DoStep')} at t = {current_time:.12g} s, but the FMU is at t = {t0:.12g} s")
             return False
         if not math.isfinite(step_size):
             self._error(f"communication step size {step_size!r} is not finite: step discarded")
+            return False
+        if not step_size >= 0:
+            self._error(f"communication step size {step_size!r} must not be negative")
             return False
         t_end = t0 + step_size
         following = self._following()
@@ -390,7 +411,8 @@ class ScenarioModel:
         if self._failure:
             return self._failure
         if self._phase != "stepping":
-            return f"fmi2DoStep called in phase '{self._phase}' (call fmi2ExitInitializationMode first)"
+            return (f"{self._call('DoStep')} called in phase '{self._phase}' (call "
+                    f"{self._call('ExitInitializationMode')} first)")
         return None
 
     def _fail(self, message: str) -> None:
@@ -402,6 +424,10 @@ class ScenarioModel:
 
     # -- values ------------------------------------------------------------------------------
     def get_real(self, vrs: list[int]) -> list[float]:
+        unknown = next((why for why in map(self._known, vrs) if why), None)
+        if unknown:
+            self._error(f"{self._call('GetReal')}: {unknown}")
+            return [float("nan")] * len(vrs)
         try:
             if self._outputs_stale:
                 if len(vrs) <= FEW_OUTPUTS:
@@ -414,15 +440,19 @@ class ScenarioModel:
                     self._refresh_efforts()
             return self._values[vrs].tolist()
         except Exception as err:  # noqa: BLE001
-            self._error(f"fmi2GetReal failed: {type(err).__name__}: {err}")
+            self._error(f"{self._call('GetReal')} failed: {type(err).__name__}: {err}")
             return [float("nan")] * len(vrs)
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         for vr, value in zip(vrs, values):
+            unknown = self._known(int(vr))
+            if unknown:
+                self._error(f"{self._call('SetReal')}: {unknown}")
+                continue
             try:
                 self._set(int(vr), float(value))
             except Exception as err:  # noqa: BLE001
-                self._error(f"fmi2SetReal of value reference {vr} failed: {type(err).__name__}: {err}")
+                self._error(f"{self._call('SetReal')} of value reference {vr} failed: {type(err).__name__}: {err}")
 
     def get_boolean(self, vrs: list[int]) -> list[bool]:
         out = []
@@ -439,7 +469,7 @@ class ScenarioModel:
             elif bool(value) != self._use_scenario_inputs:
                 if self._phase not in ("instantiated", "initialization"):
                     self._issue(USE_SCENARIO_INPUTS, f"{USE_SCENARIO_INPUTS} is a fixed parameter: set it "
-                                "before fmi2ExitInitializationMode")
+                                f"before {self._call('ExitInitializationMode')}")
                 else:
                     self._use_scenario_inputs = bool(value)
                     self._hands_changed()
@@ -463,7 +493,7 @@ class ScenarioModel:
             return
         if self._phase not in ("instantiated", "initialization"):
             self._issue(variable.name, f"{variable.name} is a fixed parameter: set it before "
-                        "fmi2ExitInitializationMode (reset the instance to change it)")
+                        f"{self._call('ExitInitializationMode')} (reset the instance to change it)")
             return
         problem = check_value(variable, value)
         if problem:
@@ -540,7 +570,7 @@ class ScenarioModel:
         try:
             self._restore(state)
         except Exception as err:  # noqa: BLE001
-            self._fail(f"fmi2SetFMUstate failed: {type(err).__name__}: {err}")
+            self._fail(f"{self._call('SetFMUstate')} failed: {type(err).__name__}: {err}")
 
     def _restore(self, state: Any) -> None:
         if not isinstance(state, Snapshot) or state.identifier != type(self).__name__:

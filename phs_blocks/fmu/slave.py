@@ -11,7 +11,7 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-from .model import SCENARIO_FILE, ScenarioModel, Snapshot
+from .model import FMI2_CALLS, SCENARIO_FILE, ScenarioModel, Snapshot
 
 __all__ = ["SCENARIO_FILE", "ScenarioSlave", "Snapshot"]
 
@@ -20,4 +20,5 @@ class ScenarioSlave(ScenarioModel, Fmi2Slave):
     """FMI 2.0 slave of the scenario in ``resources/scenario.yaml``."""
 
     _fmi = SimpleNamespace(Causality=Fmi2Causality, Variability=Fmi2Variability, Initial=Fmi2Initial,
-                           Status=Fmi2Status, Real=Real, Boolean=Boolean, DefaultExperiment=DefaultExperiment)
+                           Status=Fmi2Status, Real=Real, Boolean=Boolean, DefaultExperiment=DefaultExperiment,
+                           calls=FMI2_CALLS)

@@ -16,7 +16,7 @@ from pythonfmu3 import Float64, Unit
 from pythonfmu3.default_experiment import DefaultExperiment
 
 from .description import fmi_unit
-from .model import SCENARIO_FILE, ScenarioModel, Snapshot
+from .model import FMI3_CALLS, SCENARIO_FILE, ScenarioModel, Snapshot
 
 __all__ = ["SCENARIO_FILE", "ScenarioSlave3", "Snapshot"]
 
@@ -25,7 +25,8 @@ class ScenarioSlave3(ScenarioModel, Fmi3Slave):
     """FMI 3.0 slave of the scenario in ``resources/scenario.yaml``."""
 
     _fmi = SimpleNamespace(Causality=Fmi3Causality, Variability=Fmi3Variability, Initial=Fmi3Initial,
-                           Status=Fmi3Status, Real=Float64, Boolean=Boolean, DefaultExperiment=DefaultExperiment)
+                           Status=Fmi3Status, Real=Float64, Boolean=Boolean, DefaultExperiment=DefaultExperiment,
+                           calls=FMI3_CALLS)
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)

@@ -138,19 +138,11 @@ def write_csv(path: str | Path, data: SyntheticData) -> None:
 
 
 def parse_values(text: str | None) -> dict[str, float]:
-    """``"L_ind=100,K_f=2.5"`` -> ``{"L_ind": 100.0, "K_f": 2.5}``."""
-    out = {}
-    for item in (text or "").split(","):
-        if not item.strip():
-            continue
-        name, sep, value = item.partition("=")
-        try:
-            out[name.strip()] = float(value)
-        except ValueError:
-            raise PhsBlocksError(f"expected NAME=NUMBER, got {item!r}", "--set") from None
-        if not sep:
-            raise PhsBlocksError(f"expected NAME=NUMBER, got {item!r}", "--set")
-    return out
+    """``"L_ind=100,K_f=2.5"`` -> ``{"L_ind": 100.0, "K_f": 2.5}``
+    (:func:`phs_blocks.core.options.parse_assignments`: a name given twice is refused)."""
+    from ..core.options import parse_assignments
+
+    return parse_assignments(text, "--set")
 
 
 def parse_inputs(scenario: Scenario, items: list[str]) -> dict[str, Signal]:

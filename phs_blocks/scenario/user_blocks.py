@@ -164,6 +164,9 @@ def _import(module_text: str, folder: str | None):
         raise PhsBlocksError(f"importing {module_text!r} failed: {_brief(err)}") from err
     except Exception as err:  # the user's module raised while being imported
         raise PhsBlocksError(f"importing {module_text!r} failed: {_brief(err)}") from err
+    except SystemExit as err:
+        raise PhsBlocksError(f"importing {module_text!r} failed: the module called sys.exit({err.code!r}) while "
+                             "being imported") from None
 
 
 def _load(name: str, path: Path):
@@ -186,6 +189,9 @@ def _load(name: str, path: Path):
         spec.loader.exec_module(module)
     except BaseException as err:
         del sys.modules[name]
+        if isinstance(err, SystemExit):  # sys.exit() on import would end the run with its code, or 0
+            raise PhsBlocksError(f"importing {name!r} from {path} failed: the module called sys.exit({err.code!r}) "
+                                 "while being imported") from None
         if isinstance(err, Exception):
             raise PhsBlocksError(f"importing {name!r} from {path} failed: {_brief(err)}") from err
         raise

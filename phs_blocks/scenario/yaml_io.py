@@ -78,12 +78,12 @@ def _mapping(loader: _Loader, node: yaml.MappingNode) -> LineDict:
     out = LineDict()
     out.lines = {}
     for key_node, value_node in merged:
-        key = loader.construct_object(key_node, deep=True)
+        key = _key(loader, key_node)
         out[key] = loader.construct_object(value_node, deep=True)
         out.lines[key] = key_node.start_mark.line + 1
     seen = set()
     for key_node, value_node in own:
-        key = loader.construct_object(key_node, deep=True)
+        key = _key(loader, key_node)
         if key in seen:
             raise yaml.constructor.ConstructorError(
                 None, None, f"duplicate key {key!r}", key_node.start_mark
@@ -94,6 +94,29 @@ def _mapping(loader: _Loader, node: yaml.MappingNode) -> LineDict:
     return out
 
 
+def _key(loader: _Loader, node: yaml.Node) -> Any:
+    """A mapping key: a scalar (a list or mapping as a key, ``? [a, b]``, is refused at its line)."""
+    if not isinstance(node, yaml.ScalarNode):
+        raise yaml.constructor.ConstructorError(
+            None, None, f"a mapping key must be a name, not a {'list' if isinstance(node, yaml.SequenceNode) else 'mapping'}",
+            node.start_mark)
+    return loader.construct_object(node, deep=True)
+
+
+#: Most digits of an integer in a scenario (far beyond any supported magnitude; Python refuses
+#: to read integers of more than 4300 digits from text).
+MAX_INTEGER_DIGITS = 400
+
+
+def _integer(loader: _Loader, node: yaml.ScalarNode) -> int:
+    digits = sum(ch.isdigit() for ch in str(node.value))
+    if digits > MAX_INTEGER_DIGITS:
+        raise yaml.constructor.ConstructorError(
+            None, None, f"a {digits}-digit integer is beyond any supported magnitude (at most "
+            f"{MAX_INTEGER_DIGITS} digits)", node.start_mark)
+    return yaml.SafeLoader.construct_yaml_int(loader, node)
+
+
 def _sequence(loader: _Loader, node: yaml.SequenceNode) -> LineList:
     out = LineList(loader.construct_object(item, deep=True) for item in node.value)
     out.lines = [item.start_mark.line + 1 for item in node.value]
@@ -102,6 +125,7 @@ def _sequence(loader: _Loader, node: yaml.SequenceNode) -> LineList:
 
 _Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _mapping)
 _Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_SEQUENCE_TAG, _sequence)
+_Loader.add_constructor("tag:yaml.org,2002:int", _integer)
 
 
 def load_yaml_text(text: str, source: str = "<string>") -> Any:
@@ -112,7 +136,8 @@ def load_yaml_text(text: str, source: str = "<string>") -> Any:
         mark = err.problem_mark or err.context_mark
         line = f":{mark.line + 1}" if mark is not None else ""
         what = err.problem or str(err)
-        raise PhsBlocksError(f"YAML syntax error: {what}", f"{source}{line}") from None
+        kind = "YAML error" if isinstance(err, yaml.constructor.ConstructorError) else "YAML syntax error"
+        raise PhsBlocksError(f"{kind}: {what}", f"{source}{line}") from None
     except yaml.YAMLError as err:
         raise PhsBlocksError(f"YAML error: {err}", source) from None
 

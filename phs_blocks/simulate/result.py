@@ -113,14 +113,16 @@ class Result:
     def to_csv(self, path: str | Path) -> None:
         """Write ``time`` and every column to ``path`` (shortest round-trip decimal form).
 
-        Missing parent folders are created. Units: :attr:`column_units` (``write_units``).
+        Missing parent folders are created. A value that does not exist (NaN, such as an
+        equilibrium's time integrals) is an empty cell. Units: :attr:`column_units`
+        (``write_units``).
         """
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         names = ["time", *self.columns]
         data = np.column_stack([self.time, *self.columns.values()]) + 0.0  # no "-0"
         lines = [",".join(names)]
-        lines += [",".join(map(repr, row)) for row in data.tolist()]
+        lines += [",".join("" if v != v else repr(v) for v in row) for row in data.tolist()]  # NaN: empty
         write_atomic(path, "\n".join(lines) + "\n")
 
     def write_units(self, path: str | Path) -> None:

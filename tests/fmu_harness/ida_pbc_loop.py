@@ -100,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.fmus:
         cli = [sys.executable, "-m", "phs_blocks.cli", "fmu", "build", args.scenario]
         # the Python-hosted actuator: the loop sets u_H_nominal
-        for command in (cli + ["--python", "-o", str(out / "actuator.fmu")],
+        for command in (cli + ["--actuator", "--python", "-o", str(out / "actuator.fmu")],
                         cli + ["--controller", "-o", str(out / "ida_pbc_controller.fmu")]):
             done = subprocess.run(command, capture_output=True, text=True)
             if done.returncode != 0:

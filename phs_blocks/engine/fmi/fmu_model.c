@@ -832,12 +832,12 @@ int fmu_do_step(fmu_model* f, double t, double h) {
         fmu_log(f, FMU_ERROR, "%s at t = %.12g s, but the FMU is at t = %.12g s", call, t, now);
         return FMU_DISCARD;
     }
-    if (!(h >= 0)) {
-        fmu_log(f, FMU_ERROR, "communication step size %g must not be negative", h);
+    if (!isfinite(h) || !isfinite(now + h)) { /* first: a NaN is not "negative" */
+        fmu_log(f, FMU_ERROR, "communication step size %g is not finite: step discarded", h);
         return FMU_DISCARD;
     }
-    if (!isfinite(h) || !isfinite(now + h)) {
-        fmu_log(f, FMU_ERROR, "communication step size %g is not finite: step discarded", h);
+    if (!(h >= 0)) {
+        fmu_log(f, FMU_ERROR, "communication step size %g must not be negative", h);
         return FMU_DISCARD;
     }
     int changed = f->force_hold;
