@@ -123,7 +123,7 @@ def _table_file(r: Reader, source: str | None) -> list[tuple[float, float]]:
     try:
         readable_file(path)
     except PhsBlocksError as err:
-        r.fail(f"table file {str(path)!r}: {err.message}", "file")
+        r.fail(f"cannot read table file {str(path)!r}: {err.message}", "file")
     try:
         with open(path, newline="", encoding="utf-8") as f:
             rows = [row for row in csv.reader(f) if row and not row[0].lstrip().startswith("#")]
