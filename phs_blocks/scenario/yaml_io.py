@@ -103,9 +103,10 @@ def _key(loader: _Loader, node: yaml.Node) -> Any:
     return loader.construct_object(node, deep=True)
 
 
-#: Most digits of an integer in a scenario (far beyond any supported magnitude; Python refuses
+#: Most digits of an integer a scenario file may hold (far beyond any supported magnitude, which
+#: validation refuses with the key path; Python refuses
 #: to read integers of more than 4300 digits from text).
-MAX_INTEGER_DIGITS = 400
+MAX_INTEGER_DIGITS = 4000
 
 
 def _integer(loader: _Loader, node: yaml.ScalarNode) -> int:

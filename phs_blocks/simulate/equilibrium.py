@@ -37,6 +37,10 @@ from .tolerances import state_scales
 #: Most continuation steps (accepted and rejected) of one equilibrium: a load the structure
 #: cannot carry in fewer is refused (docs/scenario-reference.md, "Limits").
 MAX_CONTINUATION_STEPS = 1_000
+#: After this many steps, a continuation whose pace forecasts more than FORECAST_FACTOR times
+#: the bound stops at once (a tip moment that would wind the strip round a million times).
+FORECAST_AFTER = 50
+FORECAST_FACTOR = 4
 
 
 @dataclass
@@ -151,10 +155,15 @@ def solve_equilibrium(system: PortHamiltonianSystem, u, *, tol: float = 1e-10, m
     limit = max_path_step if rows.path.size else max_load_step
     stats = dict(load_steps=0, newton_iterations=0, rejected=0)
     while lam < 1.0:
-        if stats["load_steps"] + stats["rejected"] >= max_steps:
+        taken = stats["load_steps"] + stats["rejected"]
+        # The bound, and its forecast: steps so far over the load fraction reached (a rotation
+        # grows about linearly with the load, and each step moves it by at most the limit).
+        if taken >= max_steps or (taken >= FORECAST_AFTER and lam > 0 and taken / lam > FORECAST_FACTOR * max_steps):
+            need = f"; at this pace it would need about {taken / lam:.2g}" if lam > 0 else ""
             raise EquilibriumError(
-                f"no equilibrium within {max_steps} continuation steps: reached {lam:.6g} of the inputs (a load "
-                "this large bends the strip further than quasi-static continuation follows; reduce it)")
+                f"no equilibrium within {max_steps} continuation steps: {taken} steps reached {lam:.3g} of the "
+                f"inputs{need} (a load this large moves the structure further than quasi-static continuation "
+                "follows; reduce it)")
         target = min(1.0, lam + step)
         new, iterations = _newton(jacobian, rows, xt, u_from + target * (u - u_from), tol, max_iterations)
         stats["newton_iterations"] += iterations
