@@ -52,9 +52,13 @@ def build(scenario: str | None, out: Path) -> tuple[Path, Path]:
     """Build both FMUs in a fresh interpreter (this one loads them)."""
     import subprocess
 
+    from phs_blocks.scenario import load_scenario
+
     cli = [sys.executable, "-m", "phs_blocks.cli", "fmu", "build"]
-    # the Python-hosted actuator: the loop sets u_H_nominal
-    for command in (cli + [*([scenario] if scenario else []), "--python", "-o", str(out / "actuator.fmu")],
+    # the Python-hosted actuator: the loop sets u_H_nominal (of a scenario with a controller
+    # section: its actuator alone, --actuator)
+    alone = ["--actuator"] if scenario and load_scenario(scenario).controller is not None else []
+    for command in (cli + [*([scenario] if scenario else []), *alone, "--python", "-o", str(out / "actuator.fmu")],
                     cli + ["--controller", "pi", "-o", str(out / "tip_controller.fmu")]):
         done = subprocess.run(command, capture_output=True, text=True, check=False)
         if done.returncode != 0:
