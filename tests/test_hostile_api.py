@@ -168,3 +168,20 @@ def test_the_continuation_stops_at_its_step_bound_with_a_message():
     with pytest.raises(EquilibriumError, match="within 40 continuation steps"):
         solve_equilibrium(system, u, max_steps=40)
     assert MAX_CONTINUATION_STEPS >= 500  # the shipped half-turn curl takes 139
+
+
+def test_the_fmu_interface_of_a_strip_without_chambers_has_no_chamber_parameters():
+    """The IndexError of a scenario without chambers: its FMU's parameters are the beam's and
+    its blocks' (the FMU itself is built and run in test_hostile_fmu.py)."""
+    from phs_blocks.fmu import fmu_interface
+
+    data = {"name": "bare", "beam": {"length": 0.1, "width": 0.075, "thickness": 0.2e-3, "density": 2000,
+                                      "youngs_modulus": 2.66e7, "max_element_length": 0.05},
+            "chambers": [], "blocks": {"mass": {"class": "PointMass", "m": 1e-4}},
+            "connections": [["mass.p", "beam.p_v[tip]"]],
+            "inputs": {"tip_force": {"kind": "step", "amplitude": 1e-4, "t_on": 0.0}},
+            "simulation": {"t_end": 0.01, "output_interval": 0.005}}
+    sc = pb.Scenario.from_dict(data)
+    interface = fmu_interface(sc, sc.build())
+    assert [p.name for p in interface.parameters] == ["E", "rho", "A", "I", "a_M", "a_K", "mass.m"]
+    assert [v.name for v in interface.inputs] == ["tip_force"]

@@ -54,7 +54,7 @@ LOOP = r'''
 import json, math, sys
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
-path, out, t_off, t_end = sys.argv[1], sys.argv[2], float(sys.argv[3]), float(sys.argv[4])
+path, out, t_off, t_end, what = sys.argv[1], sys.argv[2], float(sys.argv[3]), float(sys.argv[4]), sys.argv[5]
 md = read_model_description(path)
 version = int(md.fmiVersion[0])
 where = extract(path)
@@ -89,7 +89,7 @@ def status(call):
         return int(err.status)
 
 results = {"loops": {}}
-for step in (0.001, 0.01):
+for step in (0.001, 0.01) if what == "loops" else ():
     fmu = make(f"loop{step}")
     start(fmu)
     get = fmu.getReal if version == 2 else fmu.getFloat64
@@ -136,27 +136,42 @@ def jump(tmp_path_factory):
     return path, time, tip
 
 
-def build(scenario: Path, out: Path, *args: str) -> Path:
-    done = subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", str(scenario), *args, "-o",
-                           str(out)], capture_output=True, text=True, env=ENV, timeout=600, check=False)
+def build(scenario: Path, out: Path, kind: str, version: int = 2) -> Path:
+    """The standalone FMU built here, for Linux only (the win64 cross-build is test_fmu_standalone's);
+    the Python-hosted one by the CLI in a fresh interpreter (as its users build it)."""
+    if kind == "standalone":
+        from phs_blocks.fmu import standalone
+
+        with pytest.MonkeyPatch.context() as patch:
+            linux = [t for t in standalone.toolchains() if t.folder2 == "linux64"]
+            if not linux:
+                pytest.skip("no C compiler for the standalone FMU")
+            patch.setattr(standalone, "toolchains", lambda: linux)
+            return pb.build_fmu(pb.load_scenario(scenario), out, kind="standalone", fmi_version=version)
+    done = subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", str(scenario), "--python",
+                           "--fmi-version", str(version), "-o", str(out)], capture_output=True, text=True, env=ENV,
+                          timeout=600, check=False)
     assert done.returncode == 0, done.stderr
     return out
 
 
-KINDS = [("python", 2), ("python", 3), ("standalone", 2), ("standalone", 3)]
+#: The FMUs driven: (kind, FMI version, constant-step loops too). The loops run on FMI 2.0 (FMI
+#: 3.0's standalone loops are test_fmu_standalone's); the misuse on every one.
+KINDS = [("python", 2, True), ("python", 3, False), ("standalone", 2, True), ("standalone", 3, False)]
 
 
-@pytest.fixture(scope="module", params=KINDS, ids=[f"{k}-fmi{v}" for k, v in KINDS])
+@pytest.fixture(scope="module", params=KINDS, ids=[f"{k}-fmi{v}" for k, v, _ in KINDS])
 def driven(request, jump, tmp_path_factory):
-    kind, version = request.param
+    kind, version, loops = request.param
     if kind == "python":
         pytest.importorskip("pythonfmu" if version == 2 else "pythonfmu3")
     folder = tmp_path_factory.mktemp(f"{kind}{version}")
-    fmu = build(jump[0], folder / "jump.fmu", f"--{kind}", "--fmi-version", str(version))
+    fmu = build(jump[0], folder / "jump.fmu", kind, version)
     script = folder / "loop.py"
     script.write_text(LOOP)
-    done = subprocess.run([sys.executable, str(script), str(fmu), str(folder / "r.json"), str(T_OFF), str(T_END)],
-                          capture_output=True, text=True, env=ENV, timeout=600, check=False)
+    done = subprocess.run([sys.executable, str(script), str(fmu), str(folder / "r.json"), str(T_OFF), str(T_END),
+                           "loops" if loops else "misuse"], capture_output=True, text=True, env=ENV, timeout=600,
+                          check=False)
     assert done.returncode == 0, done.stderr[-3000:]  # the host lives through the misuse
     return kind, version, json.loads((folder / "r.json").read_text())
 
@@ -164,6 +179,8 @@ def driven(request, jump, tmp_path_factory):
 @pytest.mark.parametrize("step", ["0.001", "0.01"])
 def test_a_constant_step_master_gets_the_jump_on_the_step_that_starts_at_it(driven, jump, step):
     _, _, results = driven
+    if not results["loops"]:
+        pytest.skip("loops on FMI 2.0 only (FMI 3.0: test_fmu_standalone)")
     _, ref_t, ref_tip = jump
     loop = results["loops"][step]
     time, tip, u = np.array(loop["time"]), np.array(loop["tip"]), np.array(loop["u"])
@@ -199,17 +216,18 @@ def test_misuse_gets_a_status_and_a_message_and_the_host_lives(driven):
 
 # -- builds ----------------------------------------------------------------------------------------
 def test_a_strip_without_chambers_has_an_fmu_that_runs_as_in_process(tmp_path):
-    """A tip force of 1e-4 N on a bare 0.1 m strip: the standalone FMU in fmpy against the
-    in-process run, and both against the static deflection F L^3 / 3 EI once the motion decays."""
+    """A tip force of 1e-4 N on a bare 0.1 m strip (first mode 2.3 rad/s, damped about
+    critically by a_M = 5 1/s): the standalone FMU in fmpy against the in-process run, and the
+    run against the static deflection F L^3 / 3 EI once the motion has decayed."""
     fmpy = pytest.importorskip("fmpy")
     data = {"name": "bare", "beam": {"length": 0.1, "width": 0.075, "thickness": 0.2e-3, "density": 2000,
-                                      "youngs_modulus": 2.66e7, "rayleigh": {"a_M": 50.0, "a_K": 2.28e-2},
+                                      "youngs_modulus": 2.66e7, "rayleigh": {"a_M": 5.0, "a_K": 2.28e-2},
                                       "max_element_length": 0.02},
             "chambers": [], "inputs": {"tip_force": {"kind": "step", "amplitude": 1e-4, "t_on": 0.0}},
-            "simulation": {"t_end": 1.0, "output_interval": 0.01}}
+            "simulation": {"t_end": 6.0, "output_interval": 0.02}}
     path = tmp_path / "bare.yaml"
     path.write_text(dump_yaml(data))
-    fmu = build(path, tmp_path / "bare.fmu")
+    fmu = build(path, tmp_path / "bare.fmu", "standalone")
     out = fmpy.simulate_fmu(str(fmu), output=["tip_deflection"])
     ref = pb.load_scenario(path).simulate()
     n = min(len(out), ref.time.size)
