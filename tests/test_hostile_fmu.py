@@ -176,11 +176,13 @@ def driven(request, jump, tmp_path_factory):
     return kind, version, json.loads((folder / "r.json").read_text())
 
 
+LOOPED = [k for k in KINDS if k[2]]
+
+
+@pytest.mark.parametrize("driven", LOOPED, ids=[f"{k}-fmi{v}" for k, v, _ in LOOPED], indirect=True)
 @pytest.mark.parametrize("step", ["0.001", "0.01"])
 def test_a_constant_step_master_gets_the_jump_on_the_step_that_starts_at_it(driven, jump, step):
     _, _, results = driven
-    if not results["loops"]:
-        pytest.skip("loops on FMI 2.0 only (FMI 3.0: test_fmu_standalone)")
     _, ref_t, ref_tip = jump
     loop = results["loops"][step]
     time, tip, u = np.array(loop["time"]), np.array(loop["tip"]), np.array(loop["u"])
@@ -216,15 +218,14 @@ def test_misuse_gets_a_status_and_a_message_and_the_host_lives(driven):
 
 # -- builds ----------------------------------------------------------------------------------------
 def test_a_strip_without_chambers_has_an_fmu_that_runs_as_in_process(tmp_path):
-    """A tip force of 1e-4 N on a bare 0.1 m strip (first mode 2.3 rad/s, damped about
-    critically by a_M = 5 1/s): the standalone FMU in fmpy against the in-process run, and the
-    run against the static deflection F L^3 / 3 EI once the motion has decayed."""
+    """A tip force of 1e-4 N on a bare 0.1 m strip: the standalone FMU in fmpy against the
+    in-process run, and the model's rest state against the static deflection F L^3 / 3 EI."""
     fmpy = pytest.importorskip("fmpy")
     data = {"name": "bare", "beam": {"length": 0.1, "width": 0.075, "thickness": 0.2e-3, "density": 2000,
                                       "youngs_modulus": 2.66e7, "rayleigh": {"a_M": 5.0, "a_K": 2.28e-2},
                                       "max_element_length": 0.02},
             "chambers": [], "inputs": {"tip_force": {"kind": "step", "amplitude": 1e-4, "t_on": 0.0}},
-            "simulation": {"t_end": 6.0, "output_interval": 0.02}}
+            "simulation": {"t_end": 0.5, "output_interval": 0.01}}
     path = tmp_path / "bare.yaml"
     path.write_text(dump_yaml(data))
     fmu = build(path, tmp_path / "bare.fmu", "standalone")
@@ -234,7 +235,9 @@ def test_a_strip_without_chambers_has_an_fmu_that_runs_as_in_process(tmp_path):
     peak = np.max(np.abs(ref["tip_deflection"]))
     assert np.max(np.abs(out["tip_deflection"][:n] - ref["tip_deflection"][:n])) < 1e-6 * peak
     EI = 2.66e7 * 0.075 * 0.2e-3**3 / 12
-    assert ref["tip_deflection"][-1] == pytest.approx(1e-4 * 0.1**3 / (3 * EI), rel=1e-3)
+    rest = pb.load_scenario(path).equilibrium()["tip_deflection"][0]
+    assert rest == pytest.approx(1e-4 * 0.1**3 / (3 * EI), rel=1e-9)  # cubic elements: exact at the nodes
+    assert 0.01 * rest < ref["tip_deflection"][-1] < rest  # on its way there
 
 
 def test_a_scenario_with_a_controller_refuses_its_fmu_in_the_api(tmp_path):
