@@ -1,5 +1,5 @@
-"""The one naming rule for a scenario's parameters: ``with_values``, sweeps, identification and
-the FMU's parameters all resolve names here.
+"""The one naming rule for a scenario's parameters: ``with_values`` (:mod:`.key_paths`), sweeps,
+identification and the FMU's parameters all resolve names here.
 
 * beam: ``E``, ``rho``, ``A``, ``I``, ``a_M``, ``a_K`` (model.md's names);
 * a chamber parameter alone sets every chamber: ``K_f``;
@@ -17,7 +17,7 @@ from __future__ import annotations
 import difflib
 import re
 from dataclasses import dataclass, fields, replace
-from typing import TYPE_CHECKING, Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 from ..core.errors import ParameterError, PhsBlocksError, ScenarioError
 from ..interconnect import Chamber
@@ -241,57 +241,6 @@ def apply_values(scenario: "Scenario", pairs: Sequence[tuple[Target, Any]]) -> "
     if blocks:
         changes["blocks"] = tuple(b.with_values(**blocks[b.name]) if b.name in blocks else b for b in scenario.blocks)
     return scenario.replace(**changes) if changes else scenario
-
-
-def with_values(scenario: "Scenario", values: Mapping[str, Any]) -> "Scenario":
-    """``scenario`` with the physical parameters named in ``values`` changed, validated.
-
-    Names (the module docstring's rule): beam parameters (``E``, ``rho``, ``A``, ``I``, ``a_M``,
-    ``a_K``); a chamber parameter alone sets every chamber (``K_f``), with a 1-based suffix one
-    chamber (``K_f_3``, like the ``theta_3`` column) or as a key path, 0-based
-    (``chambers[2].K_f``, the same chamber); a user block's as ``block.parameter`` (``spring.k``);
-    and, as a sweep takes them, key paths of the YAML format (``simulation.rtol``,
-    ``inputs.u_H.amplitude``).
-
-    Raises
-    ------
-    PhsBlocksError
-        For an unknown name (with a hint), two names that set the same thing, or a value that
-        is no number (a string, a boolean, an integer beyond the range of a double).
-    ScenarioError
-        For a value the scenario's rules refuse, at its key path.
-    """
-    pairs, paths = [], {}
-    for name, value in values.items():
-        target = find_name(name, scenario)
-        if target is not None:
-            pairs.append((target, value))
-        elif isinstance(name, str) and ("." in name or "[" in name):
-            paths[name] = value  # a key path of the format, as a sweep takes it
-        else:
-            raise PhsBlocksError(unknown_name(name, scenario), name)
-    new = apply_values(scenario, pairs)
-    return _with_key_paths(new, paths) if paths else new
-
-
-def _with_key_paths(scenario: "Scenario", values: Mapping[str, Any]) -> "Scenario":
-    """``scenario`` with values put at key paths of its mapping (``simulation.rtol``,
-    ``inputs.u_H.amplitude``), validated: the sweep's rule (:mod:`phs_blocks.sweeps.keys`)."""
-    from dataclasses import replace as dc_replace
-
-    from ..sweeps.keys import put, resolve
-    from .parse import parse_scenario
-
-    data = scenario.to_dict()
-    for name, value in values.items():
-        target = resolve(name, scenario, data)
-        if target.text:
-            if not isinstance(value, str):
-                raise PhsBlocksError(f"expected a name (a string), got {value!r}"[:120], name)
-            put(data, target, value)
-        else:
-            put(data, target, _number(value, name))
-    return dc_replace(parse_scenario(type(scenario), data, None, folder=scenario.folder), source=scenario.source)
 
 
 def _is_shared(name: str, pairs) -> bool:

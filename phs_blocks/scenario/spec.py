@@ -32,7 +32,7 @@ from ..simulate.signals import Signal
 from . import build as _build
 from . import simulation as _simulation
 from .changes import replaced
-from .names import with_values
+from .key_paths import with_values
 from .parse import parse_scenario
 from .sections import BeamSpec, SheetSpec, SimulationSpec
 from .shipped import resolve_scenario
@@ -101,7 +101,7 @@ class Scenario:
 
     def with_values(self, values: Mapping[str, float] | None = None, **named: float) -> Scenario:
         """A copy with physical parameters changed by name, validated
-        (:func:`.names.with_values`: ``E``, ``K_f``, ``K_f_3``, ``chambers[2].K_f``, ``spring.k``).
+        (:func:`.key_paths.with_values`, the naming rule of :mod:`.names`: ``E``, ``K_f``, ``K_f_3``, ``chambers[2].K_f``, ``spring.k``).
 
         Examples
         --------
