@@ -97,7 +97,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     out = check_output_folder(args.out)
     result = sc.simulate(progress=_progress(sc.simulation.t_end, args.quiet))
     written = write_run(sc, result, out, plots=not args.no_plots, animate=args.animate)
-    print(f"scenario {sc.name}: {sc.model} model, {result.info['states']} states")
+    kind = f"{sc.model} model" if sc.chambers else ("a strip without chambers" if sc.beam is not None
+                                                    else "a sheet without chambers")
+    print(f"scenario {sc.name}: {kind}, {result.info['states']} states")
     print(result.summary())
     _warn_energy_balance(result)
     if written.replaced or written.removed:
@@ -218,7 +220,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        if getattr(args, "scenario", None):  # every command takes a file or a shipped name
+        if getattr(args, "scenario", None) is not None:  # every command takes a file or a shipped name
             from .scenario.shipped import resolve_scenario
 
             args.scenario = str(resolve_scenario(args.scenario))

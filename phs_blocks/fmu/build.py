@@ -27,6 +27,7 @@ from typing import Any, Mapping, Sequence
 
 from .._version import __version__
 from ..core.errors import PhsBlocksError
+from ..core.paths import move_into_place, writable_file
 from ..interconnect import Interconnection
 from ..scenario import Scenario, dump_yaml
 from .assembly import ASSEMBLY_FILE, Assembly, make_assembly, pickled_modules, user_top_modules, write_assembly
@@ -254,6 +255,15 @@ _namespace_references = [globals()]
 KINDS = ("auto", "standalone", "python")
 
 
+#: Why a scenario with a ``controller`` section has no FMU of its own: an FMU is the actuator,
+#: the controller is an FMU of its own (docs/fmu.md, "A scenario with a controller").
+CONTROLLER_REFUSAL = (
+    "the FMU of a scenario is its actuator alone and would drop this controller: build the pair and connect "
+    "them in the co-simulation, the actuator with `phs-blocks fmu build {name} --actuator` "
+    "(pb.build_fmu(scenario.replace(controller=None), ...)) and the controller with `phs-blocks fmu build "
+    "{name} --controller` (pb.build_controller_fmu(scenario, ...))")
+
+
 def build_fmu(model: Scenario | Interconnection, output: str | Path | None = None, *,
               inputs: Sequence[str] | Mapping[str, Any] | None = None, outputs: Sequence[str] | None = None,
               binary: str = "auto", fmi_version: int = 2, kind: str = "auto", **settings: Any) -> Path:
@@ -315,9 +325,17 @@ def build_fmu(model: Scenario | Interconnection, output: str | Path | None = Non
             given = [k for k, v in (("inputs", inputs), ("outputs", outputs)) if v is not None] + list(settings)
             raise PhsBlocksError(f"{', '.join(given)}: only for an Interconnection (a scenario's FMU has the "
                                  "scenario's inputs, outputs and experiment)")
+        if model.controller is not None:
+            from ..scenario import shipped_scenarios
+
+            shipped = model.source is None or model.name in shipped_scenarios() and \
+                Path(model.source).name == f"{model.name}.yaml" and Path(model.source).parent.name == "scenarios"
+            raise PhsBlocksError(CONTROLLER_REFUSAL.format(name=model.name if shipped else model.source),
+                                 "controller")
         subject, assembly = model, None
     else:
         subject = assembly = make_assembly(model, inputs, outputs, **settings)
+    output = _output_path(subject, output)  # before anything is built
     if kind != "python":
         built = _standalone(subject, output, fmi_version, kind)
         if built is not None:
@@ -405,7 +423,7 @@ def build_fmu(model: Scenario | Interconnection, output: str | Path | None = Non
         finish_fmu(built, finished, names.identifier, {v.name: v.unit for v in interface.variables},
                    annotations, attributes, native=native, extra=extra, bounds=variable_bounds(interface),
                    fmi_version=fmi_version)
-        shutil.move(finished, output)
+        move_into_place(finished, output)
     return output
 
 
@@ -479,12 +497,8 @@ def fmu_scenario_dict(scenario: Scenario, user: UserCode, package: str) -> dict:
 
 
 def _output_path(scenario: Scenario | Assembly, output: str | Path | None) -> Path:
-    output = Path(output) if output is not None else Path.cwd() / f"{scenario.name}.fmu"
-    if output.suffix != ".fmu":
-        raise PhsBlocksError("the output file must end in .fmu", str(output))
-    if not output.parent.is_dir():
-        raise PhsBlocksError("no such folder", str(output.parent))
-    return output
+    """The FMU file to write, checked before anything is built (:func:`writable_file`)."""
+    return writable_file(output if output is not None else Path.cwd() / f"{scenario.name}.fmu", "output", ".fmu")
 
 
 @dataclass(frozen=True)

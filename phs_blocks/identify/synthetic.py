@@ -20,6 +20,7 @@ from typing import Mapping
 import numpy as np
 
 from ..core.errors import PhsBlocksError
+from ..core.paths import as_path
 from ..scenario import Scenario, SimulationSpec, load_scenario
 from ..scenario.sections import TIP_FORCE
 from ..scenario.yaml_io import load_yaml_text
@@ -137,19 +138,11 @@ def write_csv(path: str | Path, data: SyntheticData) -> None:
 
 
 def parse_values(text: str | None) -> dict[str, float]:
-    """``"L_ind=100,K_f=2.5"`` -> ``{"L_ind": 100.0, "K_f": 2.5}``."""
-    out = {}
-    for item in (text or "").split(","):
-        if not item.strip():
-            continue
-        name, sep, value = item.partition("=")
-        try:
-            out[name.strip()] = float(value)
-        except ValueError:
-            raise PhsBlocksError(f"expected NAME=NUMBER, got {item!r}", "--set") from None
-        if not sep:
-            raise PhsBlocksError(f"expected NAME=NUMBER, got {item!r}", "--set")
-    return out
+    """``"L_ind=100,K_f=2.5"`` -> ``{"L_ind": 100.0, "K_f": 2.5}``
+    (:func:`phs_blocks.core.options.parse_assignments`: a name given twice is refused)."""
+    from ..core.options import parse_assignments
+
+    return parse_assignments(text, "--set")
 
 
 def parse_inputs(scenario: Scenario, items: list[str]) -> dict[str, Signal]:
@@ -200,9 +193,11 @@ def register(subparsers) -> None:
 
 def cmd_synthesize(args: argparse.Namespace) -> int:
     """Check the output file, simulate, write, and say what was written."""
-    out = Path(args.out)
+    out = as_path(args.out, "--out")
     if out.is_dir():
         raise PhsBlocksError("is a folder; give a file name", str(out))
+    if out.exists() and not out.is_file():
+        raise PhsBlocksError("exists and is not a regular file", str(out))
     from ..run_files import check_output_folder
 
     try:

@@ -1,5 +1,5 @@
-"""The one naming rule for a scenario's parameters: ``with_values``, sweeps, identification and
-the FMU's parameters all resolve names here.
+"""The one naming rule for a scenario's parameters: ``with_values`` (:mod:`.key_paths`), sweeps,
+identification and the FMU's parameters all resolve names here.
 
 * beam: ``E``, ``rho``, ``A``, ``I``, ``a_M``, ``a_K`` (model.md's names);
 * a chamber parameter alone sets every chamber: ``K_f``;
@@ -17,7 +17,7 @@ from __future__ import annotations
 import difflib
 import re
 from dataclasses import dataclass, fields, replace
-from typing import TYPE_CHECKING, Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 from ..core.errors import ParameterError, PhsBlocksError, ScenarioError
 from ..interconnect import Chamber
@@ -243,30 +243,21 @@ def apply_values(scenario: "Scenario", pairs: Sequence[tuple[Target, Any]]) -> "
     return scenario.replace(**changes) if changes else scenario
 
 
-def with_values(scenario: "Scenario", values: Mapping[str, Any]) -> "Scenario":
-    """``scenario`` with the physical parameters named in ``values`` changed, validated.
-
-    Names (the module docstring's rule): beam parameters (``E``, ``rho``, ``A``, ``I``, ``a_M``,
-    ``a_K``); a chamber parameter alone sets every chamber (``K_f``), with a 1-based suffix one
-    chamber (``K_f_3``, like the ``theta_3`` column) or as a key path, 0-based
-    (``chambers[2].K_f``, the same chamber); a user block's as ``block.parameter`` (``spring.k``).
-
-    Raises
-    ------
-    PhsBlocksError
-        For an unknown name (with a hint) or two names that set the same thing.
-    ScenarioError
-        For a value the scenario's rules refuse, at its key path.
-    """
-    return apply_values(scenario, [(resolve_name(name, scenario), value) for name, value in values.items()])
-
-
 def _is_shared(name: str, pairs) -> bool:
     return next(t.shared for t, _ in pairs if t.name == name)
 
 
 def _number(value: Any, name: str) -> float:
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise PhsBlocksError(f"expected a number, got {value!r}", name) from None
+    """``value`` as a float: a number (Python or numpy), not a boolean, a string or an integer
+    beyond the range of a double."""
+    import numbers
+
+    import numpy as np
+
+    if isinstance(value, (bool, np.bool_)):
+        raise PhsBlocksError(f"expected a number, got a boolean ({value})", name)
+    if not isinstance(value, numbers.Real):
+        raise PhsBlocksError(f"expected a number, got {type(value).__name__} ({value!r})"[:120], name)
+    if isinstance(value, numbers.Integral) and abs(int(value)) > 1e308:
+        raise PhsBlocksError(f"a {len(str(abs(int(value))))}-digit integer is beyond the range of a double", name)
+    return float(value)

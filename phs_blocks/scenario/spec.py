@@ -24,13 +24,15 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from ..control import ControllerSpec
+from ..core.errors import PhsBlocksError
 from ..core.system import PortHamiltonianSystem
 from ..interconnect import Chamber, Interconnection
 from ..simulate import Result, SolverSettings
 from ..simulate.signals import Signal
 from . import build as _build
 from . import simulation as _simulation
-from .names import with_values
+from .changes import replaced
+from .key_paths import with_values
 from .parse import parse_scenario
 from .sections import BeamSpec, SheetSpec, SimulationSpec
 from .shipped import resolve_scenario
@@ -79,21 +81,27 @@ class Scenario:
 
     # -- changed copies --------------------------------------------------------------------
     def replace(self, **changes: Any) -> Scenario:
-        """A copy with some fields changed (``simulation=...``, ``chambers=...``), validated by
-        the rules of the scenario format.
+        """A copy with some fields changed, validated by the rules of the scenario format
+        (:func:`.changes.replaced`).
+
+        A field is given as the object the scenario holds (``simulation=SimulationSpec(...)``,
+        ``chambers=(Chamber(...), ...)``) or as its section of the YAML format: a mapping for
+        ``simulation``, ``beam``, ``sheet`` or ``controller`` changes the keys it gives
+        (``simulation={"t_end": 0.5}``); ``chambers`` takes a list of mappings, ``inputs``
+        ``{name: signal or its mapping}``.
 
         Raises
         ------
         ScenarioError
-            Naming the key path of what the change broke (``chambers[2].K_f``), as for a file.
+            Naming the field for an unknown field or a value of the wrong kind
+            (``simulation=5``), or the key path of what the change broke (``chambers[2].K_f``),
+            as for a file.
         """
-        new = dataclasses.replace(self, **changes)
-        new.validate()
-        return new
+        return replaced(self, changes)
 
     def with_values(self, values: Mapping[str, float] | None = None, **named: float) -> Scenario:
         """A copy with physical parameters changed by name, validated
-        (:func:`.names.with_values`: ``E``, ``K_f``, ``K_f_3``, ``chambers[2].K_f``, ``spring.k``).
+        (:func:`.key_paths.with_values`, the naming rule of :mod:`.names`: ``E``, ``K_f``, ``K_f_3``, ``chambers[2].K_f``, ``spring.k``).
 
         Examples
         --------
@@ -173,7 +181,11 @@ def load_scenario(path: str | Path) -> Scenario:
     ScenarioError
         With the key path, the reason and ``file:line``.
     PhsBlocksError
-        For a file that does not exist and no shipped scenario of that name.
+        For a file that does not exist and no shipped scenario of that name, a path that is no
+        readable regular file (a folder, a FIFO), and an argument that is no path (``None``,
+        ``""``, a number).
     """
-    path = Path(path) if Path(path).exists() else resolve_scenario(str(path))
+    if path is None:
+        raise PhsBlocksError("expected a scenario file or a shipped scenario's name, got None", "path")
+    path = resolve_scenario(path)  # refuses None, an empty string and what is no path
     return Scenario.from_dict(load_yaml(path), source=str(path))

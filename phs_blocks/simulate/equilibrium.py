@@ -34,6 +34,14 @@ from ..core.system import PortHamiltonianSystem
 from ..core.evaluate import evaluator
 from .tolerances import state_scales
 
+#: Most continuation steps (accepted and rejected) of one equilibrium: a load the structure
+#: cannot carry in fewer is refused (docs/scenario-reference.md, "Limits").
+MAX_CONTINUATION_STEPS = 1_000
+#: After this many steps, a continuation whose pace forecasts more than FORECAST_FACTOR times
+#: the bound stops at once (a tip moment that would wind the strip round a million times).
+FORECAST_AFTER = 50
+FORECAST_FACTOR = 4
+
 
 @dataclass
 class Equilibrium:
@@ -103,7 +111,7 @@ class _Rows:
 
 def solve_equilibrium(system: PortHamiltonianSystem, u, *, tol: float = 1e-10, max_path_step: float = 5.0,
                       max_load_step: float = 50.0, max_iterations: int = 30,
-                      start: Equilibrium | None = None) -> Equilibrium:
+                      start: Equilibrium | None = None, max_steps: int = MAX_CONTINUATION_STEPS) -> Equilibrium:
     """The equilibrium under constant inputs ``u`` (ordered as ``system.input_names``), reached
     quasi-statically from rest.
 
@@ -122,11 +130,14 @@ def solve_equilibrium(system: PortHamiltonianSystem, u, *, tol: float = 1e-10, m
         following it. (A HASEL chamber's top film is a function of the chamber's own angle along
         any path, so this reaches the equilibrium the path from rest reaches, to the midpoint
         rule's error; in general a path-driven state remembers the path.)
+    max_steps : int
+        Most continuation steps, accepted and rejected (:data:`MAX_CONTINUATION_STEPS`).
 
     Raises
     ------
     EquilibriumError
-        When the continuation cannot proceed (no equilibrium on the loading path).
+        When the continuation cannot proceed (no equilibrium on the loading path) or needs
+        more than ``max_steps`` steps.
     """
     u = np.asarray(u, float).reshape(len(system.input_names))
     if not np.all(np.isfinite(u)):
@@ -144,6 +155,15 @@ def solve_equilibrium(system: PortHamiltonianSystem, u, *, tol: float = 1e-10, m
     limit = max_path_step if rows.path.size else max_load_step
     stats = dict(load_steps=0, newton_iterations=0, rejected=0)
     while lam < 1.0:
+        taken = stats["load_steps"] + stats["rejected"]
+        # The bound, and its forecast: steps so far over the load fraction reached (a rotation
+        # grows about linearly with the load, and each step moves it by at most the limit).
+        if taken >= max_steps or (taken >= FORECAST_AFTER and lam > 0 and taken / lam > FORECAST_FACTOR * max_steps):
+            need = f"; at this pace it would need about {taken / lam:.2g}" if lam > 0 else ""
+            raise EquilibriumError(
+                f"no equilibrium within {max_steps} continuation steps: {taken} steps reached {lam:.3g} of the "
+                f"inputs{need} (a load this large moves the structure further than quasi-static continuation "
+                "follows; reduce it)")
         target = min(1.0, lam + step)
         new, iterations = _newton(jacobian, rows, xt, u_from + target * (u - u_from), tol, max_iterations)
         stats["newton_iterations"] += iterations
