@@ -242,7 +242,7 @@ def test_a_strip_without_chambers_has_an_fmu_that_runs_as_in_process(tmp_path):
 
 def test_a_scenario_with_a_controller_refuses_its_fmu_in_the_api(tmp_path):
     sc = pb.load_scenario("paper-6-chambers-tip-control")
-    with pytest.raises(PhsBlocksError, match="replace\\(controller=None\\)") as err:
+    with pytest.raises(PhsBlocksError, match="actuator=True") as err:
         pb.build_fmu(sc, tmp_path / "a.fmu")
     assert err.value.path == "controller" and "build_controller_fmu" in str(err.value)
     assert not (tmp_path / "a.fmu").exists()

@@ -260,13 +260,14 @@ KINDS = ("auto", "standalone", "python")
 CONTROLLER_REFUSAL = (
     "the FMU of a scenario is its actuator alone and would drop this controller: build the pair and connect "
     "them in the co-simulation, the actuator with `phs-blocks fmu build {name} --actuator` "
-    "(pb.build_fmu(scenario.replace(controller=None), ...)) and the controller with `phs-blocks fmu build "
+    "(pb.build_fmu(scenario, ..., actuator=True)) and the controller with `phs-blocks fmu build "
     "{name} --controller` (pb.build_controller_fmu(scenario, ...))")
 
 
 def build_fmu(model: Scenario | Interconnection, output: str | Path | None = None, *,
               inputs: Sequence[str] | Mapping[str, Any] | None = None, outputs: Sequence[str] | None = None,
-              binary: str = "auto", fmi_version: int = 2, kind: str = "auto", **settings: Any) -> Path:
+              binary: str = "auto", fmi_version: int = 2, kind: str = "auto", actuator: bool = False,
+              **settings: Any) -> Path:
     """Build the co-simulation FMU of a scenario or of an interconnection.
 
     Parameters
@@ -298,6 +299,11 @@ def build_fmu(model: Scenario | Interconnection, output: str | Path | None = Non
         Python-hosted one (pythonfmu / pythonfmu3 and the host's Python), said in one line on
         stderr; "standalone" insists (PhsBlocksError with the reason), "python" forces the
         Python-hosted one. ``binary`` is the Python-hosted FMU's.
+    actuator : bool
+        A scenario with a ``controller`` section: build its actuator, the plant of the pair
+        whose controller ``build_controller_fmu`` builds, with the outputs that controller
+        measures (a shape controller's ``x_<i>``, ``y_<i>``). Without it such a scenario is
+        refused, since one FMU would drop its controller.
     **settings
         Interconnection only: the default experiment, ``t_end`` (s, default 1) and the other
         ``simulation`` keys (``output_interval``, default ``t_end / 1000``, ``rtol``, ...).
@@ -325,7 +331,10 @@ def build_fmu(model: Scenario | Interconnection, output: str | Path | None = Non
             given = [k for k, v in (("inputs", inputs), ("outputs", outputs)) if v is not None] + list(settings)
             raise PhsBlocksError(f"{', '.join(given)}: only for an Interconnection (a scenario's FMU has the "
                                  "scenario's inputs, outputs and experiment)")
-        if model.controller is not None:
+        if actuator and model.controller is None:
+            raise PhsBlocksError("actuator=True: the scenario has no controller section (build it without)",
+                                 "actuator")
+        if model.controller is not None and not actuator:
             from ..scenario import shipped_scenarios
 
             shipped = model.source is None or model.name in shipped_scenarios() and \

@@ -54,7 +54,6 @@ def cmd_build(args: argparse.Namespace) -> int:
         if scenario.controller is None:
             raise PhsBlocksError("the scenario has no controller section: build it without --actuator",
                                  "--actuator")
-        scenario = scenario.replace(controller=None)
     if args.controller:
         from .controller_build import build_controller_fmu
 
@@ -65,7 +64,8 @@ def cmd_build(args: argparse.Namespace) -> int:
                                     binary=args.binary)
         print(f"wrote {path}: the {kind or scenario.controller.kind} controller of scenario {scenario.name}")
         return 0
-    path = build_fmu(scenario, args.output, binary=args.binary, fmi_version=args.fmi_version, kind=args.kind)
+    path = build_fmu(scenario, args.output, binary=args.binary, fmi_version=args.fmi_version, kind=args.kind,
+                     actuator=args.actuator)
     interface = fmu_interface(scenario, scenario.build())
     with zipfile.ZipFile(path) as z:
         standalone = "resources/phs_model.bin" in z.namelist()
