@@ -165,7 +165,7 @@ def _progress(t_end: float, quiet: bool) -> Callable[[float], None] | None:
 #: Subcommands living in their own modules: each has ``register(subparsers)``.
 EXTENSIONS = ("phs_blocks.equilibrium_command", "phs_blocks.identify.synthetic", "phs_blocks.identify.command",
               "phs_blocks.fmu.command", "phs_blocks.sweeps.command",
-              "phs_blocks.inverse_design.command")
+              "phs_blocks.inverse_design.command", "phs_blocks.completion")
 
 
 def build_parser() -> argparse.ArgumentParser:
