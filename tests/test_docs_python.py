@@ -27,3 +27,8 @@ def test_the_python_page_runs(tmp_path, monkeypatch):
     assert run["beam.v[40]"].size == run.time.size and "y_u_A" in run.names
     assert namespace["model"].assemble().input_names == ["tip_force"]
     assert "66 states" in TEXT and namespace["sc"].build().n_states == 66
+    df = namespace["df"]
+    assert df.attrs["units"]["tip_deflection"] == "m"                    # "m": every column's SI unit
+    tip = namespace["result"]["tip_deflection"]
+    assert namespace["peak_time"] == namespace["result"].time[np.argmax(np.abs(tip))]
+    assert namespace["ds"]["tip_deflection"].attrs["units"] == "m"

@@ -120,6 +120,11 @@ class DesignError(PhsBlocksError):
     the file (``target.csv:3``) or the variable as the user wrote it (``chambers[0].start``)."""
 
 
+class MissingDependencyError(PhsBlocksError, ImportError):
+    """An optional package a method needs is not installed (``Result.to_xarray`` without
+    xarray); the message says what to ``pip install``, ``path`` names the method."""
+
+
 class DampingWarning(UserWarning):
     """A geometrically exact strip damped less than its elements' rotation modes need (see
     ``GeometricallyExactBeam.bending_damping``)."""

@@ -15,7 +15,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -26,6 +26,10 @@ from .data import Experiment, MeasuredData, experiment, read_data
 from .simulation_pool import SimulationPool
 from .identifiability import MAX_UNCERTAINTY, RESOLUTION, Identifiability, analyse
 from .parameters import Parameter, apply_parameters, parse_parameters
+
+if TYPE_CHECKING:
+    import pandas
+    import xarray
 
 MAX_ROUNDS = 3
 #: Levenberg-Marquardt termination: a step below 1e-5 of the log-parameters' distance from the
@@ -128,6 +132,93 @@ class IdentificationResult:
         """Estimated measurement noise per sample, m."""
         y = self.experiment.tip
         return float(self.analysis.noise * np.linalg.norm(y - y.mean()))
+
+    def to_pandas(self, table: str = "parameters") -> "pandas.DataFrame":
+        """The identified parameters, or the fitted tip deflection, as a pandas DataFrame.
+
+        Parameters
+        ----------
+        table : {"parameters", "tip"}
+            ``"parameters"``: one row per parameter (index ``parameter``, the names as given),
+            columns ``value``, ``start``, ``std_error`` (NaN where the data do not determine
+            the parameter), ``relative_std_error`` and ``unit``. ``"tip"``: one row per data
+            sample (index ``time`` on the simulation's clock, s), columns ``measured``,
+            ``model`` (identified values) and ``start`` (start values), in m.
+
+        Returns
+        -------
+        pandas.DataFrame
+            With ``df.attrs["units"]``: for ``"tip"`` ``{column: unit}``; for ``"parameters"``,
+            whose units differ by row, ``{parameter: unit}`` (the ``unit`` column; ``value``,
+            ``start`` and ``std_error`` are in it, ``relative_std_error`` is dimensionless).
+            ``df.attrs["fit"]`` and ``df.attrs["fit_start"]``: the fits, %.
+
+        Raises
+        ------
+        MissingDependencyError
+            pandas is not installed.
+        IdentificationError
+            ``table`` is neither ``"parameters"`` nor ``"tip"``.
+        """
+        from ..frames import require
+
+        pd = require("pandas", "IdentificationResult.to_pandas")
+        if table == "parameters":
+            se = self.std_errors
+            errors = np.array([np.nan if se[n] is None else se[n] for n in self.names], dtype=float)
+            df = pd.DataFrame({"value": np.asarray(self.values, float), "start": self.start, "std_error": errors,
+                               "relative_std_error": errors / np.asarray(self.values, float),
+                               "unit": [p.unit for p in self.parameters]},
+                              index=pd.Index(list(self.names), name="parameter"))
+            df.attrs["units"] = {p.name: p.unit for p in self.parameters}
+        elif table == "tip":
+            df = pd.DataFrame({"measured": np.asarray(self.experiment.tip, float),
+                               "model": np.asarray(self.model_tip, float), "start": np.asarray(self.start_tip, float)},
+                              index=pd.Index(np.asarray(self.experiment.time, float), name="time"))
+            df.attrs["units"] = {"time": "s", "measured": "m", "model": "m", "start": "m"}
+        else:
+            raise IdentificationError(f"table is 'parameters' or 'tip', got {table!r}",
+                                      "IdentificationResult.to_pandas")
+        df.attrs["fit"] = float(self.fit)
+        df.attrs["fit_start"] = float(self.fit_start)
+        return df
+
+    def to_xarray(self) -> "xarray.Dataset":
+        """Both tables of :meth:`to_pandas` as one xarray Dataset.
+
+        Returns
+        -------
+        xarray.Dataset
+            Variables ``value``, ``start``, ``std_error`` (NaN where undetermined) along
+            ``parameter`` (each parameter's unit in the coordinate ``unit``), the correlation
+            matrix ``correlation`` (``parameter`` x ``parameter_2``), and ``measured``,
+            ``model``, ``start_tip`` along ``time`` (m; ``time`` in s); attributes ``fit`` and
+            ``fit_start`` (%).
+
+        Raises
+        ------
+        MissingDependencyError
+            xarray is not installed.
+        """
+        from ..frames import require
+
+        xr = require("xarray", "IdentificationResult.to_xarray")
+        se = self.std_errors
+        errors = np.array([np.nan if se[n] is None else se[n] for n in self.names], dtype=float)
+        names = list(self.names)
+        data = {
+            "value": ("parameter", np.asarray(self.values, float)),
+            "start": ("parameter", self.start),
+            "std_error": ("parameter", errors),
+            "correlation": (("parameter", "parameter_2"), np.asarray(self.analysis.correlation, float), {"units": "1"}),
+            "measured": ("time", np.asarray(self.experiment.tip, float), {"units": "m"}),
+            "model": ("time", np.asarray(self.model_tip, float), {"units": "m"}),
+            "start_tip": ("time", np.asarray(self.start_tip, float), {"units": "m"}),
+        }
+        coords = {"parameter": names, "parameter_2": names,
+                  "unit": ("parameter", [p.unit for p in self.parameters]),
+                  "time": ("time", np.asarray(self.experiment.time, float), {"units": "s"})}
+        return xr.Dataset(data, coords=coords, attrs={"fit": float(self.fit), "fit_start": float(self.fit_start)})
 
     def scenario(self) -> Scenario:
         """The identification experiment with the identified values: runs as it is and

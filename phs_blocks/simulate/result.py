@@ -7,8 +7,13 @@ import os
 import secrets
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import pandas
+    import xarray
 
 
 def write_atomic(path: str | Path, text: str) -> None:
@@ -126,6 +131,65 @@ class Result:
     def write_units(self, path: str | Path) -> None:
         """Write :attr:`column_units` as JSON (``results.units.json`` next to ``results.csv``)."""
         write_atomic(path, json.dumps(self.column_units, indent=1) + "\n")
+
+    def to_pandas(self) -> "pandas.DataFrame":
+        """The run as a pandas DataFrame: one row per output instant, one column per name.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Indexed by ``time`` (s), the columns of :attr:`names` in CSV order (float64, the
+            arrays' own values); ``df.attrs["units"]`` is :attr:`column_units` (the index's unit
+            under ``"time"``) and ``df.attrs["info"]`` a copy of :attr:`info`.
+
+        Raises
+        ------
+        MissingDependencyError
+            pandas is not installed (``pip install pandas``).
+
+        Examples
+        --------
+        >>> df = result.to_pandas()
+        >>> df["tip_deflection"].max(), df.attrs["units"]["tip_deflection"]   # (..., 'm')
+        """
+        from ..frames import require
+
+        pd = require("pandas", "Result.to_pandas")
+        index = pd.Index(np.asarray(self.time, dtype=float), name="time")
+        df = pd.DataFrame({name: np.asarray(values, dtype=float) for name, values in self.columns.items()},
+                          index=index, columns=list(self.columns))
+        df.attrs["units"] = self.column_units
+        df.attrs["info"] = dict(self.info)
+        return df
+
+    def to_xarray(self) -> "xarray.Dataset":
+        """The run as an xarray Dataset over the ``time`` dimension.
+
+        Returns
+        -------
+        xarray.Dataset
+            One variable per column (dimension ``time``, ``attrs["units"]`` its SI unit), the
+            coordinate ``time`` (s); with a beam also ``centreline`` (dimensions ``time``,
+            ``node``, ``axis``: the nodes' ``x`` and ``y`` in m, the clamp first). The run's
+            :attr:`info` are the Dataset's attributes (numbers and strings only).
+
+        Raises
+        ------
+        MissingDependencyError
+            xarray is not installed (``pip install xarray``).
+        """
+        from ..frames import require
+
+        xr = require("xarray", "Result.to_xarray")
+        units = self.column_units
+        data: dict[str, tuple] = {name: ("time", np.asarray(values, dtype=float), {"units": units[name]})
+                for name, values in self.columns.items()}
+        coords: dict = {"time": ("time", np.asarray(self.time, dtype=float), {"units": "s"})}
+        if self.centreline is not None:
+            data["centreline"] = (("time", "node", "axis"), np.asarray(self.centreline, dtype=float), {"units": "m"})
+            coords["axis"] = ["x", "y"]
+        attrs = {k: v for k, v in self.info.items() if isinstance(v, (int, float, str)) and not isinstance(v, bool)}
+        return xr.Dataset(data, coords=coords, attrs=attrs)
 
     def summary(self) -> str:
         """Peak tip deflection, energy-balance residual and wall time, one per line."""

@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import copy
 import datetime
+import re
 import time
 import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
 
 from .._version import __version__
 from ..scenario import Scenario, load_scenario
@@ -24,6 +25,10 @@ from .keys import Target, format_path, put, resolve
 from .metrics import HOLDS, Outcome, RunMetrics, StaticMetrics, describe_error, evaluate, metric_names, metric_units
 from .table import ERROR, SweepTable
 from .values import Axis, Distribution, combine as combine_axes, parse_values
+
+if TYPE_CHECKING:
+    import pandas
+    import xarray
 
 COMBINATIONS = ("grid", "zip")
 
@@ -167,6 +172,14 @@ class SweepResult:
     def metrics(self) -> tuple[str, ...]:
         return self.plan.metrics
 
+    def to_pandas(self) -> "pandas.DataFrame":
+        """:meth:`SweepTable.to_pandas` of :attr:`table` (units in ``df.attrs["units"]``)."""
+        return self.table.to_pandas()
+
+    def to_xarray(self) -> "xarray.Dataset":
+        """:meth:`SweepTable.to_xarray` of :attr:`table`."""
+        return self.table.to_xarray()
+
     @property
     def failed(self) -> list[int]:
         """Variants that did not run (invalid, or failed on their worker)."""
@@ -229,8 +242,23 @@ def execute(
             row.update(outcome.metrics)
             row[ERROR] = outcome.error
         rows.append(row)
-    table = SweepTable([*sweep_plan.keys, *sweep_plan.metrics, ERROR], rows)
+    table = SweepTable([*sweep_plan.keys, *sweep_plan.metrics, ERROR], rows, units=_units(sweep_plan))
     return SweepResult(table, sweep_plan, described, time.perf_counter() - started, created)
+
+
+def _units(sweep_plan: SweepPlan) -> dict[str, str]:
+    """The SI unit of every column: a metric's from its definition, a varied name's from the
+    model's parameter tables (model.md) when it is one of them, else unknown ("")."""
+    from ..scenario.sections import BEAM_PARAMETERS, CHAMBER_PARAMETERS
+    parameters = {**{k: u for k, (u, _) in CHAMBER_PARAMETERS.items()}, "eta": "1",
+                  **{k: u for k, (u, _) in BEAM_PARAMETERS.items()}}
+    units = {}
+    for key in sweep_plan.keys:
+        field = re.sub(r"^chambers\[[\d*]+\]\.", "", key)
+        field = field if field in parameters else re.sub(r"_\d+$", "", field)
+        units[key] = parameters.get(field, "")
+    units.update({m: d["unit"] for m, d in metric_units(sweep_plan.metrics, sweep_plan.static).items()})
+    return units
 
 
 def _gather(cluster: Cluster, sweep_plan: SweepPlan, save_runs: str | Path | None,

@@ -6,11 +6,15 @@ import csv
 import io
 import math
 from pathlib import Path
-from typing import Any, Iterator, Sequence
+from typing import TYPE_CHECKING, Any, Iterator, Sequence
 
 import numpy as np
 
 from ..simulate.result import write_atomic
+
+if TYPE_CHECKING:
+    import pandas
+    import xarray
 
 ERROR = "error"
 
@@ -23,12 +27,15 @@ class SweepTable:
     the number of variants. ``error`` is empty for a variant that ran, else why it did not.
     """
 
-    def __init__(self, columns: Sequence[str], rows: Sequence[dict[str, Any]]) -> None:
+    def __init__(self, columns: Sequence[str], rows: Sequence[dict[str, Any]],
+                 units: dict[str, str] | None = None) -> None:
         self._columns = tuple(columns)
+        self.units = {c: (units or {}).get(c, "") for c in self._columns}
         self._rows = tuple({c: row.get(c, "" if c == ERROR else math.nan) for c in self._columns} for row in rows)
 
     @property
     def columns(self) -> list[str]:
+        """The column names: the varied names, the metrics, ``error``."""
         return list(self._columns)
 
     def __len__(self) -> int:
@@ -68,11 +75,50 @@ class SweepTable:
         """Write the table to ``path`` (atomically)."""
         write_atomic(path, self.to_csv_text())
 
-    def to_pandas(self):
-        """The table as a pandas DataFrame (pandas must be installed)."""
-        import pandas as pd
+    def to_pandas(self) -> "pandas.DataFrame":
+        """The table as a pandas DataFrame, one row per variant.
 
-        return pd.DataFrame(list(self._rows), columns=list(self._columns))
+        Returns
+        -------
+        pandas.DataFrame
+            Indexed by ``variant`` (0, 1, ...: the order of the table and of ``sweep.json``),
+            one column per name of :attr:`columns`: floats (NaN where a variant has no value),
+            text columns (``error``, a chamber's ``input``) as strings. ``df.attrs["units"]`` is
+            :attr:`units` (``""`` where none is known, ``"1"`` dimensionless).
+
+        Raises
+        ------
+        MissingDependencyError
+            pandas is not installed.
+        """
+        from ..frames import require
+
+        pd = require("pandas", "SweepTable.to_pandas")
+        data = {c: self[c] for c in self._columns}
+        df = pd.DataFrame(data, columns=list(self._columns), index=pd.RangeIndex(len(self), name="variant"))
+        df.attrs["units"] = dict(self.units)
+        return df
+
+    def to_xarray(self) -> "xarray.Dataset":
+        """The table as an xarray Dataset over the ``variant`` dimension.
+
+        Returns
+        -------
+        xarray.Dataset
+            Every column a variable along ``variant`` with ``attrs["units"]``; the varied names
+            are variables too (``ds.set_coords([...])`` and ``set_index`` turn a grid sweep into
+            an N-dimensional array: see docs/sweep.md).
+
+        Raises
+        ------
+        MissingDependencyError
+            xarray is not installed.
+        """
+        from ..frames import require
+
+        xr = require("xarray", "SweepTable.to_xarray")
+        data = {c: ("variant", np.asarray(self[c]), {"units": self.units[c]}) for c in self._columns}
+        return xr.Dataset(data, coords={"variant": np.arange(len(self))})
 
     def __repr__(self) -> str:
         return f"SweepTable({len(self)} variants; columns {', '.join(self._columns)})"
