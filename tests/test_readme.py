@@ -22,7 +22,7 @@ GETTING_STARTED = (ROOT / "docs" / "getting-started.md").read_text()
 
 #: What a clone does not have (or what the commands make).
 NOT_IN_A_CLONE = shutil.ignore_patterns(".git", ".venv", "__pycache__", "*.egg-info", ".pytest_cache", "build",
-                                        "dist", "results*", "identification", "*.fmu", "measured.csv", "other.csv",
+                                        "dist", "site", "results*", "identification", "*.fmu", "measured.csv", "other.csv",
                                         ".mypy_cache", ".ruff_cache")
 
 
