@@ -7,6 +7,8 @@
 # paper-6-chambers-curl --animate` writes the whole run as a GIF.
 
 # %%
+import re
+
 import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import HTML
@@ -51,7 +53,21 @@ def draw(i):
 
 animation = FuncAnimation(fig, draw, frames=frames, interval=60, blit=True)
 plt.close(fig)
-HTML(animation.to_jshtml())
+
+
+def offline(html: str) -> str:
+    """matplotlib's player without its one external file: the Font Awesome stylesheet from a CDN
+    (its buttons' icons), replaced by the same symbols as text, so the page loads offline."""
+    html = re.sub(r'<link rel="stylesheet"\s+href="https://[^"]*font-awesome[^"]*">', "", html)
+    glyphs = {"fast-backward": "\u23ee", "step-backward": "\u25c2", "play": "\u25b6", "pause": "\u23f8",
+              "step-forward": "\u25b8", "fast-forward": "\u23ed", "minus": "\u2212", "plus": "+"}
+    css = "".join(f'.fa-{name}::before {{content: "{text}"; font-style: normal;}}' for name, text in glyphs.items())
+    return f"<style>{css} .fa-flip-horizontal {{transform: scaleX(-1); display: inline-block;}}</style>" + html
+
+
+player = offline(animation.to_jshtml(default_mode="once"))
+assert "https://" not in player
+HTML(player)
 
 # %% [markdown]
 # Checks against the geometry: once curled (from 0.6 s) the strip keeps its length, to the chords'

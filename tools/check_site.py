@@ -107,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
                 page.wait_for_timeout(args.settle * 1000)
                 if current:
                     problems[path] = list(current)
-                name = {"/": "home", "/reference/": "api-reference",
+                name = {"/": "home", "/reference/": "api-reference", "/reference/simulation/": "api-simulation",
                         "/examples/paper_figures/": "gallery-paper-figures"}.get(path)
                 if name:
                     page.screenshot(path=str(shots / f"{name}.png"), full_page=False)
