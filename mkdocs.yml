@@ -53,6 +53,8 @@ plugins:
         python:
           paths: ["."]
           options:
+            extensions:
+              - tools/griffe_roles.py:SphinxRoles
             docstring_style: numpy
             show_root_heading: true
             show_root_full_path: false
