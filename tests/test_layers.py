@@ -5,8 +5,9 @@ closes a loop is still a loop); only imports under ``if TYPE_CHECKING:`` do not,
 run (they name types for the checker). ``from .x import y`` is an edge to ``x`` and, where ``y`` is
 a module, to ``x.y``. Layers, inner to outer::
 
-    engine <- core <- blocks <- interconnect <- simulate <- control <- scenario
-           <- sweeps, identify, fmu, design, run_files, run_figures <- cli <- the package's __init__
+    engine <- core, frames <- blocks <- interconnect <- simulate <- control <- scenario
+           <- sweeps, identify, fmu, design, run_files, run_figures <- cli, completion
+           <- the package's __init__, __main__
 
 ``core/errors.py``, the one home of the package's exceptions, imports nothing of the package:
 every layer may raise them (the C engine's binding raises ``EngineError``), so edges to it are
@@ -29,15 +30,16 @@ SOURCE = ROOT / PACKAGE
 LAYERS: dict[str, int] = {
     "_version": 0,
     "engine": 0,
-    "core": 1,
+    "core": 1, "frames": 1,  # frames: the pandas/xarray helper every result type uses; imports only errors
     "blocks": 2,
     "interconnect": 3,
     "simulate": 4,
     "control": 5,
     "scenario": 6,
     "sweeps": 7, "identify": 7, "fmu": 7, "inverse_design": 7, "run_files": 7, "run_figures": 7,
-    "cli": 8, "equilibrium_command": 8,
+    "cli": 8, "equilibrium_command": 8, "completion": 8,
     "": 9,  # phs_blocks/__init__.py: the public API
+    "__main__": 9,  # python -m phs_blocks
 }
 
 
