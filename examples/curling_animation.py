@@ -59,8 +59,8 @@ def offline(html: str) -> str:
     """matplotlib's player without its one external file: the Font Awesome stylesheet from a CDN
     (its buttons' icons), replaced by the same symbols as text, so the page loads offline."""
     html = re.sub(r'<link rel="stylesheet"\s+href="https://[^"]*font-awesome[^"]*">', "", html)
-    glyphs = {"fast-backward": "\u23ee", "step-backward": "\u25c2", "play": "\u25b6", "pause": "\u23f8",
-              "step-forward": "\u25b8", "fast-forward": "\u23ed", "minus": "\u2212", "plus": "+"}
+    glyphs = {"fast-backward": "\u21e4", "step-backward": "\u25c2", "play": "\u25b6", "pause": "\u2016",
+              "step-forward": "\u25b8", "fast-forward": "\u21e5", "minus": "\u2212", "plus": "+"}
     css = "".join(f'.fa-{name}::before {{content: "{text}"; font-style: normal;}}' for name, text in glyphs.items())
     return f"<style>{css} .fa-flip-horizontal {{transform: scaleX(-1); display: inline-block;}}</style>" + html
 

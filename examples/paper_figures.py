@@ -15,6 +15,7 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
+from IPython.display import display
 
 import phs_blocks as pb
 from phs_blocks.identify import identify
@@ -95,14 +96,16 @@ print({k: f"{v:.4g} +- {result.std_errors[k]:.2g}" for k, v in result.params.ite
 # %%
 identified = result.scenario()
 run = identified.simulate()
-figure = profile_figure(identified, run)
-figure
+figure, profile = profile_figure(identified, run)   # the figure `phs-blocks simulate` writes as profile.png
+display(figure)
 
 # %% [markdown]
-# The profile's tip is the tip deflection column (the Hermite interpolation passes through the
-# nodes), and the clamp does not move.
+# The profile's tip is the tip deflection column at the plotted instants (the Hermite
+# interpolation passes through the nodes), and the clamp does not move.
 
 # %%
 nodes, nodal = run.beam
+picked = np.searchsorted(run.time, profile["time"])
+assert np.allclose(profile["v"][:, -1], run["tip_deflection"][picked], rtol=0, atol=1e-15)
+assert np.all(profile["v"][:, 0] == 0.0) and profile["zeta"][-1] == nodes[-1]
 assert np.allclose(nodal[:, -2], run["tip_deflection"], rtol=0, atol=1e-15)
-assert nodes[0] == 0.0 and abs(nodes[-1] - identified.beam.length) < 1e-12
