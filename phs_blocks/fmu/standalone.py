@@ -51,7 +51,7 @@ FMI_SHARED = ("fmi/fmu_model.c",)
 FMI_HEADERS = ("fmi/fmu_model.h", "fmi/fmi_common.h")
 MODEL_FILE = "phs_model.bin"
 #: fmu.version: the layout of the FMU's entries (fmu_model.c reads this one).
-FORMAT = 1
+FORMAT = 2
 #: Input changes smaller than this (relative) keep the held value (as the Python-hosted FMU).
 INPUT_TOL = 1e-12
 #: The energy audit is checked every this many communication steps.
@@ -146,14 +146,95 @@ def _check(parameter) -> int:
     return CHECKS["nonnegative"] if check_value(parameter, 0.0) is None else CHECKS["positive"]
 
 
+#: Why a parameter is fixed when the model's values cannot be recomputed in C at all.
+NOT_PARAMETRIC = "the model's values cannot be recomputed in C from its parameters ({})"
+#: Why a parameter the engine does not know is fixed.
+NO_FORMULA = "no C formula of the engine recomputes the model from it"
+
+
+def parametric_model(subject: Any, system) -> tuple[dict[str, Any], str]:
+    """The parametric model file's entries of ``subject`` (the plan, the blocks' parameters and
+    the programs that assemble the values from them, :mod:`phs_blocks.core.values`), or the
+    plain plan's and why it is not parametric."""
+    from ..core.values import NotParametric
+    from ..core.values import parametric_entries as block_entries
+    from ..scenario.spec import Scenario
+    from ..scenario.values import parametric_entries
+
+    try:
+        if isinstance(subject, Scenario):
+            return dict(parametric_entries(subject, system)), ""
+        return dict(block_entries(system)), ""
+    except NotParametric as err:
+        return dict(read(model_file(system.plan))), NOT_PARAMETRIC.format(err)
+
+
+def _strings(chars: Any, at: Any, count: int) -> list[str]:
+    """The strings of a ``values.*`` text entry (one character per number, offsets ``at``)."""
+    data = np.asarray(chars, np.int64).astype(np.uint8).tobytes()
+    at = np.asarray(at, np.int64)
+    return [data[at[i]:at[i + 1]].decode("ascii") for i in range(count)]
+
+
+def parameter_table(entries: dict[str, Any], interface: Interface, not_parametric: str, rest_ok: bool
+                    ) -> tuple[list[int], list[int], list[str]]:
+    """Per FMU parameter: the engine's parameter index (-1: none), the input whose magnitude it
+    is (``<input>_nominal``; -1: none) and why it is fixed (empty: settable before
+    initialisation)."""
+    from ..core.values import FIXED
+
+    names: list[str] = []
+    if "values.param_count" in entries:
+        count = int(np.asarray(entries["values.param_count"]).ravel()[0])
+        names = _strings(entries["values.param_names"], entries["values.param_name_at"], count)
+        whys = _strings(entries["values.param_why"], entries["values.param_why_at"], count)
+        flags = np.asarray(entries["values.param_flags"], np.int64)
+    where = {name: i for i, name in enumerate(names)}
+    inputs = [v.name for v in interface.inputs]
+    engine, source, why = [], [], []
+    for p in interface.parameters:
+        if p.target == "nominal":
+            engine.append(-1)
+            source.append(inputs.index(p.field))
+            why.append("")
+            continue
+        i = where.get(p.name, -1)
+        engine.append(i)
+        source.append(-1)
+        if not_parametric:
+            why.append(not_parametric)
+        elif i < 0:
+            why.append(NO_FORMULA)
+        elif int(flags[i]) & FIXED:
+            why.append(whys[i] or "it changes the model's structure")
+        elif not rest_ok:
+            why.append("the rest state has nonzero momenta, which the standalone FMU does not recompute")
+        else:
+            why.append("")
+    return engine, source, why
+
+
+def fixed_parameters(subject: Any, system, interface: Interface) -> dict[str, str]:
+    """The FMU parameters fixed at build in the standalone FMU, with why (the others are
+    settable before initialisation)."""
+    entries, not_parametric = parametric_model(subject, system)
+    rest_ok = bool(np.array_equal(system.to_descriptor(system.x0), system.plan.x_rest))
+    _, _, why = parameter_table(entries, interface, not_parametric, rest_ok)
+    return {p.name: w for p, w in zip(interface.parameters, why) if w}
+
+
 def model_data(subject: Any, system, interface: Interface, token: str) -> bytes:
-    """``resources/phs_model.bin``: the engine's model file with the FMU's entries."""
+    """``resources/phs_model.bin``: the engine's parametric model file with the FMU's entries."""
     sim = subject.simulation
     signals = [subject.signals.get(v.name, Constant(0.0)) for v in interface.inputs]
     settings = sim.solver()
-    entries: dict[str, Any] = dict(read(model_file(system.plan)))
+    entries, not_parametric = parametric_model(subject, system)
     kinds, ptr, index, coef, offset = _output_rows(system, interface)
     x0 = system.to_descriptor(system.x0)
+    # the rest state of a rebuilt model is its x_rest (C): the descriptor state of x0 when the
+    # rest momenta are 0 (every shipped block's)
+    rest_ok = bool(np.array_equal(x0, system.plan.x_rest))
+    engine, source, why = parameter_table(entries, interface, not_parametric, rest_ok)
     entries.update({
         "fmu.version": FORMAT,
         "fmu.token": _text([token]),
@@ -169,6 +250,12 @@ def model_data(subject: Any, system, interface: Interface, token: str) -> bytes:
         "fmu.par.start": np.array([float(p.start) for p in interface.parameters], float),
         "fmu.par.check": np.array([_check(p) for p in interface.parameters], np.int64),
         "fmu.input.start": np.array([float(v.start or 0.0) for v in interface.inputs], float),
+        # the tolerances' input magnitudes (a voltage's is its <input>_nominal, fmu.par.input)
+        "fmu.input.magnitude": np.array([float(s.magnitude(sim.t_end)) for s in signals], float),
+        "fmu.par.engine": np.array(engine, np.int64),
+        "fmu.par.input": np.array(source, np.int64),
+        "fmu.par.fixed": np.array([1 if w else 0 for w in why], np.int64),
+        "fmu.par.why": _text(why),
         "fmu.y0": np.concatenate([x0, [0.0, 0.0]]),
         # the in-process run's tolerances: atol = (atol_factor * rtol) * scales, in C as in numpy
         "fmu.atol.scales": tolerance_scales(system, signals, sim.t_end),
@@ -196,10 +283,19 @@ def _g(value: float) -> str:
     return f"{float(value):.16g}"
 
 
-def _variables2(interface: Interface, root: ET.Element) -> None:
+#: What a fixed parameter's description adds (the standalone FMU refuses another value).
+FIXED_TEXT = "; fixed at build (another value is refused): {}"
+
+
+def _described(v, fixed: dict[str, str]) -> str:
+    why = fixed.get(v.name)
+    return v.description + FIXED_TEXT.format(why) if why else v.description
+
+
+def _variables2(interface: Interface, root: ET.Element, fixed: dict[str, str]) -> None:
     variables = ET.SubElement(root, "ModelVariables")
     for vr, v in enumerate(interface.variables):
-        attrs = {"name": v.name, "valueReference": str(vr), "description": v.description,
+        attrs = {"name": v.name, "valueReference": str(vr), "description": _described(v, fixed),
                  "causality": v.causality}
         real = {}
         if v.causality == "output":
@@ -218,7 +314,7 @@ def _variables2(interface: Interface, root: ET.Element) -> None:
     ET.SubElement(sv, "Boolean", {"start": "true"})
 
 
-def _variables3(interface: Interface, root: ET.Element) -> ET.Element:
+def _variables3(interface: Interface, root: ET.Element, fixed: dict[str, str]) -> ET.Element:
     used = {}
     for v in interface.variables:
         name, base = fmi_unit(v.unit)
@@ -230,7 +326,7 @@ def _variables3(interface: Interface, root: ET.Element) -> ET.Element:
     _log_categories(root, 3)
     variables = ET.Element("ModelVariables")
     for vr, v in enumerate(interface.variables):
-        attrs = {"name": v.name, "valueReference": str(vr), "description": v.description,
+        attrs = {"name": v.name, "valueReference": str(vr), "description": _described(v, fixed),
                  "causality": v.causality}
         if v.causality == "output":
             attrs.update(variability="continuous", initial="calculated")
@@ -261,7 +357,8 @@ def _log_categories(root: ET.Element, version: int) -> None:
 
 
 def model_description(subject: Any, interface: Interface, identifier: str, fmi_version: int,
-                      annotations: dict[str, str], description: str, sources: list[str]) -> bytes:
+                      annotations: dict[str, str], description: str, sources: list[str],
+                      fixed: dict[str, str] | None = None) -> bytes:
     """The model description of the standalone FMU (content-derived GUID / token)."""
     sim = subject.simulation
     common = {"modelName": subject.name, "description": description, "author": "phs_blocks",
@@ -283,7 +380,7 @@ def model_description(subject: Any, interface: Interface, identifier: str, fmi_v
             ET.SubElement(files, "File", name=name)
         _log_categories(root, 2)
         ET.SubElement(root, "DefaultExperiment", experiment)
-        _variables2(interface, root)
+        _variables2(interface, root, fixed or {})
         xml = ET.tostring(root, encoding="UTF-8")
         return finish_model_description(xml, {v.name: v.unit for v in interface.variables}, annotations=annotations,
                                         bounds=variable_bounds(interface))
@@ -294,7 +391,7 @@ def model_description(subject: Any, interface: Interface, identifier: str, fmi_v
         "providesAdjointDerivatives": "false", "canHandleVariableCommunicationStepSize": "true",
         "maxOutputDerivativeOrder": "0", "providesIntermediateUpdate": "false", "hasEventMode": "false",
         "canReturnEarlyAfterIntermediateUpdate": "false"})
-    variables = _variables3(interface, root)
+    variables = _variables3(interface, root, fixed or {})
     ET.SubElement(root, "DefaultExperiment", experiment)
     root.append(variables)
     return finish_model_description3(ET.tostring(root, encoding="UTF-8"), annotations=annotations,
@@ -377,9 +474,11 @@ def build_standalone(subject: Any, system, interface: Interface, output: Path, i
     what = "HASEL actuator" if hasattr(subject, "chambers") else "interconnection"
     description = (f"Port-Hamiltonian {what}, scenario '{subject.name}'"
                    + (f": {subject.description.rstrip('.')}" if getattr(subject, "description", "") else "")
-                   + ". Standalone: the C engine inside, no Python needed. Fixed at build: the mesh and what "
-                   "moves its nodes (chamber positions, L_e, L_v)")
-    xml = model_description(subject, interface, identifier, fmi_version, annotations, description, sources)
+                   + ". Standalone: the C engine inside, no Python needed. Parameters are set before initialisation "
+                   "(the model's values, rest state and tolerances are recomputed in C); fixed at build: the mesh "
+                   "and what moves its nodes (chamber positions, L_e, L_v)")
+    fixed = fixed_parameters(subject, system, interface)
+    xml = model_description(subject, interface, identifier, fmi_version, annotations, description, sources, fixed)
     token = token_of(xml, fmi_version)
     data = model_data(subject, system, interface, token)
     files: dict[str, bytes] = {"modelDescription.xml": xml, f"resources/{MODEL_FILE}": data,

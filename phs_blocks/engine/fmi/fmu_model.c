@@ -13,13 +13,13 @@
 #define STATE_MAGIC 0x53534850u /* "PHSS" */
 #define STATE_VERSION 1
 #define MODEL_FILE "phs_model.bin"
-#define FORMAT 1 /* fmu.version: the FMU entries' layout */
+#define FORMAT 2 /* fmu.version: the FMU entries' layout */
 
 enum { PHASE_INSTANTIATED = 0, PHASE_INITIALIZATION = 1, PHASE_STEPPING = 2, PHASE_TERMINATED = 3 };
 enum { OUT_STATE = 0, OUT_EFFORT = 1, OUT_PORT = 2, OUT_H = 3 };
 enum { CHECK_FINITE = 0, CHECK_NONNEGATIVE = 1, CHECK_POSITIVE = 2 };
 /* why a variable holds the steps back (issue codes) */
-enum { ISSUE_NONE = 0, ISSUE_VALUE = 1, ISSUE_FIXED = 2, ISSUE_OUTPUT = 3, ISSUE_VALUES_API = 4 };
+enum { ISSUE_NONE = 0, ISSUE_VALUE = 1, ISSUE_FIXED = 2, ISSUE_OUTPUT = 3, ISSUE_BUILT = 4 };
 
 typedef struct {
     uint32_t magic;
@@ -48,6 +48,17 @@ struct fmu_model {
     phs_signal* signals;
     double** signal_data; /* 2 m */
     double *y0, *atol_scales, atol_factor;
+    /* parameters: the engine's index of each (-1: none), the input whose magnitude it is (an
+     * <input>_nominal; -1: none), fixed at build and why; the inputs' magnitudes at build */
+    int64_t *par_engine, *par_input, *par_fixed;
+    char* why_text;
+    const char** par_why; /* n_par */
+    double* input_mag;
+    /* the model the run uses: the built one (run NULL) or the variant of the set parameters,
+     * with its parameter values, rest state and tolerance scales (y0, atol_scales) */
+    phs_model* run;
+    double *run_par, *y0_base, *scales_base, *y0_new, *scales_new, *mags, *set_value;
+    int* set_index;
     phs_settings settings;
     int stages_given;
     double rtol_default, t_end, time_tol, snap, input_tol, audit_factor, max_step;
@@ -258,7 +269,27 @@ static int load(fmu_model* f, const unsigned char* data, size_t size, char* err,
           read_reals(file, "fmu.par.start", f->n_par, &f->par_start) &&
           read_ints(file, "fmu.par.check", f->n_par, &f->par_check) &&
           read_reals(file, "fmu.input.start", f->m, &f->input_start) && read_reals(file, "fmu.y0", f->N, &f->y0) &&
-          read_reals(file, "fmu.atol.scales", f->N, &f->atol_scales);
+          read_reals(file, "fmu.atol.scales", f->N, &f->atol_scales) &&
+          read_ints(file, "fmu.par.engine", f->n_par, &f->par_engine) &&
+          read_ints(file, "fmu.par.input", f->n_par, &f->par_input) &&
+          read_ints(file, "fmu.par.fixed", f->n_par, &f->par_fixed) &&
+          read_reals(file, "fmu.input.magnitude", f->m, &f->input_mag);
+    size_t why_length = 0;
+    f->why_text = ok ? read_text(file, "fmu.par.why", &why_length) : NULL;
+    f->par_why = calloc((size_t)f->n_par + 1, sizeof(char*));
+    ok &= f->why_text != NULL && f->par_why != NULL;
+    int n_engine = phs_model_parameter_count(f->model);
+    for (size_t at = 0, k = 0; ok && k < (size_t)f->n_par; k++) { /* NUL-separated, one per parameter */
+        if (at >= why_length) {
+            ok = 0;
+            break;
+        }
+        f->par_why[k] = f->why_text + at;
+        at += strlen(f->why_text + at) + 1;
+        ok &= f->par_engine[k] >= -1 && f->par_engine[k] < n_engine && f->par_input[k] >= -1 &&
+              f->par_input[k] < f->m && (f->par_fixed[k] == 0 || f->par_fixed[k] == 1);
+        ok &= f->par_fixed[k] || f->par_engine[k] >= 0 || f->par_input[k] >= 0; /* settable: it reaches something */
+    }
     for (int k = 0; ok && k < f->n_out; k++) { /* every term within the vector it reads */
         int64_t kind = f->out_kind[k], a = f->out_ptr[k], b = f->out_ptr[k + 1];
         int64_t limit = kind == OUT_STATE ? f->N : kind == OUT_EFFORT ? f->n : kind == OUT_PORT ? f->n_ports : 0;
@@ -306,6 +337,19 @@ static int allocate_run(fmu_model* f) {
     ok &= (f->y = calloc((size_t)f->N, sizeof(double))) != NULL;
     ok &= (f->e = calloc((size_t)f->n + 1, sizeof(double))) != NULL;
     ok &= (f->yp = calloc((size_t)f->n_ports + 1, sizeof(double))) != NULL;
+    ok &= (f->run_par = calloc((size_t)f->n_par + 1, sizeof(double))) != NULL;
+    ok &= (f->y0_base = calloc((size_t)f->N, sizeof(double))) != NULL;
+    ok &= (f->scales_base = calloc((size_t)f->N, sizeof(double))) != NULL;
+    ok &= (f->y0_new = calloc((size_t)f->N, sizeof(double))) != NULL;
+    ok &= (f->scales_new = calloc((size_t)f->N, sizeof(double))) != NULL;
+    ok &= (f->mags = calloc((size_t)f->m + 1, sizeof(double))) != NULL;
+    ok &= (f->set_value = calloc((size_t)f->n_par + 1, sizeof(double))) != NULL;
+    ok &= (f->set_index = calloc((size_t)f->n_par + 1, sizeof(int))) != NULL;
+    if (ok) { /* the built model: its parameters at their starts */
+        memcpy(f->run_par, f->par_start, (size_t)f->n_par * sizeof(double));
+        memcpy(f->y0_base, f->y0, (size_t)f->N * sizeof(double));
+        memcpy(f->scales_base, f->atol_scales, (size_t)f->N * sizeof(double));
+    }
     return ok;
 }
 
@@ -413,6 +457,7 @@ void fmu_free(fmu_model* f) {
     free(f->states);
     phs_stepper_free(f->stepper);
     phs_eval_free(f->ev);
+    phs_model_free(f->run); /* a variant of f->model: freed first */
     phs_model_free(f->model);
     for (int i = 0; f->signal_data != NULL && i < 2 * f->m; i++) {
         free(f->signal_data[i]);
@@ -421,7 +466,10 @@ void fmu_free(fmu_model* f) {
     free(f->signals);
     void* owned[] = {f->instance, f->text, (void*)f->names, f->token, f->out_kind, f->out_ptr, f->out_index,
                      f->par_check, f->out_coef, f->out_offset, f->par_start, f->input_start, f->y0, f->atol_scales,
-                     f->values, f->held, f->atol, f->y, f->e, f->yp, f->u, f->issue, f->set_by_master, f->follow};
+                     f->values, f->held, f->atol, f->y, f->e, f->yp, f->u, f->issue, f->set_by_master, f->follow,
+                     f->par_engine, f->par_input, f->par_fixed, f->why_text, (void*)f->par_why, f->input_mag,
+                     f->run_par, f->y0_base, f->scales_base, f->y0_new, f->scales_new, f->mags, f->set_value,
+                     f->set_index};
     for (size_t i = 0; i < sizeof owned / sizeof owned[0]; i++) {
         free(owned[i]);
     }
@@ -452,10 +500,9 @@ static const char* issue_text(const fmu_model* f, int slot, char* out, size_t si
     case ISSUE_OUTPUT:
         snprintf(out, size, "%s is an output and cannot be set", name);
         break;
-    case ISSUE_VALUES_API:
-        snprintf(out, size, "%s differs from the value this standalone FMU was built with, and this FMU cannot "
-                 "recompute the model's values from parameters (set it back to its start, or build the FMU with "
-                 "--python to vary it)", name);
+    case ISSUE_BUILT:
+        snprintf(out, size, "%s is fixed at build: %s (set it back to its start %.17g)", name,
+                 f->par_why[slot - f->m - f->n_out], f->par_start[slot - f->m - f->n_out]);
         break;
     default:
         snprintf(out, size, "%s", "");
@@ -582,13 +629,11 @@ int fmu_set_real(fmu_model* f, const uint32_t* vr, size_t n, const double* value
                 f->issue[r] = ISSUE_VALUE;
                 fmu_log(f, FMU_ERROR, "%s; keeping %s = %g", why, f->names[r], f->values[r]);
                 status = FMU_ERROR;
-            } else if (value != f->par_start[p]) {
-                /* The values of the model follow from the parameters through the engine's values
-                 * API (phs_model_set_parameter / phs_model_rebuild and the tolerances in C); this
-                 * build has it not, so a change is refused, never ignored. */
-                f->issue[r] = ISSUE_VALUES_API;
-                fmu_log(f, FMU_ERROR, "%s (asked: %g; keeping %g)", issue_text(f, (int)r, why, sizeof why), value,
-                        f->par_start[p]);
+            } else if (f->par_fixed[p] && value != f->par_start[p]) {
+                /* it changes the model's structure (or nothing in C recomputes it): refused, never
+                 * ignored; the values of the others follow at fmu_exit_initialization */
+                f->issue[r] = ISSUE_BUILT;
+                fmu_log(f, FMU_ERROR, "%s; asked %g", issue_text(f, (int)r, why, sizeof why), value);
                 status = FMU_ERROR;
             } else {
                 f->issue[r] = ISSUE_NONE;
@@ -712,6 +757,87 @@ int fmu_refuse(fmu_model* f, const char* call, const char* why) {
     return FMU_ERROR;
 }
 
+/* -- the model of the parameters' values ----------------------------------------------------- */
+/* The model of the parameter values par (n_par) in *out: NULL for the built one when every value
+ * is its start (y0 and scales then the build's, bit for bit), else a variant of the built model
+ * with the set parameters (phs_model_variant: the values, the rest state and the kernels'
+ * parameters recomputed in C, the blocks checking theirs), its rest state in y0 and its
+ * tolerances' scales (the natural scales and the input energy in C, for the inputs' magnitudes,
+ * a voltage's from <input>_nominal) in scales (N each). 0 and why on failure (nothing made). */
+static int model_for(fmu_model* f, const double* par, phs_model** out, double* y0, double* scales, char* err,
+                     size_t err_size) {
+    int count = 0, nominal = 0;
+    *out = NULL;
+    memcpy(f->mags, f->input_mag, (size_t)f->m * sizeof(double));
+    for (int p = 0; p < f->n_par; p++) {
+        if (par[p] == f->par_start[p]) {
+            continue;
+        }
+        if (f->par_engine[p] >= 0) {
+            f->set_index[count] = (int)f->par_engine[p];
+            f->set_value[count++] = par[p];
+        } else if (f->par_input[p] >= 0) {
+            f->mags[f->par_input[p]] = par[p];
+            nominal = 1;
+        }
+    }
+    if (count == 0 && !nominal) {
+        memcpy(y0, f->y0_base, (size_t)f->N * sizeof(double));
+        memcpy(scales, f->scales_base, (size_t)f->N * sizeof(double));
+        return 1;
+    }
+    phs_model* variant = NULL;
+    if (count > 0 && phs_model_variant(f->model, count, f->set_index, f->set_value, &variant, err, err_size) != PHS_OK) {
+        return 0;
+    }
+    const phs_model* use = variant != NULL ? variant : f->model;
+    /* scales (atol with rtol = atol_factor = 1: the factor 1 * 1 leaves them exact) */
+    int status = phs_model_tolerances(use, f->mags, 1.0, 1.0, scales, err, err_size);
+    if (status != PHS_OK) {
+        if (err_size && err[0] == '\0') {
+            snprintf(err, err_size, "the tolerances: %s", phs_status_text(status));
+        }
+        phs_model_free(variant);
+        return 0;
+    }
+    if (variant != NULL) {
+        if (phs_model_values(variant, "x_rest", y0, f->n) != f->n) {
+            snprintf(err, err_size, "the rest state of the rebuilt model cannot be read");
+            phs_model_free(variant);
+            return 0;
+        }
+        y0[f->n] = y0[f->n + 1] = 0.0; /* the energy integrals */
+    } else {
+        memcpy(y0, f->y0_base, (size_t)f->N * sizeof(double));
+    }
+    *out = variant;
+    return 1;
+}
+
+/* Make run (NULL: the built model) the model of the run, its rest state and scales those in
+ * f->y0_new / f->scales_new, its parameter values par. No stepper may use the old one. */
+static int use_model(fmu_model* f, phs_model* run, const double* par) {
+    phs_eval* ev = NULL;
+    if (phs_eval_new(run != NULL ? run : f->model, &ev) != PHS_OK) {
+        return 0;
+    }
+    phs_eval_free(f->ev);
+    f->ev = ev;
+    if (f->run != run) {
+        phs_model_free(f->run);
+        f->run = run;
+    }
+    memcpy(f->y0, f->y0_new, (size_t)f->N * sizeof(double));
+    memcpy(f->atol_scales, f->scales_new, (size_t)f->N * sizeof(double));
+    memcpy(f->run_par, par, (size_t)f->n_par * sizeof(double));
+    f->states_stale = f->efforts_stale = 1;
+    return 1;
+}
+
+static int same_parameters(const fmu_model* f, const double* par) {
+    return f->n_par == 0 || memcmp(par, f->run_par, (size_t)f->n_par * sizeof(double)) == 0;
+}
+
 /* -- the experiment and the steps ------------------------------------------------------------ */
 int fmu_setup(fmu_model* f, int tolerance_defined, double tolerance, double start, int stop_defined, double stop) {
     if (f->phase != PHASE_INSTANTIATED) {
@@ -751,6 +877,22 @@ int fmu_exit_initialization(fmu_model* f) {
         fail(f, "cannot initialise: %s", not_ready(f, why, sizeof why));
         return FMU_ERROR;
     }
+    const double* par = f->values + f->m + f->n_out;
+    if (!same_parameters(f, par)) { /* the model of the set values: values, rest state, tolerances */
+        phs_model* run = NULL;
+        why[0] = '\0';
+        if (!model_for(f, par, &run, f->y0_new, f->scales_new, why, sizeof why)) {
+            fail(f, "cannot initialise: the engine refuses the parameters' values: %s",
+                 why[0] ? why : "(no reason given)");
+            return FMU_ERROR;
+        }
+        if (!use_model(f, run, par)) {
+            phs_model_free(run);
+            fail(f, "cannot initialise: out of memory");
+            return FMU_ERROR;
+        }
+        fmu_log(f, FMU_OK, "the model's values, rest state and tolerances recomputed from the parameters");
+    }
     f->rtol = f->rtol_default;
     if (f->tolerance_defined) {
         if (f->tolerance >= 1e-13 && f->tolerance < 1) {
@@ -768,7 +910,8 @@ int fmu_exit_initialization(fmu_model* f) {
     for (int i = 0; i < f->N; i++) {
         f->atol[i] = factor * f->atol_scales[i];
     }
-    int status = phs_stepper_new(f->model, &f->settings, f->atol, f->start_time, f->y0, &f->stepper);
+    int status = phs_stepper_new(f->run != NULL ? f->run : f->model, &f->settings, f->atol, f->start_time, f->y0,
+                                 &f->stepper);
     if (status == PHS_OK) {
         status = phs_stepper_set_signals(f->stepper, f->signals);
     }
@@ -995,18 +1138,31 @@ static int read_state(fmu_model* f, const unsigned char* data, size_t size, char
             snprintf(why, why_size, "the state's %zu bytes are damaged", size);
         }
     }
+    /* the model of the saved parameters (the present one, or a variant made for them) */
+    const double* par = values != NULL ? values + f->m + f->n_out : NULL;
+    int same = ok && same_parameters(f, par);
+    phs_model* run = NULL;
+    if (ok && !same) {
+        char err[400] = "";
+        ok = model_for(f, par, &run, f->y0_new, f->scales_new, err, sizeof err);
+        if (!ok) {
+            snprintf(why, why_size, "the state's parameters are refused: %s", err);
+        }
+    }
     if (ok && inner > 0) { /* a stepper of the saved settings continues from the saved memory */
         phs_settings s = f->settings;
         double* atol = calloc((size_t)f->N, sizeof(double));
+        const double* scales = same ? f->atol_scales : f->scales_new;
         s.rtol = reals[3];
         s.stages = f->stages_given ? f->stages_given : (s.rtol >= 1e-5 ? 5 : 7);
         s.max_step = f->max_step;
         s.max_steps = f->max_steps;
         ok = atol != NULL;
         for (int i = 0; ok && i < f->N; i++) {
-            atol[i] = f->atol_factor * s.rtol * f->atol_scales[i];
+            atol[i] = f->atol_factor * s.rtol * scales[i];
         }
-        ok = ok && phs_stepper_new(f->model, &s, atol, reals[0], f->y0, &stepper) == PHS_OK &&
+        const phs_model* model = same ? (f->run != NULL ? f->run : f->model) : (run != NULL ? run : f->model);
+        ok = ok && phs_stepper_new(model, &s, atol, reals[0], same ? f->y0 : f->y0_new, &stepper) == PHS_OK &&
              phs_stepper_set_signals(stepper, f->signals) == PHS_OK &&
              phs_stepper_set_state(stepper, data + b.at, inner) == PHS_OK;
         if (ok) {
@@ -1019,6 +1175,15 @@ static int read_state(fmu_model* f, const unsigned char* data, size_t size, char
     }
     if (ok) {
         phs_stepper_free(f->stepper);
+        f->stepper = NULL;
+        if (!same && !use_model(f, run, par)) {
+            ok = 0;
+            snprintf(why, why_size, "out of memory");
+        } else {
+            run = NULL; /* the instance's now */
+        }
+    }
+    if (ok) {
         f->stepper = stepper;
         stepper = NULL;
         f->phase = flags[0];
@@ -1046,6 +1211,7 @@ static int read_state(fmu_model* f, const unsigned char* data, size_t size, char
         f->states_stale = f->efforts_stale = 1;
     }
     phs_stepper_free(stepper);
+    phs_model_free(run); /* a variant that did not serve */
     free(values);
     free(issue);
     free(owner);
