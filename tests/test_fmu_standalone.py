@@ -268,6 +268,172 @@ def test_a_restored_state_continues_bit_for_bit_in_a_new_instance(fmus, tmp_path
     assert resumed == straight  # bit for bit
 
 
+# -- parameters set before initialisation ----------------------------------------------------
+CHANGED = {"K_f": 2.5, "E": 3.0e7}  # a stiffer film coupling, a softer strip
+
+
+@pytest.fixture(scope="module")
+def changed(reference):
+    """The in-process run with CHANGED (assembled by Python from the changed scenario)."""
+    scenario, result = reference
+    out = scenario.with_values(CHANGED).simulate()
+    # the values change the run: a comparison that passed on the built values would fail
+    assert np.max(np.abs(out["tip_deflection"] - result["tip_deflection"])) > 0.05 * np.max(
+        np.abs(result["tip_deflection"]))
+    return out
+
+
+def _fmpy_instance(fmu: Path, where: Path, version: int, name: str):
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi3 import FMU3Slave
+
+    folder = extract(str(fmu), unzipdir=str(where))
+    md = read_model_description(folder)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    cls = FMU2Slave if version == 2 else FMU3Slave
+    fmu_ = cls(guid=md.guid if version == 2 else md.instantiationToken, unzipDirectory=folder,
+               modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    return fmu_, vr, md
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_parameters_set_before_initialisation_run_as_the_in_process_run_with_those_values(fmus, changed, version):
+    fmpy = pytest.importorskip("fmpy")
+    out = fmpy.simulate_fmu(str(fmus[version]), start_values=CHANGED, output=["tip_deflection", "E_supplied"])
+    assert deviation(out["time"], out["tip_deflection"], changed) < TOL
+    n = min(len(out), changed.time.size)
+    assert np.max(np.abs(out["E_supplied"][:n] - changed["E_supplied"][:n])) < TOL * np.max(changed["E_supplied"])
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_a_c_host_sets_parameters_and_runs_as_the_in_process_run(fmus, changed, version, tmp_path):
+    host = _host(tmp_path, False)
+    folder = unpack(fmus[version], tmp_path / "x")
+    root = description(folder)
+    vrs = {v.get("name"): v.get("valueReference") for v in root.find("ModelVariables")}
+    resources = folder / "resources"
+    location = resources.as_uri() if version == 2 else f"{resources}/"
+    sets = [f"{vrs[name]}={value!r}" for name, value in CHANGED.items()]
+    done = subprocess.run([*host, str(version), str(binary(folder, version)), location, token(root), "10", "0.01",
+                           vrs["tip_deflection"], "1", *sets], capture_output=True, text=True, check=False,
+                          timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    rows = np.array([[float(x) for x in line.split()] for line in done.stdout.split("\n") if line.strip()])
+    assert rows.shape == (1000, 2)
+    assert deviation(rows[:, 0], rows[:, 1], changed) < TOL
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_fmu_states_of_a_rebuilt_model_restore_its_parameters_in_any_instance(fmus, changed, version, tmp_path):
+    """A state saved with K_f and E set continues bit for bit in the same instance and in a new
+    one whose parameters were never set (the state brings its parameters' model along)."""
+    pytest.importorskip("fmpy")
+    fmu, vr, md = _fmpy_instance(fmus[version], tmp_path / "x", version, "a")
+    get = fmu.getReal if version == 2 else fmu.getFloat64
+
+    def start(instance, values):
+        instance.instantiate()
+        if version == 2:
+            instance.setupExperiment(startTime=0.0, stopTime=10.0)
+            instance.enterInitializationMode()
+        else:
+            instance.enterInitializationMode(startTime=0.0, stopTime=10.0)
+        if values:
+            (instance.setReal if version == 2 else instance.setFloat64)([vr[k] for k in values], list(values.values()))
+        instance.exitInitializationMode()
+
+    def run(instance, t0, t1, h=0.01):
+        read = instance.getReal if version == 2 else instance.getFloat64
+        t, out, times = t0, [], []
+        while t < t1 - h / 2:
+            instance.doStep(t, h)
+            t += h
+            times.append(t)
+            out.append(read([vr["tip_deflection"], vr["E_dissipated"]]))
+        return t, times, out
+
+    start(fmu, CHANGED)
+    assert get([vr["K_f"], vr["E"]]) == [CHANGED["K_f"], CHANGED["E"]]
+    t, times, first = run(fmu, 0.0, 5.0)
+    state = fmu.getFMUState() if version == 3 else fmu.getFMUstate()
+    data = fmu.serializeFMUState(state) if version == 3 else fmu.serializeFMUstate(state)
+    _, times2, straight = run(fmu, t, 10.0)
+    (fmu.setFMUState if version == 3 else fmu.setFMUstate)(state)
+    _, _, again = run(fmu, t, 10.0)
+    assert again == straight
+    tips = [row[0] for row in first + straight]
+    assert deviation(times + times2, tips, changed) < TOL
+    fmu.terminate()
+    fmu.freeInstance()
+    other, _, _ = _fmpy_instance(fmus[version], tmp_path / "y", version, "b")
+    start(other, {})  # built values: a different model until the state comes
+    restored = other.deserializeFMUState(data) if version == 3 else other.deSerializeFMUstate(data)
+    (other.setFMUState if version == 3 else other.setFMUstate)(restored)
+    assert (other.getReal if version == 2 else other.getFloat64)([vr["K_f"], vr["E"]]) == list(CHANGED.values())
+    _, _, resumed = run(other, t, 10.0)
+    other.terminate()
+    other.freeInstance()
+    assert resumed == straight  # bit for bit
+
+
+SPRING = ('\nblocks:\n  spring: {class: TorsionalSpringDamper, k: 0.05, c: 0.0}\n'
+          'connections:\n  - [spring.q, "beam.psi[4]"]\n  - [spring.p, "beam.p_psi[4]"]\n')
+
+
+def test_a_parameter_that_changes_the_structure_is_fixed_said_in_the_description_and_refused(tmp_path):
+    """spring.c = 0 in the build leaves the damper's entries out of the pattern: fixed, the model
+    description says why, setting it is refused naming it; spring.k stays settable and runs as
+    the in-process run with that value."""
+    fmpy = pytest.importorskip("fmpy")
+    scenario = tmp_path / "spring.yaml"
+    scenario.write_text(Path(PAPER).read_text().replace("t_end: 10.0", "t_end: 1.0") + SPRING)
+    fmu = tmp_path / "spring.fmu"
+    done = subprocess.run([sys.executable, "-m", "phs_blocks.cli", "fmu", "build", str(scenario), "--standalone",
+                           "-o", str(fmu)], capture_output=True, text=True, check=False, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    root = description(unpack(fmu, tmp_path / "x"))
+    text = {v.get("name"): v.get("description") for v in root.find("ModelVariables")}
+    assert "fixed at build" in text["spring.c"] and "nonzero value" in text["spring.c"]
+    assert "fixed at build" not in text["spring.k"] and "fixed at build" not in text["K_f"]
+    from fmpy import calloc, free
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                           fmi2CallbackLoggerTYPE)
+
+    said: list[tuple[int, str]] = []
+
+    def log(env, name, status, category, message):
+        said.append((status, message.decode()))
+
+    callbacks = fmi2CallbackFunctions()  # our own logger (fmpy's default one keeps a global)
+    callbacks.logger = fmi2CallbackLoggerTYPE(log)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    fmu_, vr, md = _fmpy_instance(fmu, tmp_path / "y", 2, "s")
+    fmu_.instantiate(callbacks=callbacks)
+    fmu_.setupExperiment(startTime=0.0)
+    fmu_.enterInitializationMode()
+    with pytest.raises(FMICallException):
+        fmu_.setReal([vr["spring.c"]], [1e-4])
+    assert any(status == 3 and "spring.c is fixed at build" in m and "nonzero value" in m for status, m in said), said
+    with pytest.raises(FMICallException):
+        fmu_.exitInitializationMode()  # the refused value holds the run back until it is set back
+    fmu_.reset()
+    fmu_.setupExperiment(startTime=0.0)
+    fmu_.enterInitializationMode()
+    fmu_.setReal([vr["spring.c"]], [0.0])  # its start: accepted
+    fmu_.exitInitializationMode()
+    fmu_.freeInstance()
+    sc = pb.load_scenario(scenario)
+    expected = sc.with_values({"spring.k": 0.2}).simulate()
+    got = fmpy.simulate_fmu(str(fmu), start_values={"spring.k": 0.2}, output=["tip_deflection"])
+    assert deviation(got["time"], got["tip_deflection"], expected) < TOL
+    base = sc.simulate()
+    assert np.max(np.abs(base["tip_deflection"] - expected["tip_deflection"])) > 1e-4 * np.max(
+        np.abs(expected["tip_deflection"]))
+
+
 @pytest.mark.parametrize("version", [2, 3])
 def test_fmusim_runs_it_under_an_empty_environment_without_libpython(fmus, reference, version, tmp_path):
     fmusim = find_fmusim()
@@ -401,9 +567,16 @@ assert c
 results["step before init"] = lib.fmi2DoStep(c, 0.0, 0.01, 1)
 results["K_f changed"] = lib.fmi2SetReal(c, vrs("K_f"), 1, reals(4.0))
 results["K_f negative"] = lib.fmi2SetReal(c, vrs("K_f"), 1, reals(-1.0))
+results["E nan"] = lib.fmi2SetReal(c, vrs("E"), 1, reals(math.nan))
 results["K_f back"] = lib.fmi2SetReal(c, vrs("K_f"), 1, reals(3.0))
 results["output set"] = lib.fmi2SetReal(c, vrs("tip_deflection"), 1, reals(1.0))
 results["init with an issue"] = lib.fmi2ExitInitializationMode(c)
+lib.fmi2Reset(c)
+# a value each check passes but the engine's rebuild refuses (L_p must exceed L_v)
+results["L_p short"] = lib.fmi2SetReal(c, vrs("L_p"), 1, reals(1e-6))
+lib.fmi2EnterInitializationMode(c)
+results["init refused by the engine"] = lib.fmi2ExitInitializationMode(c)
+results["step after a refused init"] = lib.fmi2DoStep(c, 0.0, 0.01, 1)
 lib.fmi2Reset(c)
 lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 1, 1.0)
 lib.fmi2EnterInitializationMode(c)
@@ -447,14 +620,17 @@ def test_misuse_is_refused_with_a_status_and_a_message_and_never_crashes(fmus, t
     vrs = {v.get("name"): v.get("valueReference") for v in root.find("ModelVariables")}
     script = tmp_path / "misuse.py"
     script.write_text(MISUSE)
-    args = [f"{name}={vrs[name]}" for name in ("K_f", "E", "u_H", "tip_deflection")]
+    args = [f"{name}={vrs[name]}" for name in ("K_f", "E", "L_p", "u_H", "tip_deflection")]
     done = subprocess.run([sys.executable, str(script), str(binary(folder, 2)), (folder / "resources").as_uri(),
                            token(root), *args], capture_output=True, text=True, check=False, timeout=120)
     assert done.returncode == 0, done.stderr[-2000:]
     results, said = (eval(line) for line in done.stdout.strip().splitlines()[-2:])  # noqa: S307 (our own repr)
     OK, DISCARD, ERROR = 0, 2, 3
     assert results["step before init"] == DISCARD
-    assert results["K_f changed"] == ERROR and results["K_f negative"] == ERROR and results["K_f back"] == OK
+    assert results["K_f changed"] == OK and results["K_f negative"] == ERROR and results["K_f back"] == OK
+    assert results["E nan"] == ERROR
+    assert results["L_p short"] == OK and results["init refused by the engine"] == ERROR
+    assert results["step after a refused init"] == DISCARD
     assert results["output set"] == ERROR and results["init with an issue"] == ERROR
     assert results["init"] == OK
     for key in ("step inf", "step nan", "step negative", "wrong time", "step with nan input",
@@ -469,8 +645,8 @@ def test_misuse_is_refused_with_a_status_and_a_message_and_never_crashes(fmus, t
     assert results["set a freed state"] == ERROR
     assert results["after free"] == ERROR and results["null instance"] == ERROR
     text = " | ".join(message for _, message in said)
-    for words in ("co-simulation only", "is not this FMU's", "cannot read", "K_f differs from the value",
-                  "K_f = -1 must be positive", "tip_deflection is an output", "not finite", "is a fixed parameter",
+    for words in ("co-simulation only", "is not this FMU's", "cannot read", "E = nan is not finite",
+                  "K_f = -1 must be positive", "the engine refuses the parameters' values", "must exceed L_v", "tip_deflection is an output", "not finite", "is a fixed parameter",
                   "but the FMU is at t", "no FMU state of this instance", "must not be negative"):
         assert words in text, words
     assert all(status >= 2 for status, _ in said)  # refusals are errors, logged with logging off

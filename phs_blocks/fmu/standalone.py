@@ -169,26 +169,17 @@ def parametric_model(subject: Any, system) -> tuple[dict[str, Any], str]:
         return dict(read(model_file(system.plan))), NOT_PARAMETRIC.format(err)
 
 
-def _strings(chars: Any, at: Any, count: int) -> list[str]:
-    """The strings of a ``values.*`` text entry (one character per number, offsets ``at``)."""
-    data = np.asarray(chars, np.int64).astype(np.uint8).tobytes()
-    at = np.asarray(at, np.int64)
-    return [data[at[i]:at[i + 1]].decode("ascii") for i in range(count)]
-
-
 def parameter_table(entries: dict[str, Any], interface: Interface, not_parametric: str, rest_ok: bool
                     ) -> tuple[list[int], list[int], list[str]]:
     """Per FMU parameter: the engine's parameter index (-1: none), the input whose magnitude it
     is (``<input>_nominal``; -1: none) and why it is fixed (empty: settable before
     initialisation)."""
-    from ..core.values import FIXED
+    from ..engine import Model, parametric
 
-    names: list[str] = []
-    if "values.param_count" in entries:
-        count = int(np.asarray(entries["values.param_count"]).ravel()[0])
-        names = _strings(entries["values.param_names"], entries["values.param_name_at"], count)
-        whys = _strings(entries["values.param_why"], entries["values.param_why_at"], count)
-        flags = np.asarray(entries["values.param_flags"], np.int64)
+    info: list[parametric.ParameterInfo] = []
+    if "values.param_count" in entries:  # the engine's own view: names, fixed and why
+        info = parametric.parameters(Model(write(entries)))
+    names = [q.name for q in info]
     where = {name: i for i, name in enumerate(names)}
     inputs = [v.name for v in interface.inputs]
     engine, source, why = [], [], []
@@ -205,8 +196,8 @@ def parameter_table(entries: dict[str, Any], interface: Interface, not_parametri
             why.append(not_parametric)
         elif i < 0:
             why.append(NO_FORMULA)
-        elif int(flags[i]) & FIXED:
-            why.append(whys[i] or "it changes the model's structure")
+        elif info[i].fixed:
+            why.append(info[i].why or "it changes the model's structure")
         elif not rest_ok:
             why.append("the rest state has nonzero momenta, which the standalone FMU does not recompute")
         else:

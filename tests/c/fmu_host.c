@@ -1,9 +1,10 @@
 /* A small FMI 2.0 / 3.0 co-simulation host in C for Linux (dlopen) and Windows (LoadLibrary,
  * built with mingw-w64 and run under wine by the tests): no Python anywhere.
  *
- *   fmu_host VERSION BINARY RESOURCES TOKEN T_END STEP VR_OUT RUNS
+ *   fmu_host VERSION BINARY RESOURCES TOKEN T_END STEP VR_OUT RUNS [VR=VALUE ...]
  *
- * Per run: instantiates the FMU (VERSION 2 or 3; RESOURCES a URI for 2, a path for 3), runs it
+ * Per run: instantiates the FMU (VERSION 2 or 3; RESOURCES a URI for 2, a path for 3), sets the
+ * real parameters VR=VALUE in initialization mode (fmi2SetReal / fmi3SetFloat64), runs it
  * on its scenario's own inputs (use_scenario_inputs) from 0 to T_END in steps of STEP added up
  * as a master does, prints "t value" of VR_OUT after every step (%.17g), frees the instance and
  * then calls it again with the freed handle (the FMU must refuse, not crash); RUNS runs in one
@@ -69,11 +70,29 @@ typedef int (*step2_fn)(void*, double, double, int);
 typedef int (*step3_fn)(void*, double, double, bool, bool*, bool*, bool*, double*);
 typedef int (*get2_fn)(void*, const unsigned*, size_t, double*);
 typedef int (*get3_fn)(void*, const uint32_t*, size_t, double*, size_t);
+typedef int (*set2_fn)(void*, const unsigned*, size_t, const double*);
+typedef int (*set3_fn)(void*, const uint32_t*, size_t, const double*, size_t);
 
 int main(int argc, char** argv) {
-    if (argc != 9) {
-        fprintf(stderr, "usage: fmu_host VERSION BINARY RESOURCES TOKEN T_END STEP VR_OUT RUNS\n");
+    if (argc < 9) {
+        fprintf(stderr, "usage: fmu_host VERSION BINARY RESOURCES TOKEN T_END STEP VR_OUT RUNS [VR=VALUE ...]\n");
         return 2;
+    }
+    int n_set = argc - 9;
+    unsigned set_vr[64];
+    double set_value[64];
+    if (n_set > 64) {
+        fprintf(stderr, "at most 64 VR=VALUE\n");
+        return 2;
+    }
+    for (int k = 0; k < n_set; k++) {
+        char* at = NULL;
+        set_vr[k] = (unsigned)strtoul(argv[9 + k], &at, 10);
+        if (at == NULL || *at != '=') {
+            fprintf(stderr, "not VR=VALUE: %s\n", argv[9 + k]);
+            return 2;
+        }
+        set_value[k] = strtod(at + 1, NULL);
     }
     int version = atoi(argv[1]), runs = atoi(argv[8]), ok = 1;
     double t_end = atof(argv[5]), step = atof(argv[6]);
@@ -93,6 +112,8 @@ int main(int argc, char** argv) {
     mode_fn enter2 = version == 2 ? FN(mode_fn, "EnterInitializationMode") : NULL;
     step2_fn step2 = version == 2 ? FN(step2_fn, "DoStep") : NULL;
     get2_fn get2 = version == 2 ? FN(get2_fn, "GetReal") : NULL;
+    set2_fn set2 = version == 2 ? FN(set2_fn, "SetReal") : NULL;
+    set3_fn set3 = version == 3 ? FN(set3_fn, "SetFloat64") : NULL;
     inst3_fn inst3 = version == 3 ? FN(inst3_fn, "InstantiateCoSimulation") : NULL;
     enter3_fn enter3 = version == 3 ? FN(enter3_fn, "EnterInitializationMode") : NULL;
     step3_fn step3 = version == 3 ? FN(step3_fn, "DoStep") : NULL;
@@ -111,6 +132,9 @@ int main(int argc, char** argv) {
         }
         ok &= (version == 2 ? setup2(c, 0, 0.0, 0.0, 1, t_end) == 0 && enter2(c) == 0
                             : enter3(c, false, 0.0, 0.0, true, t_end) == 0);
+        for (int k = 0; ok && k < n_set; k++) {
+            ok &= (version == 2 ? set2(c, &set_vr[k], 1, &set_value[k]) : set3(c, &set_vr[k], 1, &set_value[k], 1)) == 0;
+        }
         ok &= exit_init(c) == 0;
         double t = 0.0, value = 0.0;
         bool event = false, stop = false, early = false;
