@@ -377,6 +377,59 @@ def test_fmu_states_of_a_rebuilt_model_restore_its_parameters_in_any_instance(fm
     assert resumed == straight  # bit for bit
 
 
+def test_parameters_states_and_resets_run_clean_under_the_sanitizers_and_valgrind(fmus, changed, tmp_path):
+    """The FMU's C paths of a rebuild (a variant made at exitInitializationMode, a reset back to
+    the built model, a state that brings its parameters' model along) under AddressSanitizer and
+    UBSan, and under valgrind's memcheck where it is installed: the C host sets K_f and E, saves
+    the state half way, resets, restores it and runs the second half again (fmu_host.c). FMI 2.0
+    only: the paths are fmu_model.c's, which both versions share."""
+    version = 2
+    from phs_blocks.fmu.standalone import ENGINE, FLAGS, c_sources
+
+    cc = shutil.which("cc")
+    if cc is None:
+        pytest.skip("no C compiler")
+    folder = unpack(fmus[version], tmp_path / "x")
+    root = description(folder)
+    vrs = {v.get("name"): v.get("valueReference") for v in root.find("ModelVariables")}
+    resources = folder / "resources"
+    location = resources.as_uri() if version == 2 else f"{resources}/"
+    sets = [f"{vrs[name]}={value!r}" for name, value in CHANGED.items()]
+    sources = [str(ENGINE / name) for name in c_sources(version)]
+    host_c = str(ROOT / "tests" / "c" / "fmu_host.c")
+    flags = [f for f in FLAGS if f not in ("-O2", "-g0")]
+    runs = []
+    sanitize = ["-g", "-O1", "-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer"]
+    lib, host = tmp_path / "asan.so", tmp_path / "asan_host"
+    built = subprocess.run([cc, "-shared", "-fPIC", *flags, *sanitize, "-o", str(lib), *sources, "-lm"],
+                           capture_output=True, text=True, check=False)
+    built_host = subprocess.run([cc, "-std=c99", *sanitize, "-o", str(host), host_c, "-ldl"], capture_output=True,
+                                text=True, check=False)
+    if built.returncode == 0 and built_host.returncode == 0:
+        env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:exitcode=7",
+                   UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:exitcode=8", FMU_HOST_NO_FREED_CALL="1")
+        runs.append(([str(host)], lib, env))
+    if shutil.which("valgrind") is not None:
+        plain_lib, plain_host = tmp_path / "plain.so", tmp_path / "plain_host"
+        subprocess.run([cc, "-shared", "-fPIC", *flags, "-g", "-O1", "-o", str(plain_lib), *sources, "-lm"], check=True)
+        subprocess.run([cc, "-std=c99", "-g", "-O1", "-o", str(plain_host), host_c, "-ldl"], check=True)
+        runs.append((["valgrind", "--error-exitcode=5", "--leak-check=full", "--errors-for-leak-kinds=all", "-q",
+                      str(plain_host)], plain_lib, dict(os.environ, FMU_HOST_NO_FREED_CALL="1")))
+    if not runs:
+        pytest.skip("neither AddressSanitizer nor valgrind is available here")
+    for command, library, env in runs:
+        done = subprocess.run([*command, str(version), str(library), location, token(root), "0.2", "0.01",
+                               vrs["tip_deflection"], "2", *sets], capture_output=True, text=True, check=False,
+                              timeout=900, env=env)
+        assert done.returncode == 0, (command[0], done.stderr[-3000:])
+        rows = np.array([[float(x) for x in line.split()] for line in done.stdout.split("\n") if line.strip()])
+        assert rows.shape == (40, 2)
+        for run in (rows[:20], rows[20:]):  # the values set, in both instances
+            at = np.searchsorted(changed.time, run[:, 0] - 1e-9)
+            peak = np.max(np.abs(changed["tip_deflection"]))
+            assert np.max(np.abs(run[:, 1] - changed["tip_deflection"][at])) < TOL * peak
+
+
 SPRING = ('\nblocks:\n  spring: {class: TorsionalSpringDamper, k: 0.05, c: 0.0}\n'
           'connections:\n  - [spring.q, "beam.psi[4]"]\n  - [spring.p, "beam.p_psi[4]"]\n')
 

@@ -6,8 +6,12 @@
  * Per run: instantiates the FMU (VERSION 2 or 3; RESOURCES a URI for 2, a path for 3), sets the
  * real parameters VR=VALUE in initialization mode (fmi2SetReal / fmi3SetFloat64), runs it
  * on its scenario's own inputs (use_scenario_inputs) from 0 to T_END in steps of STEP added up
- * as a master does, prints "t value" of VR_OUT after every step (%.17g), frees the instance and
- * then calls it again with the freed handle (the FMU must refuse, not crash); RUNS runs in one
+ * as a master does, prints "t value" of VR_OUT after every step (%.17g), saving the FMU state
+ * half way; then resets the instance, initialises it with the parameters at their starts, restores
+ * the saved state (which brings its parameters back) and runs the second half again: its last
+ * value must be the first pass's, bit for bit. Then it frees the instance and
+ * then calls it again with the freed handle (the FMU must refuse, not crash; not with
+ * FMU_HOST_NO_FREED_CALL set, for a memory checker); RUNS runs in one
  * process. Then it unloads the binary and returns from main. Exit status 0 when every call that
  * should succeed did. */
 #include <stdarg.h>
@@ -72,6 +76,8 @@ typedef int (*get2_fn)(void*, const unsigned*, size_t, double*);
 typedef int (*get3_fn)(void*, const uint32_t*, size_t, double*, size_t);
 typedef int (*set2_fn)(void*, const unsigned*, size_t, const double*);
 typedef int (*set3_fn)(void*, const uint32_t*, size_t, const double*, size_t);
+typedef int (*state_fn)(void*, void**);
+typedef int (*set_state_fn)(void*, void*);
 
 int main(int argc, char** argv) {
     if (argc < 9) {
@@ -114,6 +120,10 @@ int main(int argc, char** argv) {
     get2_fn get2 = version == 2 ? FN(get2_fn, "GetReal") : NULL;
     set2_fn set2 = version == 2 ? FN(set2_fn, "SetReal") : NULL;
     set3_fn set3 = version == 3 ? FN(set3_fn, "SetFloat64") : NULL;
+    mode_fn reset = FN(mode_fn, "Reset");
+    state_fn get_state = FN(state_fn, version == 2 ? "GetFMUstate" : "GetFMUState");
+    set_state_fn set_state = FN(set_state_fn, version == 2 ? "SetFMUstate" : "SetFMUState");
+    state_fn free_state = FN(state_fn, version == 2 ? "FreeFMUstate" : "FreeFMUState");
     inst3_fn inst3 = version == 3 ? FN(inst3_fn, "InstantiateCoSimulation") : NULL;
     enter3_fn enter3 = version == 3 ? FN(enter3_fn, "EnterInitializationMode") : NULL;
     step3_fn step3 = version == 3 ? FN(step3_fn, "DoStep") : NULL;
@@ -138,21 +148,48 @@ int main(int argc, char** argv) {
         ok &= exit_init(c) == 0;
         double t = 0.0, value = 0.0;
         bool event = false, stop = false, early = false;
-        double last = 0.0;
+        double last = 0.0, t_half = 0.0;
+        void* state = NULL;
         while (ok && t < t_end - 0.5 * step) {
+            if (state == NULL && t >= 0.5 * t_end - 0.5 * step) {
+                ok &= get_state(c, &state) == 0;
+                t_half = t;
+            }
             ok &= (version == 2 ? step2(c, t, step, 1) : step3(c, t, step, true, &event, &stop, &early, &last)) == 0;
             t += step;
             ok &= (version == 2 ? get2(c, &vr, 1, &value) : get3(c, &vr, 1, &value, 1)) == 0;
             printf("%.17g %.17g\n", t, value);
         }
+        if (ok && state != NULL) { /* reset, initialise with the starts, restore, run the second half again */
+            double again = 0.0, t2 = t_half;
+            ok &= reset(c) == 0;
+            ok &= (version == 2 ? setup2(c, 0, 0.0, 0.0, 1, t_end) == 0 && enter2(c) == 0
+                                : enter3(c, false, 0.0, 0.0, true, t_end) == 0);
+            ok &= exit_init(c) == 0;
+            ok &= set_state(c, state) == 0;
+            while (ok && t2 < t_end - 0.5 * step) {
+                ok &= (version == 2 ? step2(c, t2, step, 1) : step3(c, t2, step, true, &event, &stop, &early, &last)) == 0;
+                t2 += step;
+            }
+            ok &= (version == 2 ? get2(c, &vr, 1, &again) : get3(c, &vr, 1, &again, 1)) == 0;
+            if (ok && again != value) {
+                fprintf(stderr, "the restored run ends at %.17g, the first at %.17g\n", again, value);
+                ok = 0;
+            }
+            ok &= free_state(c, &state) == 0;
+        }
         ok &= terminate(c) == 0;
         free_instance(c);
-        /* a master's bug: the freed handle again; refused (fmi2Error / fmi3Error), not followed */
-        if ((version == 2 ? step2(c, t, step, 1) : step3(c, t, step, true, &event, &stop, &early, &last)) == 0) {
+        /* a master's bug: the freed handle again; refused (fmi2Error / fmi3Error), not followed
+         * (not under a memory checker, for which it is the use after free it is) */
+        if (getenv("FMU_HOST_NO_FREED_CALL") == NULL &&
+            ((version == 2 ? step2(c, t, step, 1) : step3(c, t, step, true, &event, &stop, &early, &last)) == 0)) {
             fprintf(stderr, "a step on a freed instance succeeded\n");
             ok = 0;
         }
-        free_instance(c);
+        if (getenv("FMU_HOST_NO_FREED_CALL") == NULL) {
+            free_instance(c);
+        }
     }
     CLOSE(lib);
     return ok ? 0 : 1;
