@@ -356,6 +356,23 @@ void phs_dg_dense(const phs_dg* d, double t, double* out) {
     }
 }
 
+/* Entry i of phs_dg_dense at t (the same arithmetic). */
+double phs_dg_dense_entry(const phs_dg* d, double t, int i) {
+    if (!d->has_old) {
+        return d->y[i];
+    }
+    double tm = 0.5 * (d->t_old + d->t);
+    if (t >= d->t) {
+        return d->y[i];
+    }
+    if (t >= tm) {
+        double w = (t - tm) / (d->t - tm);
+        return d->y_mid[i] + w * (d->y[i] - d->y_mid[i]);
+    }
+    double w = (t - d->t_old) / (tm - d->t_old);
+    return d->y_old[i] + w * (d->y_mid[i] - d->y_old[i]);
+}
+
 int phs_dg_restart(phs_dg* d, double t, const double* y) {
     if (!all_finite(y, d->N) || !isfinite(t)) {
         return PHS_NONFINITE;

@@ -340,6 +340,10 @@ int phs_integrator_dense(const phs_integrator* it, double t, double* out) {
     return PHS_OK;
 }
 
+double phs_integrator_dense_entry(const phs_integrator* it, double t, int i) {
+    return it->radau ? phs_radau_dense_entry(it->radau, t, i) : phs_dg_dense_entry(it->dg, t, i);
+}
+
 int phs_integrator_run(phs_integrator* it, double t_stop, double t_bound, int64_t nt, const double* times,
                        double* out, int64_t* k, double tol, phs_progress_fn progress, void* ctx) {
     if (it == NULL || k == NULL || (nt > 0 && (times == NULL || out == NULL)) || *k < 0 || isnan(t_stop)) {

@@ -270,6 +270,7 @@ int phs_radau_new(phs_problem* pb, int stages, double rtol, const double* atol, 
 void phs_radau_free(phs_radau* r);
 int phs_radau_step(phs_radau* r, double t_bound);
 void phs_radau_dense(const phs_radau* r, double t, double* out);
+double phs_radau_dense_entry(const phs_radau* r, double t, int i);
 int phs_radau_restart(phs_radau* r, double t, const double* y);
 int64_t phs_radau_state_size(const phs_radau* r);
 int phs_radau_get_state(const phs_radau* r, unsigned char* buffer, int64_t size);
@@ -286,6 +287,7 @@ int phs_dg_new(phs_plan_problem* pp, phs_problem* pb, double rtol, const double*
 void phs_dg_free(phs_dg* d);
 int phs_dg_step(phs_dg* d, double t_bound);
 void phs_dg_dense(const phs_dg* d, double t, double* out);
+double phs_dg_dense_entry(const phs_dg* d, double t, int i);
 int phs_dg_restart(phs_dg* d, double t, const double* y);
 int64_t phs_dg_state_size(const phs_dg* d);
 int phs_dg_get_state(const phs_dg* d, unsigned char* buffer, int64_t size);

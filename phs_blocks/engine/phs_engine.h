@@ -274,6 +274,8 @@ PHS_API int phs_integrator_run(phs_integrator* it, double t_stop, double t_bound
                                double* out, int64_t* k, double tol, phs_progress_fn progress, void* ctx);
 /* The state at t inside the last step (dense output). */
 PHS_API int phs_integrator_dense(const phs_integrator* it, double t, double* out);
+/* Entry i (0 <= i < N) of the dense output at t: phs_integrator_dense's value of it. */
+PHS_API double phs_integrator_dense_entry(const phs_integrator* it, double t, int i);
 /* New inputs (pieces (m, 6)) from now on; call phs_integrator_restart next. */
 PHS_API int phs_integrator_set_pieces(phs_integrator* it, const double* pieces);
 /* Continue from (t, y) inside the last step after the inputs changed. */
@@ -327,6 +329,9 @@ PHS_API int phs_stepper_set_inputs(phs_stepper* st, const double* u);
 PHS_API int phs_stepper_advance(phs_stepper* st, double t_new);
 PHS_API double phs_stepper_t(const phs_stepper* st);
 PHS_API int phs_stepper_y(const phs_stepper* st, double* y);
+/* Entry i (0 <= i < N) of the state at the present time (phs_stepper_y's y[i]): the dense output
+ * of one component when the integrator ran past the present time, the others not formed. */
+PHS_API double phs_stepper_y_entry(const phs_stepper* st, int i);
 /* The inputs now: held ones as set, followed ones their signal's value (at the segment's start
  * when the present time snapped to it). */
 PHS_API int phs_stepper_inputs(const phs_stepper* st, double* u);

@@ -688,6 +688,20 @@ void phs_radau_free(phs_radau* r) {
     free(r);
 }
 
+/* Entry i of the dense output at t: dense_at's arithmetic for one component (the same bits). */
+double phs_radau_dense_entry(const phs_radau* r, double t, int i) {
+    if (!r->have_Q) {
+        return r->y[i];
+    }
+    double x = (t - r->t_old) / (r->t_q - r->t_old);
+    double acc = 0.0, p = 1.0;
+    for (int k = 0; k < r->s; k++) {
+        p *= x;
+        acc += r->Q[i * r->s + k] * p;
+    }
+    return acc + r->y_old[i];
+}
+
 void phs_radau_dense(const phs_radau* r, double t, double* out) {
     if (!r->have_Q) {
         memcpy(out, r->y, (size_t)r->N * sizeof(double));

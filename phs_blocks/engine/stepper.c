@@ -28,6 +28,7 @@ struct phs_stepper {
     double* points; /* the segments' ends: n_points (0: no input follows a signal) */
     int64_t n_points, seg;
     int fresh;           /* a fresh integrator starts at t_start from y_start */
+    int y_owed;          /* y is the integrator's dense output at t, not formed yet (settle forms it) */
     double t_start;
     double* y_start;
 };
@@ -197,10 +198,21 @@ static int new_integrator(phs_stepper* st, double t, const double* y, double fir
                                 any_callback ? st->callbacks : NULL, segment_end(st), first_step, out);
 }
 
+/* y at t, formed from the integrator's dense output when it is owed (a cache of the dense output:
+ * logically const, so the const readers form it too). */
+static void settle(const phs_stepper* cst) {
+    phs_stepper* st = (phs_stepper*)cst; /* allocated by phs_stepper_new, never a const object */
+    if (st->y_owed) {
+        phs_integrator_dense(st->solver, st->t, st->y);
+        st->y_owed = 0;
+    }
+}
+
 /* An integrator for the current inputs: a fresh one at a segment's start (or the first), else
  * the running one, restarted from (t, y) when a held input changed. */
 static int ensure_solver(phs_stepper* st) {
     if (st->solver == NULL || st->fresh) {
+        settle(st); /* before the integrator whose dense output it is goes */
         make_pieces(st, st->follow, st->u);
         phs_integrator_free(st->solver);
         st->solver = NULL;
@@ -215,6 +227,7 @@ static int ensure_solver(phs_stepper* st) {
         if (!changed) {
             return PHS_OK;
         }
+        settle(st);
         make_pieces(st, st->follow, st->u);
         PHS_CHECK(phs_integrator_set_pieces(st->solver, st->pieces));
         PHS_CHECK(phs_integrator_restart(st->solver, st->t, st->y));
@@ -260,6 +273,7 @@ int phs_stepper_advance(phs_stepper* st, double t_new) {
             phs_integrator_y(it, st->y_start);
             PHS_CHECK(check_finite(st->y_start, st->N));
             memcpy(st->y, st->y_start, (size_t)st->N * sizeof(double));
+            st->y_owed = 0;
             st->t_start = b;
             st->fresh = 1;
             if (st->seg + 2 < st->n_points) {
@@ -282,9 +296,10 @@ int phs_stepper_advance(phs_stepper* st, double t_new) {
             } else {
                 phs_integrator_y(it, st->y);
             }
+            st->y_owed = 0;
             PHS_CHECK(check_finite(st->y, st->N));
-        } else { /* it ran ahead in an earlier step */
-            phs_integrator_dense(it, t_new, st->y);
+        } else { /* it ran ahead in an earlier step: y is its dense output at t_new, formed when read */
+            st->y_owed = 1;
         }
         st->t = t_new;
         return PHS_OK;
@@ -369,6 +384,7 @@ int phs_stepper_follow(phs_stepper* st, const int* follow, double horizon, doubl
     /* the inputs change hands: a fresh integrator from the present state */
     st->fresh = 1;
     st->t_start = st->t;
+    settle(st);
     memcpy(st->y_start, st->y, (size_t)st->N * sizeof(double));
     return PHS_OK;
 }
@@ -381,8 +397,16 @@ int phs_stepper_y(const phs_stepper* st, double* y) {
     if (st == NULL || y == NULL) {
         return PHS_BADARG;
     }
+    settle(st);
     memcpy(y, st->y, (size_t)st->N * sizeof(double));
     return PHS_OK;
+}
+
+double phs_stepper_y_entry(const phs_stepper* st, int i) {
+    if (st == NULL || i < 0 || i >= st->N) {
+        return NAN;
+    }
+    return st->y_owed ? phs_integrator_dense_entry(st->solver, st->t, i) : st->y[i];
 }
 
 int phs_stepper_inputs(const phs_stepper* st, double* u) {
@@ -402,6 +426,7 @@ int phs_stepper_observe(phs_stepper* st, double* e, double* H, double* y_ports) 
         return PHS_BADARG;
     }
     double h;
+    settle(st);
     PHS_CHECK(phs_observe(st->ev, 1, st->y, e, &h, y_ports));
     if (H) {
         *H = h;
@@ -444,6 +469,7 @@ int phs_stepper_get_state(const phs_stepper* st, void* buffer, int64_t size) {
         return PHS_BADARG;
     }
     phs_bytes b = {buffer, size, 0, 0};
+    settle(st);
     int32_t head[4] = {STEPPER_MAGIC, st->N, st->m, st->solver != NULL};
     int64_t inner = solver_size(st);
     int32_t flags[2] = {st->fresh, 0};
@@ -549,6 +575,7 @@ int phs_stepper_set_state(phs_stepper* st, const void* buffer, int64_t size) {
         st->t_start = t_start;
         st->fresh = flags[0] != 0;
         memcpy(st->y, y, (size_t)N * sizeof(double));
+        st->y_owed = 0;
         memcpy(st->u, u, (size_t)m * sizeof(double));
         memcpy(st->solver_u, su, (size_t)m * sizeof(double));
         memcpy(st->y_start, ys, (size_t)N * sizeof(double));

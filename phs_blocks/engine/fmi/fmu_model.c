@@ -68,6 +68,7 @@ struct fmu_model {
     double start_time, stop_time, tolerance, rtol;
     double *values, *held, *atol, *y, *e, *yp, *u;
     unsigned char* issue; /* n_real + 1: the last is use_scenario_inputs */
+    int n_issue;          /* how many of them are set (count_issues after every change) */
     int *set_by_master, *follow;
     phs_stepper* stepper;
     int states_stale, efforts_stale, efforts_ok;
@@ -372,6 +373,7 @@ static void fresh_run(fmu_model* f) {
     memset(f->values + f->m, 0, (size_t)f->n_out * sizeof(double));
     memcpy(f->values + f->m + f->n_out, f->par_start, (size_t)f->n_par * sizeof(double));
     memset(f->issue, 0, (size_t)f->n_real + 1);
+    f->n_issue = 0;
     memset(f->set_by_master, 0, (size_t)f->m * sizeof(int));
     memcpy(f->held, f->input_start, (size_t)f->m * sizeof(double));
     f->states_stale = f->efforts_stale = 1;
@@ -510,12 +512,16 @@ static const char* issue_text(const fmu_model* f, int slot, char* out, size_t si
     return out;
 }
 
-static int n_issues(const fmu_model* f) {
+static void count_issues(fmu_model* f) {
     int n = 0;
     for (int i = 0; i <= f->n_real; i++) {
         n += f->issue[i] != ISSUE_NONE;
     }
-    return n;
+    f->n_issue = n;
+}
+
+static int n_issues(const fmu_model* f) {
+    return f->n_issue;
 }
 
 /* Why the steps are refused ("" when they are not). */
@@ -644,6 +650,7 @@ int fmu_set_real(fmu_model* f, const uint32_t* vr, size_t n, const double* value
             status = FMU_ERROR;
         }
     }
+    count_issues(f);
     return status;
 }
 
@@ -669,6 +676,7 @@ int fmu_set_boolean(fmu_model* f, const uint32_t* vr, size_t n, const int* value
             }
         }
     }
+    count_issues(f);
     return status;
 }
 
@@ -709,6 +717,13 @@ static int refresh(fmu_model* f, int efforts) {
 
 static double output(fmu_model* f, int k, int* ok) {
     int64_t kind = f->out_kind[k];
+    if (kind == OUT_STATE && f->stepper != NULL) { /* only the entries it reads (the same values) */
+        double acc = f->out_offset[k];
+        for (int64_t p = f->out_ptr[k]; p < f->out_ptr[k + 1]; p++) {
+            acc = acc + f->out_coef[p] * phs_stepper_y_entry(f->stepper, (int)f->out_index[p]);
+        }
+        return acc;
+    }
     if (!refresh(f, kind != OUT_STATE)) {
         *ok = 0;
         return NAN;
@@ -1202,6 +1217,7 @@ static int read_state(fmu_model* f, const unsigned char* data, size_t size, char
         f->audit_steps = audit_steps;
         memcpy(f->values, values, (size_t)f->n_real * sizeof(double));
         memcpy(f->issue, issue, (size_t)f->n_real + 1);
+        count_issues(f);
         memcpy(f->held, held, (size_t)f->m * sizeof(double));
         memcpy(f->failure, failure, sizeof failure);
         for (int k = 0; k < f->m; k++) {
