@@ -31,8 +31,9 @@ from phs_blocks.simulate.signals import Constant, Signal
 OSP_NAMESPACE = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
 
 
-def build_in_subprocess(scenario: str | Path | None, output: str | Path) -> Path:
-    """Build an FMU with ``phs-blocks fmu build`` in a fresh interpreter.
+def build_in_subprocess(scenario: str | Path | None, output: str | Path, kind: str = "auto") -> Path:
+    """Build an FMU with ``phs-blocks fmu build`` in a fresh interpreter: the kind a build makes
+    (``auto``: standalone when the model qualifies), or ``standalone`` / ``python``.
 
     Use it when this process will load the FMU (building imports the FMU's modules).
 
@@ -43,7 +44,8 @@ def build_in_subprocess(scenario: str | Path | None, output: str | Path) -> Path
     """
     root = str(Path(__file__).resolve().parents[2])
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")])))
-    command = [sys.executable, "-m", "phs_blocks.cli", "fmu", "build", "--python", *([str(scenario)] if scenario else []),
+    flag = [] if kind == "auto" else [f"--{kind}"]
+    command = [sys.executable, "-m", "phs_blocks.cli", "fmu", "build", *flag, *([str(scenario)] if scenario else []),
                "-o", str(output)]
     done = subprocess.run(command, capture_output=True, text=True, env=env, check=False)
     if done.returncode != 0:

@@ -99,8 +99,9 @@ def main(argv: list[str] | None = None) -> int:
     folder = Path(args.fmus) if args.fmus else out
     if not args.fmus:
         cli = [sys.executable, "-m", "phs_blocks.cli", "fmu", "build", args.scenario]
-        # the Python-hosted actuator: the loop sets u_H_nominal
-        for command in (cli + ["--python", "-o", str(out / "actuator.fmu")],
+        # the actuator FMU a build makes (standalone: it takes the loop's u_H_nominal before
+        # initialisation)
+        for command in (cli + ["-o", str(out / "actuator.fmu")],
                         cli + ["--controller", "-o", str(out / "ida_pbc_controller.fmu")]):
             done = subprocess.run(command, capture_output=True, text=True)
             if done.returncode != 0:

@@ -53,8 +53,9 @@ def build(scenario: str | None, out: Path) -> tuple[Path, Path]:
     import subprocess
 
     cli = [sys.executable, "-m", "phs_blocks.cli", "fmu", "build"]
-    # the Python-hosted actuator: the loop sets u_H_nominal
-    for command in (cli + [*([scenario] if scenario else []), "--python", "-o", str(out / "actuator.fmu")],
+    # the actuator FMU a build makes (standalone: no Python on the host; it takes the loop's
+    # u_H_nominal before initialisation)
+    for command in (cli + [*([scenario] if scenario else []), "-o", str(out / "actuator.fmu")],
                     cli + ["--controller", "pi", "-o", str(out / "tip_controller.fmu")]):
         done = subprocess.run(command, capture_output=True, text=True, check=False)
         if done.returncode != 0:
