@@ -1,6 +1,6 @@
 """Benchmark: the paper scenario as an FMU in fmpy against the in-process simulation, one run.
 
-    python tools/benchmark_fmu.py [--step 0.001] [--repeat 3] [--json OUT.json]
+    python tools/benchmark_fmu.py [--step 0.001] [--repeat 3] [--json OUT.json] [--standalone-only]
 
 Builds the FMU of the shipped paper scenario (10 s, 1 kV pulse) in a separate process, then
 times, in this process, each the best of ``--repeat`` runs:
@@ -57,6 +57,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--step", type=float, default=1e-3, help="communication step, s (default 1 ms)")
     parser.add_argument("--repeat", type=int, default=3, help="runs of each case; the best counts")
     parser.add_argument("--json", help="also write the figures here")
+    parser.add_argument("--standalone-only", action="store_true",
+                        help="only the standalone FMU's cases (fmusim, fmpy's loop beside the Python-hosted FMU and "
+                             "the trivial C FMU), not the Python-hosted FMU's against in-process")
     parser.add_argument("--reference-fmus", help="a clone or git directory of modelica/Reference-FMUs (fmusim and "
                         "the trivial FMU; default: $PHS_BLOCKS_REFERENCE_FMUS)")
     args = parser.parse_args(argv)
@@ -73,10 +76,21 @@ def main(argv: list[str] | None = None) -> int:
 
     scenario = pb.load_scenario(shipped_scenario())
     t_end = scenario.simulation.t_end
+    if args.standalone_only:
+        load_before = os.getloadavg()
+        print(f"paper scenario, {t_end:g} s simulated, {args.step * 1e3:g} ms communication steps; best of "
+              f"{args.repeat}; {os.cpu_count()} cores, load average {load_before[0]:.2f} before")
+        standalone = standalone_cases(scenario, args.step, args.repeat, args.reference_fmus)
+        print(f"load average {os.getloadavg()[0]:.2f} after")
+        if args.json:
+            Path(args.json).write_text(json.dumps({"step": args.step, "t_end": t_end, "repeat": args.repeat,
+                                                   "load_average": [load_before[0], os.getloadavg()[0]],
+                                                   "standalone": standalone}, indent=1))
+        return 0
     reference = scenario.replace(simulation=replace(scenario.simulation, output_interval=args.step))
     load_before = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp:
-        fmu = build_in_subprocess(None, Path(tmp) / "paper.fmu")
+        fmu = build_in_subprocess(None, Path(tmp) / "paper.fmu", kind="python")
         run_fmpy(fmu, scenario, t_end=0.1, step=args.step, outputs=["tip_deflection"])  # warm up
         cases = {
             "in_process": best_of(args.repeat, reference.simulate),

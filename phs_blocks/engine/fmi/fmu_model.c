@@ -602,7 +602,7 @@ int fmu_set_real(fmu_model* f, const uint32_t* vr, size_t n, const double* value
         fmu_log(f, FMU_ERROR, "set: a NULL array of value references or values");
         return FMU_ERROR;
     }
-    int status = FMU_OK;
+    int status = FMU_OK, touched = 0; /* touched: an issue changed (recounted once) */
     char why[400];
     for (size_t i = 0; i < n; i++) {
         uint32_t r = vr[i];
@@ -618,7 +618,7 @@ int fmu_set_real(fmu_model* f, const uint32_t* vr, size_t n, const double* value
                         "value", f->names[r], value);
                 status = FMU_ERROR;
             }
-        } else if (is_output(f, r)) {
+        } else if ((touched = 1) && is_output(f, r)) {
             f->issue[r] = ISSUE_OUTPUT;
             fmu_log(f, FMU_ERROR, "%s", issue_text(f, (int)r, why, sizeof why));
             status = FMU_ERROR;
@@ -650,7 +650,9 @@ int fmu_set_real(fmu_model* f, const uint32_t* vr, size_t n, const double* value
             status = FMU_ERROR;
         }
     }
-    count_issues(f);
+    if (touched) {
+        count_issues(f);
+    }
     return status;
 }
 
