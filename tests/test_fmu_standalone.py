@@ -505,6 +505,21 @@ def test_fmusim_runs_it_under_an_empty_environment_without_libpython(fmus, refer
     assert deviation(table["time"], table["tip_deflection"], result) < TOL
 
 
+@pytest.mark.parametrize("version", [2, 3])
+def test_fmusim_sets_parameters_and_runs_as_the_in_process_run_with_them(fmus, changed, version, tmp_path):
+    fmusim = find_fmusim()
+    if fmusim is None:
+        pytest.skip("no fmusim 0.0.39 (python tools/build_fmusim.py --source REFERENCE_FMUS)")
+    out = tmp_path / "out.csv"
+    starts = [a for name, value in CHANGED.items() for a in ("--start-value", name, repr(value))]
+    done = subprocess.run(["env", "-i", str(fmusim), "--interface-type", "cs", *starts, "--output-interval", "0.01",
+                           "--stop-time", "10", "--output-variable", "tip_deflection", "--output-file", str(out),
+                           str(fmus[version])], capture_output=True, text=True, check=False, timeout=120)
+    assert done.returncode == 0, done.stdout + done.stderr[-2000:]
+    table = np.genfromtxt(out, delimiter=",", names=True)
+    assert deviation(table["time"], table["tip_deflection"], changed) < TOL
+
+
 def test_libcosim_runs_it_as_the_in_process_run(fmus, reference, tmp_path):
     pytest.importorskip("libcosimpy")
     from libcosimpy.CosimExecution import CosimExecution
