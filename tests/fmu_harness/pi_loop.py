@@ -55,10 +55,10 @@ def build(scenario: str | None, out: Path) -> tuple[Path, Path]:
     from phs_blocks.scenario import load_scenario
 
     cli = [sys.executable, "-m", "phs_blocks.cli", "fmu", "build"]
-    # the Python-hosted actuator: the loop sets u_H_nominal (of a scenario with a controller
-    # section: its actuator alone, --actuator)
+    # the actuator FMU a build makes (standalone: no Python on the host; it takes the loop's
+    # u_H_nominal before initialisation); of a scenario with a controller section, --actuator
     alone = ["--actuator"] if scenario and load_scenario(scenario).controller is not None else []
-    for command in (cli + [*([scenario] if scenario else []), *alone, "--python", "-o", str(out / "actuator.fmu")],
+    for command in (cli + [*([scenario] if scenario else []), *alone, "-o", str(out / "actuator.fmu")],
                     cli + ["--controller", "pi", "-o", str(out / "tip_controller.fmu")]):
         done = subprocess.run(command, capture_output=True, text=True, check=False)
         if done.returncode != 0:
