@@ -48,6 +48,8 @@ an implicit Runge-Kutta step). Index the last axis: ``w[..., 0]``.
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, fields
 from types import SimpleNamespace
 from typing import Any, ClassVar, Literal, Mapping, Sequence, cast
@@ -282,6 +284,15 @@ def check_parameters(block: Any, *, positive: Sequence[str] = (), nonnegative: S
     for f in fields(block):
         value = getattr(block, f.name)
         if isinstance(value, (bool, np.bool_, str)) or value is None:
+            continue
+        if type(value) is float or type(value) is int:  # the common case, without numpy's overhead
+            where = f"{owner}.{f.name}"
+            if not math.isfinite(value):
+                raise ParameterError(f"must be finite, got {value!r}", where)
+            if f.name in positive and not value > 0:
+                raise ParameterError(f"must be positive, got {value!r}", where)
+            if f.name in nonnegative and not value >= 0:
+                raise ParameterError(f"must not be negative, got {value!r}", where)
             continue
         try:
             array = np.asarray(value, dtype=float)

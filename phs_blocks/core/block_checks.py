@@ -183,14 +183,27 @@ def _semidefinite(c: _Checker, A, what: str, why: str) -> None:
         c.fail(f"{what} has a negative eigenvalue{lowest}: {why}")
 
 
-def check_block(block: Block, name: str) -> None:
+def shipped(cls: type) -> bool:
+    """A block class of the package with its values in C (it declares ``value_formulas``
+    itself; a subclass does not inherit this): its protocol is checked by the test suite on
+    every shipped scenario, and its parameters by the class at construction, so that
+    :func:`check_block` need not check it again for every instance (a third of building the
+    paper actuator's graph). A user's subclass is checked."""
+    return cls.__module__.startswith("phs_blocks.") and "value_formulas" in vars(cls)
+
+
+def check_block(block: Block, name: str, *, trust_shipped: bool = False) -> None:
     """Check ``block`` (to be called ``name``) against the block protocol.
+
+    ``trust_shipped``: nothing to do for a block of a :func:`shipped` class.
 
     Raises
     ------
     BlockError
         Naming the block and what is wrong.
     """
+    if trust_shipped and shipped(type(block)):
+        return
     c = _Checker(block, name)
     cls = type(block)
     if not dataclasses.is_dataclass(block) or not cls.__dataclass_params__.frozen:

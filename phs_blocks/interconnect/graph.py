@@ -46,7 +46,8 @@ class Interconnection:
         """Add ``block`` under ``name``; returns the name.
 
         The block is checked against the block protocol first
-        (:func:`~phs_blocks.core.block_checks.check_block`).
+        (:func:`~phs_blocks.core.block_checks.check_block`; the package's own classes are
+        checked by its test suite and their parameters at construction).
 
         Raises
         ------
@@ -61,7 +62,7 @@ class Interconnection:
             raise InterconnectionError("block names must be non-empty, without spaces", repr(name))
         if name in self.graph:
             raise InterconnectionError("a block of this name is already in the graph", name)
-        check_block(block, name)
+        check_block(block, name, trust_shipped=True)
         self.graph.add_node(name, kind="block", block=block)
         items: list[tuple[str, State | Port | Reference]] = (
             [(s.name, s) for s in block.states()]
@@ -94,7 +95,7 @@ class Interconnection:
             raise InterconnectionError("the new block must have the same class, states, references and ports", name)
         if block == old:
             return
-        check_block(block, name)
+        check_block(block, name, trust_shipped=True)
         self.graph.nodes[name]["block"] = block
         for s in block.states():
             self.graph.nodes[f"{name}.{s.name}"]["spec"] = s

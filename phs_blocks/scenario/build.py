@@ -36,8 +36,21 @@ def interconnection(scenario: Scenario, where: Callable[..., str | None] | None 
     return model
 
 
-def build(scenario: Scenario) -> PortHamiltonianSystem:
-    """The whole port-Hamiltonian system of ``scenario``, assembled."""
+def build(scenario: Scenario, *, reuse: bool = True) -> PortHamiltonianSystem:
+    """The whole port-Hamiltonian system of ``scenario``.
+
+    ``reuse``: take the system of an earlier scenario of the same model, or recompute its values
+    in C on an earlier one's structure (:mod:`.cache`: bit for bit what assembly gives); False
+    assembles it."""
+    if not reuse:
+        return assemble(scenario)
+    from .cache import cached_build
+
+    return cached_build(scenario, assemble)
+
+
+def assemble(scenario: Scenario) -> PortHamiltonianSystem:
+    """The system of ``scenario``, assembled from its interconnection graph."""
     return interconnection(scenario).assemble()
 
 

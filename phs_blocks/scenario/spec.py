@@ -145,9 +145,10 @@ class Scenario:
         """The interconnection graph (:func:`.build.interconnection`)."""
         return _build.interconnection(self, where)
 
-    def build(self) -> PortHamiltonianSystem:
-        """The assembled port-Hamiltonian system (:func:`.build.build`)."""
-        return _build.build(self)
+    def build(self, *, reuse: bool = True) -> PortHamiltonianSystem:
+        """The assembled port-Hamiltonian system (:func:`.build.build`; ``reuse=False``
+        assembles it even when an earlier scenario of the same model was)."""
+        return _build.build(self, reuse=reuse)
 
     def input_signals(self, system: PortHamiltonianSystem) -> list[Signal]:
         """Signals in the order of ``system.input_names`` (:func:`.build.input_signals`)."""

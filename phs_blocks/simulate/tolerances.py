@@ -86,8 +86,29 @@ def tolerances(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end: 
 
 def tolerance_scales(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end: float) -> np.ndarray:
     """The scales of the augmented state that :func:`tolerances` multiplies by ``atol_factor *
-    rtol`` (a standalone FMU carries them and multiplies in C, to the same bits)."""
+    rtol`` (a standalone FMU carries them and multiplies in C, to the same bits).
+
+    They depend on the system and the inputs' magnitudes only, and are kept on the system's
+    plan for those magnitudes (a sweep over an amplitude's shape, a signal's timing or the
+    solver's settings computes them once)."""
     magnitudes = {name: s.magnitude(t_end) for name, s in zip(system.input_names, signals)}
+    try:
+        key = tuple(float(m) for m in magnitudes.values())
+    except (TypeError, ValueError):
+        key = None
+    kept = system.plan.cache.setdefault("tolerance_scales", {})
+    if key is not None and key in kept:
+        return kept[key].copy()
+    out = _tolerance_scales(system, signals, t_end, magnitudes)
+    if key is not None:
+        if len(kept) > 64:
+            kept.clear()
+        kept[key] = out.copy()
+    return out
+
+
+def _tolerance_scales(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end: float,
+                      magnitudes: Mapping[str, float]) -> np.ndarray:
     scales = state_scales(system, magnitudes)
     energy_scale = input_energy(system, signals, t_end)
     if not energy_scale > 0:
