@@ -1,9 +1,12 @@
 """``phs-blocks sweep [SCENARIO] --vary KEY=VALUES [--vary ...] [--samples N --seed S] [--zip]
-[--scheduler tcp://HOST:PORT | --workers N] [--save-runs] [--out DIR]``.
+[--scheduler tcp://HOST:PORT | --workers N] [--save-runs] [--resume] [--out DIR]``.
 
-Every name, value and variant is read before a cluster starts, so a bad ``--vary`` exits with
-status 2 and one line naming the key, writing nothing. Progress: a bar over the variants on a
-terminal.
+Every name, value and variant is read before anything runs, so a bad ``--vary`` exits with
+status 2 and one line naming the key, writing nothing. The variants run in threads of this
+process (one per core), or on a Dask scheduler's workers. Progress: a bar over the variants on
+a terminal, with the variants per second. The rows are journalled to
+``DIR/sweep.partial.jsonl`` as they finish; ``--resume`` runs only what an interrupted sweep
+did not finish.
 """
 
 from __future__ import annotations
@@ -24,11 +27,12 @@ VALUES_HELP = ("VALUES: a,b,c | start:stop:num | log:start:stop:num | normal(mea
 def register(subparsers) -> None:
     """Add the ``sweep`` subcommand."""
     p = subparsers.add_parser(
-        "sweep", help="run many variants of a scenario on a Dask cluster; one table row per variant",
+        "sweep", help="run many variants of a scenario, on this machine's cores or a Dask cluster; one table "
+                      "row per variant",
         description="Parameter sweeps and Monte Carlo studies: every combination of the --vary values (or the "
-                    "draws of a distribution) is a variant, validated like a scenario, run on a Dask cluster "
-                    "(local processes, or a scheduler's workers) and summarised in one row of sweep.csv. "
-                    "See docs/sweep.md.",
+                    "draws of a distribution) is a variant, validated like a scenario, run in threads of this "
+                    "process (one per core) or on a Dask scheduler's workers, and summarised in one row of "
+                    "sweep.csv. See docs/sweep.md.",
         epilog=VALUES_HELP)
     p.add_argument("scenario", nargs="?", help="scenario YAML (default: the shipped paper scenario)")
     p.add_argument("--vary", action="append", required=True, metavar="KEY=VALUES",
@@ -47,8 +51,11 @@ def register(subparsers) -> None:
                         "pulse's amplitude) or at its value at t_end")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask scheduler's workers")
-    where.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
+    where.add_argument("--workers", type=int, help="threads on this machine (default: one per core)")
     p.add_argument("--save-runs", action="store_true", help="also write every run's results to DIR/runs/")
+    p.add_argument("--resume", action="store_true",
+                   help="continue an interrupted sweep into the same --out: run only the variants its journal "
+                        "(DIR/sweep.partial.jsonl) does not hold; a Monte Carlo study takes the journal's seed")
     p.add_argument("--out", default="sweep", help="output folder (default: ./sweep)")
     p.add_argument("--no-plots", action="store_true", help="write only sweep.csv and sweep.json")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -75,7 +82,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from ..scenario.shipped import shipped_scenario
     from ..core.errors import PhsBlocksError
     from ..scenario import load_scenario
-    from .files import write_sweep
+    from .files import JOURNAL, write_sweep
+    from .journal import journal_seed
     from .study import execute, plan
 
     if args.workers is not None and args.workers < 1:
@@ -87,6 +95,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise PhsBlocksError("exists and is not a folder", str(out))
     scenario = load_scenario(args.scenario if args.scenario else shipped_scenario())
     metrics = [m.strip() for m in args.metrics.split(",")] if args.metrics else None
+    journal = out / JOURNAL
+    if args.resume and args.seed is None:
+        args.seed = journal_seed(journal)
     sweep_plan = plan(scenario, parse_vary(args.vary), args.samples, metrics, seed=args.seed,
                       combine="zip" if args.zip else "grid", keep_results=args.save_runs,
                       static=args.static, hold=args.hold or "peak")
@@ -95,15 +106,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         where = f"the scheduler {args.scheduler}"
     else:
         n = args.workers or os.cpu_count() or 1
-        where = f"{n} local worker process" + ("es" if n != 1 else "")
+        where = f"{n} thread" + ("s" if n != 1 else "")
     print(f"sweep of {scenario.name}: {describe_plan(sweep_plan)}"
           + (f" ({invalid} invalid)" if invalid else "") + f" on {where}", flush=True)
     runs = Path(tempfile.mkdtemp(prefix="phs-sweep-runs-")) if args.save_runs else None
     progress, close = _progress(len(sweep_plan.variants) - invalid, args.quiet)
     try:
-        result = execute(sweep_plan, args.scheduler, workers=args.workers, save_runs=runs, progress=progress)
+        result = execute(sweep_plan, args.scheduler, workers=args.workers, save_runs=runs, progress=progress,
+                         journal=journal, resume=args.resume)
         close()
         files = write_sweep(result, out, plots=not args.no_plots, extra={"command": command_line(args)})
+        journal.unlink(missing_ok=True)  # sweep.csv holds every row now
         if runs is not None:
             target = out / "runs"
             if target.exists():
@@ -153,8 +166,12 @@ def summary(result) -> str:
 
     table = result.table
     ok = table.ok
+    resumed = int(result.cluster.get("resumed", 0))
+    ran = len(table) - resumed
+    rate = f", {ran / result.wall_time:.1f} variants/s" if result.wall_time > 0 and ran > 0 else ""
     lines = [f"{int(ok.sum())} of {len(table)} variants ran in {result.wall_time:.1f} s "
-             f"on {result.cluster.get('threads', '?')} worker threads"]
+             f"on {result.cluster.get('threads', '?')} worker threads{rate}"
+             + (f" ({resumed} from the journal of the interrupted sweep)" if resumed else "")]
     failed = result.failed
     for i in failed[:5]:
         lines.append(f"  variant {i} ({_values(result, i)}): {table[i]['error']}")
@@ -187,8 +204,8 @@ def _progress(total: int, quiet: bool) -> tuple[Callable[[int, int], None] | Non
     state: dict = {}
 
     def update(done: int, _total: int) -> None:
-        if "bar" not in state:
-            state["bar"] = tqdm(total=total, unit="variant", desc="sweep", leave=False)
+        if "bar" not in state:  # tqdm's rate: variants per second
+            state["bar"] = tqdm(total=total, unit="variant", desc="sweep", leave=False, smoothing=0.1)
         bar = state["bar"]
         bar.update(done - bar.n)
 

@@ -10,6 +10,9 @@ from typing import Any
 from ..simulate.result import write_atomic
 from .study import SweepResult
 
+#: The rows of a running sweep, as they finish (:mod:`.journal`); removed once sweep.csv is written.
+JOURNAL = "sweep.partial.jsonl"
+
 
 def write_sweep(result: SweepResult, out: str | Path, plots: bool = True,
                 extra: dict[str, Any] | None = None) -> list[Path]:

@@ -1,9 +1,10 @@
-"""Sweeps: many variants of one scenario, validated first, run on a Dask cluster, one row each.
+"""Sweeps: many variants of one scenario, validated first, run in threads of this process or on
+a Dask cluster, one row each.
 
 :func:`plan` turns a scenario and ``vary`` into variants, each a scenario validated like any
 other (nothing is submitted before every name and value has been read); :func:`execute` runs a
-plan's valid variants on a cluster and gathers one row per variant in variant order;
-:func:`sweep` does both.
+plan's valid variants and gathers one row per variant in variant order; :func:`sweep` does
+both.
 """
 
 from __future__ import annotations
@@ -19,6 +20,9 @@ from typing import Any, Callable, Mapping, Sequence
 from .._version import __version__
 from ..scenario import Scenario, load_scenario
 from .cluster import Cluster, connect
+from .journal import Journal
+from .threads import ThreadRunner
+from ..scenario.cache import prepare
 from ..core.errors import SweepError
 from .keys import Target, format_path, put, resolve
 from .metrics import HOLDS, Outcome, RunMetrics, StaticMetrics, describe_error, evaluate, metric_names, metric_units
@@ -210,15 +214,32 @@ def execute(
     workers: int | None = None,
     save_runs: str | Path | None = None,
     progress: Callable[[int, int], None] | None = None,
+    journal: str | Path | None = None,
+    resume: bool = False,
 ) -> SweepResult:
-    """Run the valid variants of ``sweep_plan`` on a cluster (see :func:`sweep` for the options)."""
+    """Run the valid variants of ``sweep_plan``: in threads of this process (``client`` None),
+    or on a Dask cluster (see :func:`sweep` for the options)."""
     created = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
     if save_runs is not None and not sweep_plan.runner.keep_result:
         raise SweepError("plan the sweep with keep_results=True to save its runs", "save_runs")
+    if resume and journal is None:
+        raise SweepError("resuming reads the journal of the interrupted sweep: give journal=", "resume")
     started = time.perf_counter()
-    with connect(client, workers) as cluster:
-        outcomes = _gather(cluster, sweep_plan, save_runs, progress)
-        described = cluster.describe()
+    book: Journal | None = None
+    try:
+        if client is None:
+            with ThreadRunner(workers) as threads:
+                book = Journal.open(journal, sweep_plan, resume) if journal is not None else None
+                outcomes = _gather_threads(threads, sweep_plan, save_runs, progress, book)
+                described = threads.describe()
+        else:
+            with connect(client, workers) as cluster:  # the journal once the cluster is there
+                book = Journal.open(journal, sweep_plan, resume) if journal is not None else None
+                outcomes = _gather(cluster, sweep_plan, save_runs, progress, book)
+                described = cluster.describe()
+    finally:
+        if book is not None:
+            book.close()
     rows = []
     for i, values in enumerate(sweep_plan.values):
         row: dict[str, Any] = dict(zip(sweep_plan.keys, values))
@@ -230,23 +251,63 @@ def execute(
             row[ERROR] = outcome.error
         rows.append(row)
     table = SweepTable([*sweep_plan.keys, *sweep_plan.metrics, ERROR], rows)
+    if book is not None:
+        described = dict(described, resumed=len(book.done))
     return SweepResult(table, sweep_plan, described, time.perf_counter() - started, created)
 
 
+def _finished(i: int, outcome: Outcome, save_runs: str | Path | None, outcomes: dict[int, Outcome],
+              book: Journal | None) -> None:
+    if outcome.result is not None:
+        if save_runs is not None:
+            outcome.result.to_csv(Path(save_runs) / run_file(i))
+        outcome = Outcome(outcome.metrics, outcome.error)
+    outcomes[i] = outcome
+    if book is not None:
+        book.write(i, outcome)
+
+
+def _gather_threads(threads: ThreadRunner, sweep_plan: SweepPlan, save_runs: str | Path | None,
+                    progress: Callable[[int, int], None] | None, book: Journal | None) -> dict[int, Outcome]:
+    done = book.done if book is not None else {}
+    todo = [i for i, v in enumerate(sweep_plan.variants) if v is not None]
+    outcomes = {i: done[i] for i in todo if i in done}
+    left = [i for i in todo if i not in outcomes]
+    if save_runs is not None:
+        Path(save_runs).mkdir(parents=True, exist_ok=True)
+    if left:
+        try:  # the structure assembled once, here, before the threads ask for its variants
+            prepare(sweep_plan.variants[left[0]])  # type: ignore[arg-type]
+        except Exception:  # noqa: BLE001 - the variant's own run reports what is wrong
+            pass
+    if progress is not None and outcomes:
+        progress(len(outcomes), len(todo))
+    runner = sweep_plan.runner
+    for k, outcome in threads.imap(lambda i: evaluate(runner, sweep_plan.variants[i]), left):
+        _finished(left[k], outcome, save_runs, outcomes, book)
+        if progress is not None:
+            progress(len(outcomes), len(todo))
+    return outcomes
+
+
 def _gather(cluster: Cluster, sweep_plan: SweepPlan, save_runs: str | Path | None,
-            progress: Callable[[int, int], None] | None) -> dict[int, Outcome]:
+            progress: Callable[[int, int], None] | None, book: Journal | None = None) -> dict[int, Outcome]:
     from distributed import as_completed
 
     client = cluster.client
+    done = book.done if book is not None else {}
     todo = [i for i, v in enumerate(sweep_plan.variants) if v is not None]
+    outcomes: dict[int, Outcome] = {i: done[i] for i in todo if i in done}
+    left = [i for i in todo if i not in outcomes]
     token = uuid.uuid4().hex[:12]
-    keys = [f"phs_blocks-variant-{token}-{i}" for i in todo]
-    futures = client.map(evaluate, [sweep_plan.runner] * len(todo), [sweep_plan.variants[i] for i in todo],
+    keys = [f"phs_blocks-variant-{token}-{i}" for i in left]
+    futures = client.map(evaluate, [sweep_plan.runner] * len(left), [sweep_plan.variants[i] for i in left],
                          key=keys, retries=0)
-    index = dict(zip(keys, todo))
-    outcomes: dict[int, Outcome] = {}
+    index = dict(zip(keys, left))
     if save_runs is not None:
         Path(save_runs).mkdir(parents=True, exist_ok=True)
+    if progress is not None and outcomes:
+        progress(len(outcomes), len(todo))
     try:
         for future in as_completed(futures):
             i = index[future.key]
@@ -255,11 +316,7 @@ def _gather(cluster: Cluster, sweep_plan: SweepPlan, save_runs: str | Path | Non
             else:  # the worker died or could not take the task
                 outcome = Outcome({}, describe_error(future.exception()))
             future.release()
-            if outcome.result is not None:
-                if save_runs is not None:
-                    outcome.result.to_csv(Path(save_runs) / run_file(i))
-                outcome = Outcome(outcome.metrics, outcome.error)
-            outcomes[i] = outcome
+            _finished(i, outcome, save_runs, outcomes, book)
             if progress is not None:
                 progress(len(outcomes), len(todo))
     finally:
@@ -288,8 +345,11 @@ def sweep(
     progress: Callable[[int, int], None] | None = None,
     static: bool = False,
     hold: str = "peak",
+    journal: str | Path | None = None,
+    resume: bool = False,
 ) -> SweepResult:
-    """Run many variants of a scenario on a Dask cluster; one table row per variant.
+    """Run many variants of a scenario, in threads of this process or on a Dask cluster; one
+    table row per variant.
 
     Parameters
     ----------
@@ -309,10 +369,10 @@ def sweep(
         Metric names (default: every built-in that applies, see
         :data:`~phs_blocks.sweeps.metrics.METRICS`) or functions ``(scenario, result) -> float``.
     client : optional
-        None: a LocalCluster of single-threaded worker processes (``workers``, default one
-        per core), closed afterwards; they import the calling script, so call ``sweep`` under
-        ``if __name__ == "__main__":`` there. A scheduler address ``"tcp://host:8786"``, or a
-        ``distributed.Client`` (left open).
+        None: threads of this process (``workers``, default one per core), the variants'
+        systems recomputed in C on the structure assembled once, the runs in the C engine
+        with the GIL released. A scheduler address ``"tcp://host:8786"``, or a
+        ``distributed.Client`` (left open; a ``LocalCluster``'s for worker processes): Dask.
     seed : int, optional
         Seed of the draws (default: a fresh one, recorded in the provenance).
     combine : {"grid", "zip"}
@@ -328,6 +388,12 @@ def sweep(
     hold : {"peak", "end"}
         Static mode: each input held at its value of largest magnitude over the run (a
         pulse's or step's level), or at its value at ``t_end``.
+    journal : path, optional
+        A file the rows are appended to as the variants finish (JSON lines, flushed each
+        time): an interrupted sweep keeps what it finished.
+    resume : bool
+        Read ``journal`` first and run only the variants it does not hold (the same sweep:
+        the journal records the plan's fingerprint and refuses another one).
 
     Returns
     -------
@@ -343,4 +409,5 @@ def sweep(
     """
     sweep_plan = plan(scenario, vary, samples, metrics, seed=seed, combine=combine,
                       keep_results=save_runs is not None, static=static, hold=hold)
-    return execute(sweep_plan, client, workers=workers, save_runs=save_runs, progress=progress)
+    return execute(sweep_plan, client, workers=workers, save_runs=save_runs, progress=progress, journal=journal,
+                   resume=resume)
