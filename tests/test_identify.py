@@ -19,6 +19,7 @@ from conftest import ROOT
 import phs_blocks as pb
 from phs_blocks.cli import main as cli
 from phs_blocks.identify import experiment, fit_percent, identify, parse_parameters, read_data
+from phs_blocks.scenario import cache
 from phs_blocks.identify.simulation_pool import Evaluator, SimulationPool, single_threaded_blas
 from phs_blocks.identify.parameters import apply_parameters
 from phs_blocks.scenario import SimulationSpec, dump_yaml
@@ -175,27 +176,27 @@ def test_noisy_data_validation_fit_matches_the_true_parameters(scenario, tmp_pat
 
 
 @pytest.mark.long
-def test_evaluations_reuse_the_graph_and_match_a_fresh_build(scenario, tmp_path):
+def test_evaluations_are_values_variants_and_match_a_fresh_build(scenario, tmp_path):
     write_csv(tmp_path / "d.csv", synthetic_data(scenario, {}, {"u_H": SLOW}))
     exp = experiment(scenario, read_data(tmp_path / "d.csv", scenario))
     params = parse_parameters("L_ind,a_K,chambers[4].K_f,chambers[4].alpha", scenario)
     evaluator = Evaluator(exp, params)
-    model = evaluator.model
     first = [120.0, 0.025, 2.0, 33.0]
     second = [80.0, 0.035, 3.5, 27.0]
+    before = cache.counts()
     tips = [evaluator.tip(v) for v in (first, second)]
-    assert evaluator.model is model  # one graph, blocks swapped in place
-    assert dict(model.blocks())["chamber5.hydraulics"].K_f == 3.5
-    assert dict(model.blocks())["chamber4.hydraulics"].K_f == scenario.chambers[3].K_f
+    after = cache.counts()
+    assert after["assembled"] == before["assembled"] and after["variants"] == before["variants"] + 2
     for values, tip in zip((first, second), tips):
-        fresh = apply_parameters(exp.scenario, params, values).simulate()
-        expected = np.interp(exp.time, fresh.time, fresh["tip_deflection"])
-        assert np.max(np.abs(tip - expected)) <= 1e-12 * np.max(np.abs(expected))
+        variant = apply_parameters(exp.scenario, params, values)
+        assert variant.chambers[4].K_f == values[2] and variant.chambers[3].K_f == scenario.chambers[3].K_f
+        fresh = variant.simulate(system=variant.build(reuse=False))
+        assert np.array_equal(tip, np.interp(exp.time, fresh.time, fresh["tip_deflection"]))
     assert np.max(np.abs(tips[0] - tips[1])) > 0.05 * np.max(np.abs(tips[0]))
-    with SimulationPool(exp, params, jobs=2) as pool:
+    with SimulationPool(exp, params, jobs=2) as pool:  # threads: the same runs
         pooled = pool.map([np.array(first), np.array(second)])
-    for a, b in zip(pooled, tips):  # the same runs, up to the rounding of single-threaded BLAS
-        assert np.max(np.abs(a - b)) <= 1e-7 * np.max(np.abs(b))
+    for a, b in zip(pooled, tips):
+        assert np.array_equal(a, b)
 
 
 def test_synthesize_command(scenario, tmp_path, capsys):

@@ -4,10 +4,10 @@
 1. Measured input: one simulation driven by a noisy measured input used sample by sample
    (every sample a breakpoint, as a plain table) against the same input reduced to its
    breakpoints (``identify``'s conditioning).
-2. Graph reuse: one evaluation that swaps blocks in the built interconnection and assembles,
-   against building the scenario's graph anew.
-3. Parallel Jacobian: the simulations of one finite-difference Jacobian on 1 and on N worker
-   processes, and a whole identification on 1 and on N.
+2. Build once, run many: one evaluation whose system is recomputed in C on the structure
+   assembled once (a values variant), against assembling the scenario anew.
+3. Parallel Jacobian: the simulations of one finite-difference Jacobian on 1 and on N threads,
+   and a whole identification on 1 and on N.
 
 The machine may be shared: every figure is the minimum over --repeat runs.
 Usage: python tools/benchmark_identify.py [--repeat 3] [--jobs 2]
@@ -28,11 +28,11 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tools"))
 
 import phs_blocks as pb  # noqa: E402
-from make_synthetic_data import synthetic_data, write_csv  # noqa: E402
 from timing import best_of  # noqa: E402
 from phs_blocks.identify import experiment, identify, parse_parameters, read_data  # noqa: E402
 from phs_blocks.identify.simulation_pool import Evaluator, SimulationPool  # noqa: E402
 from phs_blocks.identify.parameters import apply_parameters  # noqa: E402
+from phs_blocks.identify.synthetic import synthetic_data, write_csv  # noqa: E402
 from phs_blocks.scenario import SimulationSpec  # noqa: E402
 from phs_blocks.simulate import Table  # noqa: E402
 
@@ -65,7 +65,7 @@ def main() -> None:
     print(f"   reduced to {c.breakpoints} breakpoints:   {t_cond:7.2f} s   ({t_raw / t_cond:.0f}x; "
           f"rms deviation {c.rms_deviation:.2f} V, noise {c.noise_std:.2f} V)")
 
-    # 2. graph reuse
+    # 2. build once, run many
     write_csv(tmp / "slow.csv", synthetic_data(scenario, TRUTH, {"u_H": SLOW}))
     exp = experiment(scenario, read_data(tmp / "slow.csv", scenario))
     params = parse_parameters(PARAMS, scenario)
@@ -73,11 +73,16 @@ def main() -> None:
     evaluator = Evaluator(exp, params)
     values = iter(start * (1 + 1e-3 * k) for k in range(10**6))
     t_reuse = best_of(args.repeat, lambda: evaluator.tip(next(values)))
-    t_build = best_of(args.repeat, lambda: apply_parameters(exp.scenario, params, next(values)).simulate())
-    t_assemble = best_of(args.repeat, evaluator.model.assemble)
-    t_graph = best_of(args.repeat, lambda: apply_parameters(exp.scenario, params, next(values)).interconnection())
-    print(f"2. one evaluation: swap blocks + assemble + simulate {t_reuse:.3f} s; build anew + simulate "
-          f"{t_build:.3f} s (graph {t_graph * 1e3:.1f} ms, assemble {t_assemble * 1e3:.1f} ms)")
+
+    def fresh():
+        variant = apply_parameters(exp.scenario, params, next(values))
+        return variant.simulate(system=variant.build(reuse=False))
+
+    t_build = best_of(args.repeat, fresh)
+    variant = apply_parameters(exp.scenario, params, next(values))
+    t_assemble = best_of(args.repeat, lambda: variant.build(reuse=False))
+    print(f"2. one evaluation: values recomputed in C + simulate {t_reuse:.3f} s; assembled anew + simulate "
+          f"{t_build:.3f} s (assembly {t_assemble * 1e3:.1f} ms)")
 
     # 3. parallel Jacobian and a whole identification
     batch = [start * np.exp(1e-3 * np.eye(len(params))[j]) for j in range(len(params))]
@@ -87,9 +92,9 @@ def main() -> None:
         with SimulationPool(exp, params, jobs) as pool:
             pool.map(batch[:jobs])  # start the workers
             timings[jobs] = best_of(args.repeat, lambda: pool.map(batch))
-        print(f"   {jobs} process{'es' if jobs > 1 else ''}: {timings[jobs]:6.2f} s")
+        print(f"   {jobs} thread{'s' if jobs > 1 else ''}: {timings[jobs]:6.2f} s")
     if args.jobs > 1:
-        print(f"   speed-up {timings[1] / timings[args.jobs]:.2f}x on {args.jobs} processes")
+        print(f"   speed-up {timings[1] / timings[args.jobs]:.2f}x on {args.jobs} threads")
     walls = {}
     for jobs in sorted({1, args.jobs}):
         runs = []
@@ -101,6 +106,7 @@ def main() -> None:
               f"({result.iterations} iterations, {result.simulations} simulations, fit {result.fit:.4f} %)")
     if args.jobs > 1:
         print(f"   speed-up {walls[1] / walls[args.jobs]:.2f}x")
+    print(f"load average {os.getloadavg()[0]:.2f} ({os.cpu_count()} cores)")
 
 
 if __name__ == "__main__":

@@ -33,7 +33,7 @@ def register(subparsers) -> None:
     p.add_argument("--out", default="identification", help="output folder (default: ./identification)")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--jobs", "--workers", dest="jobs", type=int, default=None,
-                       help="local worker processes for the simulations (default: number of cores)")
+                       help="threads for the simulations (default: number of cores)")
     where.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                        help="run the simulations on this Dask scheduler's workers (docs/sweep.md)")
     p.add_argument("--max-iterations", type=int, default=50, help="residual evaluations per fit (default 50)")

@@ -174,9 +174,7 @@ def _variant(first: Any, skey: Hashable, scenario: Scenario) -> PortHamiltonianS
 def prepare(scenario: Scenario) -> PortHamiltonianSystem:
     """Build ``scenario`` and make its structure's template now (before threads ask for
     variants of it at once)."""
-    from .build import assemble
-
-    system = cached_build(scenario, assemble)
+    system = scenario.build()
     skey = structure_key(scenario) if model_key(scenario) is not None else None
     with _lock:
         first = _templates.get(skey) if skey is not None else None

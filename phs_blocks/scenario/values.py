@@ -14,7 +14,7 @@ structure of the scenario's assembled system (no assembly).
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 from ..core.errors import PhsBlocksError
 from ..core.system import PortHamiltonianSystem
@@ -22,7 +22,9 @@ from ..core.values import BLOCK_PRIORITY, FIXED, NONNEGATIVE, POSITIVE, NamedPar
 from ..interconnect.hasel import CHAMBER_POSITIVE
 from .names import BEAM_NAMES, CHAMBER_NAMES, resolve_name
 from .sections import NONNEGATIVE_PARAMETERS
-from .spec import Scenario
+
+if TYPE_CHECKING:
+    from .spec import Scenario
 
 #: Chamber fields of the chamber's electrical and hydraulic blocks.
 ELECTRICS_FIELDS = ("L_p", "L_v", "L_e", "X_h", "w", "h_f", "eps_r", "eps0", "R", "r", "L_ind", "alpha", "beta")
