@@ -131,8 +131,7 @@ def solve_equilibrium(system: PortHamiltonianSystem, u, *, tol: float = 1e-10, m
     u = np.asarray(u, float).reshape(len(system.input_names))
     if not np.all(np.isfinite(u)):
         raise EquilibriumError("the inputs must be finite")
-    jacobian = _Jacobian(system)
-    rows = _Rows(system, jacobian)
+    jacobian, rows = _prepared(system)
     xt = system.to_descriptor(system.x0)
     u_from = np.zeros_like(u)
     if start is not None:
@@ -164,8 +163,117 @@ def solve_equilibrium(system: PortHamiltonianSystem, u, *, tol: float = 1e-10, m
     return Equilibrium(xt=xt, u=u, e=e, H=H, y=y, stats=stats)
 
 
+#: Newton systems of at most this many unknowns are solved dense (LAPACK), larger ones sparse.
+DENSE_UNKNOWNS = 400
+
+
+def _prepared(system: PortHamiltonianSystem) -> tuple[_Jacobian, _Rows]:
+    """The system's Jacobian, row classification and Newton pattern (kept on its plan)."""
+    kept = system.plan.cache.get("equilibrium")
+    if kept is None or kept[0].system is not system:
+        jacobian = _Jacobian(system)
+        rows = _Rows(system, jacobian)
+        rows.newton = _NewtonPattern(system, rows) if rows.unknown.size <= DENSE_UNKNOWNS else None
+        kept = system.plan.cache["equilibrium"] = (jacobian, rows)
+    return kept
+
+
+class _NewtonPattern:
+    """Where the values of ``df/dxt`` (on the plan's pattern, as the engine gives them) land in
+    the dense Newton matrix ``[df_balance/dz; I_path - A S]`` and in ``A S`` (``A`` the path
+    rows' columns of the velocities, ``S`` the velocity -> displacement pairing): gathers and
+    scatters fixed once, so that an iteration builds no sparse matrix."""
+
+    def __init__(self, system: PortHamiltonianSystem, rows: _Rows) -> None:
+        pattern = system.plan.jacobian.df
+        r, c = np.asarray(pattern.rows, np.int64), np.asarray(pattern.cols, np.int64)
+        n = system.plan.n
+        n_z, n_bal, n_path = rows.unknown.size, rows.balance.size, rows.path.size
+        self.shape = (n_bal + n_path, n_z)
+        self.unique = np.unique(r * n + c).size == r.size
+        row_in = np.full(n, -1)
+        row_in[rows.balance] = np.arange(n_bal)
+        col_in = np.full(n, -1)
+        col_in[rows.unknown] = np.arange(n_z)
+        keep = (row_in[r] >= 0) & (col_in[c] >= 0)
+        self.balance = (np.flatnonzero(keep), row_in[r[keep]], col_in[c[keep]])
+        # A S: a path row's entry in velocity j lands in the column of j's displacement
+        path_in = np.full(n, -1)
+        path_in[rows.path] = np.arange(n_path)
+        z_of_velocity = np.full(n, -1)
+        where = {int(s): i for i, s in enumerate(rows.unknown)}
+        for k in rows.kinetic:
+            d = rows.displacement_of.get(int(k))
+            if d is not None:
+                z_of_velocity[int(k)] = where[d]
+        keep = (path_in[r] >= 0) & (z_of_velocity[c] >= 0)
+        self.path = (np.flatnonzero(keep), path_in[r[keep]], z_of_velocity[c[keep]])
+        self.path_in_z = rows.path_in_z
+
+    def _scatter(self, out: np.ndarray, where: tuple[np.ndarray, np.ndarray, np.ndarray], values: np.ndarray,
+                 offset: int = 0) -> None:
+        src, i, j = where
+        if self.unique:
+            out[offset + i, j] = values[src]
+        else:
+            np.add.at(out, (offset + i, j), values[src])
+
+    def matrix(self, balance_values: np.ndarray) -> np.ndarray:
+        """The balance rows of the Newton matrix (the path rows left zero)."""
+        out = np.zeros(self.shape)
+        self._scatter(out, self.balance, balance_values)
+        return out
+
+    def path_rows(self, out: np.ndarray, path_values: np.ndarray, n_balance: int) -> np.ndarray:
+        """Write ``I_path - A S`` into the path rows of ``out``; returns ``A S`` (path x unknowns)."""
+        AS = np.zeros((self.path_in_z.size, self.shape[1]))
+        self._scatter(AS, self.path, path_values)
+        out[n_balance:] = -AS
+        out[n_balance + np.arange(self.path_in_z.size), self.path_in_z] += 1.0
+        return AS
+
+
 def _newton(jacobian: _Jacobian, rows: _Rows, xt_old: np.ndarray, u: np.ndarray, tol: float, max_iterations: int):
     """One load step: Newton from the last equilibrium; (state, iterations) or (None, iterations)."""
+    if getattr(rows, "newton", None) is None:
+        return _newton_sparse(jacobian, rows, xt_old, u, tol, max_iterations)
+    pattern: _NewtonPattern = rows.newton
+    ev = evaluator(jacobian.plan)
+    z_old = xt_old[rows.unknown]
+    z = z_old.copy()
+    xt = xt_old.copy()
+    n_bal = rows.balance.size
+    for it in range(1, max_iterations + 1):
+        xt[rows.unknown] = z
+        with np.errstate(all="ignore"):
+            try:
+                f, _, _, _ = ev.point(xt, u, jacobian=True)
+                Jz = pattern.matrix(ev.jacobian()[0])
+                F = f[rows.balance]
+                if rows.path.size:
+                    ev.point(0.5 * (xt + xt_old), u, jacobian=True)
+                    AS = pattern.path_rows(Jz, ev.jacobian()[0], n_bal)
+                    F = np.concatenate([F, z[rows.path_in_z] - z_old[rows.path_in_z] - AS @ (z - z_old)])
+            except FloatingPointError:
+                return None, it
+            if not np.all(np.isfinite(F)) or not np.all(np.isfinite(Jz)):
+                return None, it
+            try:
+                dz = np.linalg.solve(Jz, -F)
+            except np.linalg.LinAlgError:
+                return None, it
+        if not np.all(np.isfinite(dz)):
+            return None, it
+        z = z + dz
+        if np.all(np.abs(dz) <= tol * np.maximum(rows.scales, np.abs(z))):
+            xt[rows.unknown] = z
+            return xt, it
+    return None, max_iterations
+
+
+def _newton_sparse(jacobian: _Jacobian, rows: _Rows, xt_old: np.ndarray, u: np.ndarray, tol: float,
+                   max_iterations: int):
+    """:func:`_newton` on sparse matrices (SuperLU), for systems of many unknowns."""
     z_old = xt_old[rows.unknown]
     z = z_old.copy()
     xt = xt_old.copy()
