@@ -1,17 +1,25 @@
 #!/usr/bin/env python3
-"""Sweep benchmark: 64 variants of the paper scenario, serial against a Dask LocalCluster.
+"""Sweep benchmark: 64 variants of the paper scenario, bare integrations against the sweep in
+one thread and in one thread per core; optionally a Dask LocalCluster and a Monte Carlo study.
 
-1. Serial: each variant's ``simulate()`` in this process, one after the other (bare runs).
-2. The sweep machinery on one worker process: planning (every variant validated), the Dask
-   round trip (submission, transfer, scheduling: the sweep's time minus the time its tasks
-   took on the worker) and the summary of a run: the overhead per variant, against a bare run.
-3. A LocalCluster of N worker processes (default 2): its start, and the sweep once the
-   workers are warm (phs_blocks imported, a first run done): the speed-up over serial.
+1. Bare integrations: every variant's system built beforehand (outside the clock), then
+   ``simulate_system`` on each (tolerances, the engine's run, the outputs): what the sweep
+   cannot avoid.
+2. The sweep on 1 thread (``pb.sweep(..., workers=1)``: planning with every variant validated,
+   the variants' systems recomputed in C on the structure assembled once, the runs, the
+   metrics): its cost per variant against a bare integration.
+3. The sweep on N threads (default: one per core): the speed-up over 1 thread. On a machine
+   whose cores other processes use, this cannot reach N: the load is printed.
+4. ``--dask``: the same on a LocalCluster of N worker processes (warm), for comparison.
+5. ``--monte-carlo S``: S draws of K_f ~ normal(3, 0.3), alpha ~ normal(30.5, 1.5) of the paper
+   run in threads: the wall time, variants per second, and a random subset of --check rows
+   compared with serial runs of systems assembled from scratch, to the bit.
 
-The variants are a grid of K_f x voltage amplitude of the full paper run (10 s). The machine
-may be shared: serial and cluster runs alternate for --repeat rounds and each figure is the
-best round, so the ratios compare like with like.
-Usage: python tools/benchmark_sweep.py [--variants 64] [--workers 2] [--repeat 2]
+The variants are a grid of K_f x voltage amplitude of the full paper run (10 s). Rounds of the
+serial and threaded sweeps alternate (--repeat) and each figure is the best round, so the
+ratios compare like with like in one run.
+Usage: python tools/benchmark_sweep.py [--variants 64] [--workers 2] [--repeat 2] [--dask]
+       [--monte-carlo 10000 --check 200]
 """
 
 from __future__ import annotations
@@ -31,14 +39,16 @@ ROOT = Path(__file__).resolve().parents[1]
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--variants", type=int, default=64, help="a square number: side x side grid")
-    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--repeat", type=int, default=2, help="rounds; each figure is the best")
+    parser.add_argument("--dask", action="store_true", help="also on a Dask LocalCluster")
+    parser.add_argument("--monte-carlo", type=int, default=0, metavar="S", help="also S Monte Carlo draws")
+    parser.add_argument("--check", type=int, default=200, help="Monte Carlo rows checked against serial runs")
     args = parser.parse_args()
 
-    import distributed
-
     import phs_blocks as pb
-    from phs_blocks.scenario import SimulationSpec
+    from phs_blocks.scenario import cache
+    from phs_blocks.simulate import simulate_system
     from phs_blocks.sweeps import METRICS, execute, plan
     from phs_blocks.sweeps.metrics import metric_names
 
@@ -48,71 +58,85 @@ def main() -> None:
     vary = {"K_f": f"2:4:{side}", "inputs.u_H.amplitude": f"500:1500:{side}"}
     n = side * side
     print(f"{n} variants of {scenario.name} ({scenario.simulation.t_end:g} s each): K_f 2..4 x u_H amplitude "
-          f"500..1500 V; best of {args.repeat} rounds")
-
-    start = time.perf_counter()
-    the_plan = plan(scenario, vary)
-    planning = time.perf_counter() - start
+          f"500..1500 V; best of {args.repeat} rounds; {os.cpu_count()} cores, load {load[0]:.2f}")
     names = [m for m in metric_names(scenario, None) if m != "wall_time"]
-    warm_up = plan(scenario.replace(simulation=SimulationSpec(t_end=0.6, output_interval=0.01)),
-                   {"K_f": [2.0, 3.0, 4.0, 5.0]})
 
-    def on_cluster(workers: int):
-        """Start a LocalCluster, warm its workers, sweep, close: (start time, sweep time, result)."""
+    reference = plan(scenario, vary)
+    systems = [v.build(reuse=False) for v in reference.variants]
+    serial_rows = []
+    for v, system in zip(reference.variants, systems):
+        r = v.simulate(system=system)
+        serial_rows.append({m: METRICS[m][0](v, r) for m in names})
+
+    def bare() -> float:
         start = time.perf_counter()
-        with distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+        for v, system in zip(reference.variants, systems):
+            sim = v.simulation
+            simulate_system(system, v.input_signals(system), sim.t_end, sim.output_interval, sim.solver())
+        return time.perf_counter() - start
+
+    def swept(workers: int) -> tuple[float, object]:
+        cache.clear()  # nothing kept from an earlier round: the sweep assembles its structure once
+        start = time.perf_counter()
+        result = pb.sweep(scenario, vary, workers=workers)
+        return time.perf_counter() - start, result
+
+    best = {"bare": np.inf, "one": np.inf, "many": np.inf}
+    identical = True
+    for _ in range(args.repeat):
+        best["bare"] = min(best["bare"], bare())
+        for label, workers in (("one", 1), ("many", args.workers)):
+            took, result = swept(workers)
+            best[label] = min(best[label], took)
+            identical &= not result.failed and all(
+                np.array_equal(result.table[m], [row[m] for row in serial_rows], equal_nan=True) for m in names)
+    per_bare = best["bare"] / n
+    print(f"bare integrations (systems built beforehand): {best['bare']:6.2f} s  ({per_bare * 1e3:.1f} ms per variant)")
+    print(f"sweep on 1 thread (planning, values in C, runs, metrics): {best['one']:6.2f} s  "
+          f"({best['one'] / n * 1e3:.1f} ms per variant = {best['one'] / best['bare']:.2f}x a bare integration)")
+    print(f"sweep on {args.workers} threads: {best['many']:6.2f} s  ({best['one'] / best['many']:.2f}x faster than "
+          f"1 thread, {best['bare'] / best['many']:.2f}x the bare integrations one after the other)")
+    print(f"every sweep's metrics identical to runs of systems assembled from scratch: {identical}")
+
+    if args.dask:
+        import distributed
+
+        warm_up = plan(scenario.replace(simulation=pb.scenario.SimulationSpec(t_end=0.6, output_interval=0.01)),
+                       {"K_f": [2.0, 3.0, 4.0, 5.0]})
+        start = time.perf_counter()
+        with distributed.LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
                                       dashboard_address=":0", silence_logs=logging.ERROR) as lc, \
                 distributed.Client(lc) as client:
-            client.wait_for_workers(workers)
+            client.wait_for_workers(args.workers)
             started = time.perf_counter() - start
             execute(warm_up, client)
             start = time.perf_counter()
-            swept = execute(the_plan, client)
-            return started, time.perf_counter() - start, swept
+            result = execute(reference, client)
+            took = time.perf_counter() - start
+        same = all(np.array_equal(result.table[m], [row[m] for row in serial_rows], equal_nan=True) for m in names)
+        print(f"Dask LocalCluster of {args.workers} processes: start {started:.2f} s, sweep (warm) {took:.2f} s "
+              f"({best['one'] / took:.2f}x 1 thread; threads {took / best['many']:.2f}x faster); identical: {same}")
 
-    best = {"serial": np.inf, "metrics": np.inf, "one": np.inf, "round_trip": np.inf, "many": np.inf,
-            "start": np.inf}
-    identical = True
-    for _ in range(args.repeat):
-        # serial first, with no cluster alive: a LocalCluster's scheduler runs in this process
+    if args.monte_carlo:
+        draws = {"K_f": "normal(3, 0.3)", "alpha": "normal(30.5, 1.5)"}
+        cache.clear()
         start = time.perf_counter()
-        results = [v.simulate() for v in the_plan.variants]
-        best["serial"] = min(best["serial"], time.perf_counter() - start)
-        start = time.perf_counter()
-        serial_rows = [{m: METRICS[m][0](v, r) for m in names} for v, r in zip(the_plan.variants, results)]
-        best["metrics"] = min(best["metrics"], time.perf_counter() - start)
-        del results
-        for workers, label in ((1, "one"), (args.workers, "many")):
-            started, took, swept = on_cluster(workers)
-            if label == "many" and took < best["many"]:
-                best["task_time"] = float(np.sum(swept.table["wall_time"]))
-            best[label] = min(best[label], took)
-            if label == "one":
-                best["round_trip"] = min(best["round_trip"], took - float(np.sum(swept.table["wall_time"])))
-            else:
-                best["start"] = min(best["start"], started)
-            identical &= not any(swept.table["error"]) and all(
-                np.array_equal(swept.table[m], [row[m] for row in serial_rows], equal_nan=True) for m in names)
-
-    serial = best["serial"]
-    bare = serial / n
-    machinery = planning / n + best["round_trip"] / n + best["metrics"] / n
-    print(f"serial simulate(), this process:      {serial:7.2f} s  ({bare * 1e3:.0f} ms per variant)")
-    print(f"sweep on 1 worker process:            {best['one']:7.2f} s  ({best['one'] / serial:.2f}x serial)")
-    print(f"  planning (validate every variant):  {planning / n * 1e3:7.2f} ms per variant")
-    print(f"  Dask round trip (submit, transfer): {best['round_trip'] / n * 1e3:7.2f} ms per variant")
-    print(f"  metrics of a run:                   {best['metrics'] / n * 1e3:7.2f} ms per variant")
-    print(f"  machinery in all:                   {machinery * 1e3:7.2f} ms per variant = "
-          f"{machinery / bare * 100:.2f} % of a bare run")
-    started = best["start"]
-    print(f"LocalCluster of {args.workers} workers: start {started:.2f} s, sweep (warm) {best['many']:.2f} s")
-    print(f"speed-up over serial: {serial / best['many']:.2f}x warm, {serial / (started + best['many']):.2f}x "
-          f"counting the cluster's start")
-    print(f"  (in that sweep: {best['task_time'] / best['many']:.2f} runs at a time; a run took "
-          f"{best['task_time'] / n / bare:.2f}x its serial time: other processes on the cores show here)")
-    print(f"every sweep's metrics identical to the serial runs': {identical}")
-    print(f"load average at the start {load[0]:.2f}, at the end {os.getloadavg()[0]:.2f} "
-          f"({os.cpu_count()} cores)")
+        result = pb.sweep(scenario, draws, samples=args.monte_carlo, seed=2026, workers=args.workers,
+                          metrics=["peak_tip_deflection", "peak_time", "E_supplied", "steps"])
+        took = time.perf_counter() - start
+        rng = np.random.default_rng(1)
+        rows = sorted(rng.choice(args.monte_carlo, size=min(args.check, args.monte_carlo), replace=False))
+        same = True
+        for i in rows:
+            v = result.plan.variants[i]
+            r = v.simulate(system=v.build(reuse=False))
+            row = result.table[int(i)]
+            same &= all(row[m] == METRICS[m][0](v, r) for m in ("peak_tip_deflection", "peak_time", "E_supplied",
+                                                                  "steps"))
+        print(f"Monte Carlo, {args.monte_carlo} draws of the paper run on {args.workers} threads: {took:.1f} s "
+              f"({args.monte_carlo / took:.1f} variants/s), {len(result.failed)} failed; {len(rows)} random rows "
+              f"identical to serial runs assembled from scratch: {same}")
+    print(f"load average at the start {load[0]:.2f}, at the end {os.getloadavg()[0]:.2f} ({os.cpu_count()} cores)")
 
 
 if __name__ == "__main__":
