@@ -79,3 +79,17 @@ def test_shipped_blocks_keep_the_block_protocol(name):
         checked += shipped(type(block))
     assert checked > 0
 
+
+
+def test_an_unchanged_file_loads_as_the_same_scenario_and_an_edited_one_is_read_again(tmp_path):
+    path = tmp_path / "s.yaml"
+    text = PAPER_SCENARIO.read_text()
+    path.write_text(text)
+    first = pb.load_scenario(path)
+    assert pb.load_scenario(path) is first
+    path.write_text(text.replace("t_end: 10.0", "t_end: 2.0"))
+    edited = pb.load_scenario(path)
+    assert edited.simulation.t_end == 2.0 and first.simulation.t_end == 10.0
+    path.write_text(text.replace("t_end: 10.0", "t_end: -1.0"))
+    with pytest.raises(pb.ScenarioError, match="t_end"):
+        pb.load_scenario(path)

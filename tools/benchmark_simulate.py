@@ -88,6 +88,17 @@ def scenario_simulate():
     return pb.load_scenario(shipped_scenario()).simulate()
 
 
+def first_simulate() -> float:
+    """``Scenario.simulate()`` end to end with nothing kept from earlier runs (the process's
+    first run of this model: the scenario is assembled)."""
+    from phs_blocks.scenario import cache
+
+    cache.clear()
+    start = time.perf_counter()
+    scenario_simulate()
+    return time.perf_counter() - start
+
+
 def call_cost(system) -> tuple[float, float]:
     """Seconds of one evaluation through the binding (ctypes, argument checks, results) and of a
     ctypes call that does nothing in C (the engine's version), each the best of many."""
@@ -188,6 +199,7 @@ def main() -> None:
     nodes, chambers = layout(6)
     t_build, system = timed(args.repeat, lambda: build(nodes, chambers))
     t_compiled, traj = timed(args.repeat, lambda: engine(system))
+    t_first = min(first_simulate() for _ in range(args.repeat))
     t_user, _ = timed(args.repeat, scenario_simulate)
     base = [baseline(nodes, chambers, system) for _ in range(args.repeat)]
     t_base, tip_base, s_base = min(base, key=lambda r: r[0])
@@ -200,9 +212,11 @@ def main() -> None:
     print(f"  dense baseline (solve_ivp BDF, FD Jacobian):     {t_base:7.3f} s  {s_base['steps']} steps, "
           f"{s_base['f_evals']} f")
     print(f"  building the model (graph + assembly):           {t_build:7.3f} s")
-    print(f"  Scenario.simulate() end to end (YAML to result): {t_user:7.3f} s")
+    print(f"  Scenario.simulate() end to end (YAML to result): {t_user:7.3f} s (the model kept from an earlier run); "
+          f"{t_first:.3f} s assembling it (the process's first run of it)")
     print(f"  speed-up over the baseline: {t_base / t_compiled:.1f}x (run), {t_base / (t_build + t_compiled):.1f}x "
-          f"(building + run), {t_base / t_user:.1f}x (Scenario.simulate as a user calls it)")
+          f"(building + run), {t_base / t_user:.1f}x (Scenario.simulate as a user calls it), "
+          f"{t_base / t_first:.1f}x (its first call in a process)")
     print(f"  tip difference to the baseline {np.max(np.abs(tip - tip_base)) / peak:.1e} of the peak")
     t_eval, t_call = call_cost(system)
     print(f"  one evaluation through the binding {t_eval * 1e6:.1f} us (an empty ctypes call {t_call * 1e6:.2f} us); "

@@ -17,7 +17,10 @@ engine refuses (a value of 0 where 0 removes entries from the pattern): zeros, i
 or the variant, always rebuild. Scenarios with user blocks (``blocks:``) are never kept: their
 classes live in files the user may edit between runs.
 
-The store is bounded (least recently used first out) and safe to use from several threads.
+Loading an unchanged scenario file again gives the scenario read the first time (kept by the
+file's name and content), without parsing it again.
+
+The stores are bounded (least recently used first out) and safe to use from several threads.
 """
 
 from __future__ import annotations
@@ -41,6 +44,9 @@ _lock = threading.Lock()
 _systems: OrderedDict[Hashable, PortHamiltonianSystem] = OrderedDict()
 _templates: OrderedDict[Hashable, Any] = OrderedDict()  # a template, (scenario, system) or False
 _counts = {"assembled": 0, "reused": 0, "variants": 0}
+#: Scenarios kept by file and content (:func:`~phs_blocks.scenario.spec.load_scenario`).
+MAX_LOADED = 16
+_loaded: OrderedDict[tuple[str, str], Any] = OrderedDict()
 
 #: Beam fields whose values the engine recomputes.
 BEAM_VALUES = ("E", "rho", "A", "I", "a_M", "a_K")
@@ -183,11 +189,28 @@ def prepare(scenario: Scenario) -> PortHamiltonianSystem:
     return system
 
 
+def loaded(key: tuple[str, str]) -> Scenario | None:
+    """The scenario loaded earlier from this ``(file, content)``, if it is kept."""
+    with _lock:
+        kept = _loaded.get(key)
+        if kept is not None:
+            _loaded.move_to_end(key)
+        return kept
+
+
+def keep_loaded(key: tuple[str, str], scenario: Scenario) -> None:
+    """Keep a scenario read from ``(file, content)``: loading an unchanged file again gives the
+    same (immutable) scenario without parsing it again."""
+    with _lock:
+        _remember(_loaded, key, scenario, MAX_LOADED)
+
+
 def clear() -> None:
-    """Forget every kept system and template."""
+    """Forget every kept system, template and loaded scenario."""
     with _lock:
         _systems.clear()
         _templates.clear()
+        _loaded.clear()
 
 
 def counts() -> dict[str, int]:

@@ -29,13 +29,14 @@ from ..interconnect import Chamber, Interconnection
 from ..simulate import Result, SolverSettings
 from ..simulate.signals import Signal
 from . import build as _build
+from . import cache as _cache
 from . import simulation as _simulation
 from .names import with_values
 from .parse import parse_scenario
 from .sections import BeamSpec, SheetSpec, SimulationSpec
 from .shipped import resolve_scenario
 from .user_blocks import BlockSpec
-from .yaml_io import load_yaml, scenario_to_dict
+from .yaml_io import load_yaml_text, read_text, scenario_to_dict
 
 
 @dataclasses.dataclass(frozen=True)
@@ -177,4 +178,12 @@ def load_scenario(path: str | Path) -> Scenario:
         For a file that does not exist and no shipped scenario of that name.
     """
     path = Path(path) if Path(path).exists() else resolve_scenario(str(path))
-    return Scenario.from_dict(load_yaml(path), source=str(path))
+    text = read_text(path)
+    key = (str(path), text)
+    kept = _cache.loaded(key)
+    if kept is not None:
+        return kept
+    scenario = Scenario.from_dict(load_yaml_text(text, str(path)), source=str(path))
+    if not scenario.blocks:  # a user's block module may change between loads: read it again
+        _cache.keep_loaded(key, scenario)
+    return scenario

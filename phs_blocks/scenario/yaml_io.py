@@ -116,16 +116,20 @@ def load_yaml_text(text: str, source: str = "<string>") -> Any:
         raise PhsBlocksError(f"YAML error: {err}", source) from None
 
 
-def load_yaml(path: str | Path) -> Any:
-    """Read and parse a YAML file."""
+def read_text(path: str | Path) -> str:
+    """A text file's content (UTF-8); a missing or unreadable file is a :class:`PhsBlocksError`."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise PhsBlocksError("file not found", str(path)) from None
     except (OSError, UnicodeDecodeError) as err:
         raise PhsBlocksError(f"cannot read: {err}", str(path)) from None
-    return load_yaml_text(text, str(path))
+
+
+def load_yaml(path: str | Path) -> Any:
+    """Read and parse a YAML file."""
+    return load_yaml_text(read_text(path), str(path))
 
 
 class _Dumper(yaml.SafeDumper):
