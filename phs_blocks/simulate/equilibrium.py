@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from scipy.linalg import lapack
 
 from ..core.errors import EquilibriumError
 from ..core.system import PortHamiltonianSystem
@@ -258,9 +259,8 @@ def _newton(jacobian: _Jacobian, rows: _Rows, xt_old: np.ndarray, u: np.ndarray,
                 return None, it
             if not np.all(np.isfinite(F)) or not np.all(np.isfinite(Jz)):
                 return None, it
-            try:
-                dz = np.linalg.solve(Jz, -F)
-            except np.linalg.LinAlgError:
+            _, _, dz, info = lapack.dgesv(Jz, -F, overwrite_a=1, overwrite_b=1)  # LU with partial pivoting
+            if info != 0:
                 return None, it
         if not np.all(np.isfinite(dz)):
             return None, it

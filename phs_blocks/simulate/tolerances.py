@@ -47,7 +47,8 @@ def state_scales(system: PortHamiltonianSystem, input_magnitudes: Mapping[str, f
     return scales
 
 
-def input_energy(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end: float) -> float:
+def input_energy(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end: float,
+                 scales: np.ndarray | None = None) -> float:
     """The energy the inputs put into the system, from the linearisation at rest: for each input
     at its largest magnitude, the energy of the static response ``df/dx dx = -df/du u`` (a
     capacitor charged to the voltage, a beam deflected by the force). The scale of a run's energy
@@ -61,14 +62,18 @@ def input_energy(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end
     model's ordering), so that a standalone FMU, which computes it there too, takes the same
     tolerances as the in-process run. The normal equations' condition is about 1e14: another
     factorisation (scipy's SuperLU, which this used before) gives the energy of a badly
-    conditioned response, a tip force's, to ~1e-8 relative, the voltage's to rounding."""
+    conditioned response, a tip force's, to ~1e-8 relative, the voltage's to rounding.
+
+    ``scales``: the states' natural scales for the inputs' magnitudes (:func:`state_scales`),
+    when the caller has them."""
     m = len(signals)
     if m == 0:
         return 0.0
     magnitudes = np.array([float(s.magnitude(t_end)) for s in signals])
     if not np.all(np.isfinite(magnitudes)) or not np.any(magnitudes > 0):
         return 0.0
-    scales = state_scales(system, dict(zip(system.input_names, magnitudes)))
+    if scales is None:
+        scales = state_scales(system, dict(zip(system.input_names, magnitudes)))
     try:
         with np.errstate(all="ignore"):
             return parametric.input_energy(engine_model(system.plan), magnitudes, scales)
@@ -110,7 +115,7 @@ def tolerance_scales(system: PortHamiltonianSystem, signals: Sequence[Signal], t
 def _tolerance_scales(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end: float,
                       magnitudes: Mapping[str, float]) -> np.ndarray:
     scales = state_scales(system, magnitudes)
-    energy_scale = input_energy(system, signals, t_end)
+    energy_scale = input_energy(system, signals, t_end, scales)
     if not energy_scale > 0:
         _, energy = system.effort_and_energy(system.x0 + scales)
         energy_scale = abs(energy) if np.isfinite(energy) else 1.0
