@@ -6,7 +6,7 @@ the C-rebuilt model is the run of the Python-assembled system, bit for bit; para
 change the structure are refused with a message naming them.
 
 Every comparison is against what Python assembles from scratch with the same values
-(``apply_parameters(...).build()``, ``Scenario.with_values(...).build()``), or against the Python
+(``apply_parameters(...).build(reuse=False)``, ``Scenario.with_values(...).build(reuse=False)``), or against the Python
 blocks themselves, never against the engine's own earlier outputs."""
 
 from __future__ import annotations
@@ -64,7 +64,7 @@ IDS = [name for name, _ in SCENARIOS]
 @pytest.fixture(scope="module", params=SCENARIOS, ids=IDS)
 def case(request):
     name, sc = request.param
-    system = sc.build()
+    system = sc.build(reuse=False)
     return name, sc, system, SV.ScenarioTemplate(sc, system), fmu_interface(sc, system)
 
 
@@ -202,7 +202,7 @@ def test_the_c_rebuilt_model_is_the_python_assembled_plan_for_random_values_of_e
     rng = np.random.default_rng(seed + 100 * IDS.index(name))
     values = random_values(interface, rng)
     model = P.variant(template.model, values)  # the FMU's names, its precedence
-    python = apply_parameters(sc, interface, values).build()
+    python = apply_parameters(sc, interface, values).build(reuse=False)
     worst = assert_model_is_plan(model, entries(python.plan), read(template.blob))
     assert max(worst.values()) == 0.0
     # the tolerances computed in C are Python's, for random magnitudes of the inputs
@@ -228,7 +228,7 @@ def test_the_python_variant_is_the_python_assembled_system(case):
         values.update({"spring.k": 3.0 * rng.uniform(0.5, 1.5), "tip.m": 2e-3 * rng.uniform(0.5, 1.5)})
     new, variant = SV.variant(sc, values, system)
     assert new == sc.with_values(values)
-    python = new.build()
+    python = new.build(reuse=False)
     assert_model_is_plan(variant.plan.cache["engine_model"], entries(python.plan), read(template.blob))
     for a, b in zip(entries(variant.plan).items(), entries(python.plan).items()):
         assert a[0] == b[0] and np.array_equal(np.asarray(a[1]), np.asarray(b[1])), a[0]
@@ -257,13 +257,13 @@ def _assert_same_run(ours, theirs):
                                      for n, s in SCENARIOS], ids=IDS)
 def test_a_run_on_the_c_rebuilt_model_is_the_run_of_the_python_assembled_system(name, sc):
     rng = np.random.default_rng(11 + IDS.index(name))
-    system = sc.build()
+    system = sc.build(reuse=False)
     template = SV.ScenarioTemplate(sc, system)
     interface = fmu_interface(sc, system)
     values = random_values(interface, rng, share=0.3)
     values = {k: v for k, v in values.items() if not k.startswith(("R", "r_", "h_f", "X_h"))}  # runs stay cheap
     t_end = 2.0 if "curl" in name else None
-    python = apply_parameters(sc, interface, values).build()
+    python = apply_parameters(sc, interface, values).build(reuse=False)
     theirs = _run(sc, python, t_end)
     variant = template.system_of(P.variant(template.model, values))
     _assert_same_run(_run(sc, variant, t_end), theirs)
@@ -293,7 +293,7 @@ def test_the_input_energy_of_the_engine_and_of_scipy_agree_as_far_as_the_conditi
     for name in ("paper-6-chambers-tip-load", "paper-6-chambers-tip-control", "multi-actuator-2-voltages",
                  "low-scale-4-chambers", "paper-6-chambers-curl"):
         sc = pb.load_scenario(shipped_scenario(name))
-        system = sc.build()
+        system = sc.build(reuse=False)
         signals, t_end = sc.input_signals(system), sc.simulation.t_end
         splu = input_energies(system, signals, t_end)
         dense = input_energies(system, signals, t_end, solver="dense")
@@ -355,7 +355,7 @@ def test_a_value_that_is_zero_in_the_build_is_fixed_where_its_entries_have_no_pl
     data["blocks"]["spring"]["c"] = 0.0
     data["beam"]["rayleigh"] = {"a_M": 0.0, "a_K": 0.0228}
     sc = pb.Scenario.from_dict(data)
-    system = sc.build()
+    system = sc.build(reuse=False)
     template = SV.ScenarioTemplate(sc, system)
     info = {p.name: p for p in P.parameters(template.model)}
     # c = 0 removes an entry of R: fixed, and the engine says why
@@ -374,7 +374,7 @@ def test_a_value_that_is_zero_in_the_build_is_fixed_where_its_entries_have_no_pl
     assert not info["a_M"].fixed
     interface = fmu_interface(sc, system)
     model = P.variant(template.model, {"a_M": 1e-5, "spring.k": 5.0})
-    python = apply_parameters(sc, interface, {"a_M": 1e-5, "spring.k": 5.0}).build()
+    python = apply_parameters(sc, interface, {"a_M": 1e-5, "spring.k": 5.0}).build(reuse=False)
     assert_model_is_plan(model, entries(python.plan), read(template.blob))
 
 
@@ -401,7 +401,7 @@ def test_a_block_without_c_formulas_keeps_its_build_values_and_the_rest_varies()
 # -- the engine's own face: rebuild in place, refusals that change nothing, threads ----------------------
 def test_rebuild_in_place_and_a_refused_rebuild_changes_nothing():
     sc = pb.load_scenario(shipped_scenario("paper-6-chambers-tip-load"))
-    system = sc.build()
+    system = sc.build(reuse=False)
     blob = write(SV.parametric_entries(sc, system))
     from phs_blocks.engine import Model
 
@@ -410,7 +410,7 @@ def test_rebuild_in_place_and_a_refused_rebuild_changes_nothing():
     P.set_parameter(model, "K_f", 2.5)
     P.set_parameter(model, "E", 3.0e7)
     P.rebuild(model)
-    python = sc.with_values(K_f=2.5, E=3.0e7).build()
+    python = sc.with_values(K_f=2.5, E=3.0e7).build(reuse=False)
     assert_model_is_plan(model, entries(python.plan), read(blob))
     rebuilt = {k: P.values(model, k) for k in VALUE_ARRAYS}
     P.set_parameter(model, "chamber2.hydraulics.L_p", 0.0101)
@@ -434,7 +434,7 @@ def test_rebuild_in_place_and_a_refused_rebuild_changes_nothing():
 
 def test_variants_made_and_run_in_threads_share_the_structure_and_give_the_serial_numbers():
     sc = pb.load_scenario(shipped_scenario("paper-6-chambers-pulse"))
-    system = sc.build()
+    system = sc.build(reuse=False)
     template = SV.ScenarioTemplate(sc, system)
     values = [{"K_f": 2.0 + 0.25 * i, "alpha": 28.0 + i} for i in range(6)]
 
@@ -520,7 +520,7 @@ def _host_file(name):
 
     sc = pb.load_scenario(shipped_scenario(name))
     set_, var, fixed, refused = HOST_CASES[name]
-    system = sc.build()
+    system = sc.build(reuse=False)
     data = dict(SV.parametric_entries(sc, system))
     settings = sc.simulation.solver()
     signals = sc.input_signals(system)
@@ -541,7 +541,7 @@ def _host_file(name):
     # model is not an FMU parameter: Scenario.with_values reads every name)
     expected = []
     for values in (set_, {**set_, **var}):
-        python = sc.with_values(values).build()
+        python = sc.with_values(values).build(reuse=False)
         atol = tolerances(python, signals, T_SHORT, settings)
         traj = simulate_system(python, signals, T_SHORT, T_SHORT / 12, settings)
         expected.append((atol, np.column_stack([traj.x, traj.E_supplied, traj.E_dissipated])))
