@@ -51,6 +51,7 @@ from __future__ import annotations
 import math
 
 from dataclasses import dataclass, fields
+from functools import lru_cache
 from types import SimpleNamespace
 from typing import Any, ClassVar, Literal, Mapping, Sequence, cast
 
@@ -268,6 +269,11 @@ class Block:
         return ()
 
 
+@lru_cache(maxsize=None)
+def _field_names(cls: type) -> tuple[str, ...]:
+    return tuple(f.name for f in fields(cls))
+
+
 def check_parameters(block: Any, *, positive: Sequence[str] = (), nonnegative: Sequence[str] = (),
                      label: str | None = None) -> None:
     """Refuse parameters out of their physical range, naming the class, the field and the reason.
@@ -281,29 +287,29 @@ def check_parameters(block: Any, *, positive: Sequence[str] = (), nonnegative: S
     ParameterError
     """
     owner = label or type(block).__name__
-    for f in fields(block):
-        value = getattr(block, f.name)
+    for name in _field_names(type(block)):
+        value = getattr(block, name)
         if isinstance(value, (bool, np.bool_, str)) or value is None:
             continue
-        if type(value) is float or type(value) is int:  # the common case, without numpy's overhead
-            where = f"{owner}.{f.name}"
+        if type(value) is float:  # the common case, without numpy's overhead
+            where = f"{owner}.{name}"
             if not math.isfinite(value):
                 raise ParameterError(f"must be finite, got {value!r}", where)
-            if f.name in positive and not value > 0:
+            if name in positive and not value > 0:
                 raise ParameterError(f"must be positive, got {value!r}", where)
-            if f.name in nonnegative and not value >= 0:
+            if name in nonnegative and not value >= 0:
                 raise ParameterError(f"must not be negative, got {value!r}", where)
             continue
         try:
             array = np.asarray(value, dtype=float)
         except (TypeError, ValueError):
             continue
-        where = f"{owner}.{f.name}"
+        where = f"{owner}.{name}"
         if not np.all(np.isfinite(array)):
             raise ParameterError(f"must be finite, got {value!r}", where)
-        if f.name in positive and not np.all(array > 0):
+        if name in positive and not np.all(array > 0):
             raise ParameterError(f"must be positive, got {value!r}", where)
-        if f.name in nonnegative and not np.all(array >= 0):
+        if name in nonnegative and not np.all(array >= 0):
             raise ParameterError(f"must not be negative, got {value!r}", where)
 
 

@@ -29,6 +29,8 @@ MIN_MAGNITUDE = 1e-100
 
 def is_number(value: Any) -> bool:
     """A real number (Python or numpy), not a boolean."""
+    if type(value) is float or type(value) is int:  # the common case, without the ABC's check
+        return True
     return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
 
 

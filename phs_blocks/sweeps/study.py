@@ -9,7 +9,6 @@ both.
 
 from __future__ import annotations
 
-import copy
 import datetime
 import time
 import uuid
@@ -127,8 +126,24 @@ def _check_overlaps(targets: Sequence[Target]) -> None:
             seen[path] = t.key
 
 
+def _copied_along(base: dict, targets: Sequence[Target]) -> dict:
+    """``base`` with fresh copies of the containers on the targets' paths, the rest shared: what
+    :func:`put` writes then leaves ``base`` as it was (a deep copy of the whole mapping was a
+    fifth of planning a variant; parsing reads the mapping, never writes it)."""
+    data = dict(base)
+    for target in targets:
+        for path in target.paths:
+            node: Any = data
+            for part in path[:-1]:
+                child = node[part]
+                child = dict(child) if isinstance(child, dict) else list(child) if isinstance(child, list) else child
+                node[part] = child
+                node = child
+    return data
+
+
 def _variant(base: dict, targets: Sequence[Target], row: tuple) -> tuple[Scenario | None, str]:
-    data = copy.deepcopy(base)
+    data = _copied_along(base, targets)
     for target, value in zip(targets, row):
         put(data, target, value)
     try:
