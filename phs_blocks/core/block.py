@@ -51,7 +51,6 @@ from __future__ import annotations
 import math
 
 from dataclasses import dataclass, fields
-from functools import lru_cache
 from types import SimpleNamespace
 from typing import Any, ClassVar, Literal, Mapping, Sequence, cast
 
@@ -269,9 +268,15 @@ class Block:
         return ()
 
 
-@lru_cache(maxsize=None)
+_FIELD_NAMES: dict[type, tuple[str, ...]] = {}
+
+
 def _field_names(cls: type) -> tuple[str, ...]:
-    return tuple(f.name for f in fields(cls))
+    """The dataclass's field names (kept per class: ``fields`` is slow for what it returns)."""
+    names = _FIELD_NAMES.get(cls)
+    if names is None:
+        names = _FIELD_NAMES[cls] = tuple(f.name for f in fields(cls))
+    return names
 
 
 def check_parameters(block: Any, *, positive: Sequence[str] = (), nonnegative: Sequence[str] = (),
