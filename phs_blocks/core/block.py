@@ -48,6 +48,7 @@ an implicit Runge-Kutta step). Index the last axis: ``w[..., 0]``.
 
 from __future__ import annotations
 
+import math
 import numbers
 import sys
 from dataclasses import dataclass, fields
@@ -281,6 +282,18 @@ def _is_scalar_number_field(f: Any) -> bool:
     return annotation.replace("typing.", "") in _NUMBER_TYPES
 
 
+#: Per dataclass: its fields as (name, declared as one number, may be None), kept per class
+#: (``fields`` and the annotation's parsing are slow for what they return).
+_FIELDS: dict[type, tuple[tuple[str, bool, bool], ...]] = {}
+
+
+def _field_info(cls: type) -> tuple[tuple[str, bool, bool], ...]:
+    info = _FIELDS.get(cls)
+    if info is None:
+        info = _FIELDS[cls] = tuple((f.name, _is_scalar_number_field(f), "None" in str(f.type)) for f in fields(cls))
+    return info
+
+
 def _kind(value: Any) -> str:
     if isinstance(value, (bool, np.bool_)):
         return f"a boolean ({value})"
@@ -306,11 +319,19 @@ def check_parameters(block: Any, *, positive: Sequence[str] = (), nonnegative: S
     ParameterError
     """
     owner = label or type(block).__name__
-    for f in fields(block):
-        value = getattr(block, f.name)
-        where = f"{owner}.{f.name}"
-        if _is_scalar_number_field(f):
-            if value is None and "None" in str(f.type):
+    for name, number_field, optional in _field_info(type(block)):
+        value = getattr(block, name)
+        where = f"{owner}.{name}"
+        if type(value) is float:  # the common case, without numpy's overhead
+            if not math.isfinite(value):
+                raise ParameterError(f"must be finite, got {value!r}", where)
+            if name in positive and not value > 0:
+                raise ParameterError(f"must be positive, got {value!r}", where)
+            if name in nonnegative and not value >= 0:
+                raise ParameterError(f"must not be negative, got {value!r}", where)
+            continue
+        if number_field:
+            if value is None and optional:
                 continue
             if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
                 raise ParameterError(f"expected a number, got {_kind(value)}", where)
@@ -327,9 +348,9 @@ def check_parameters(block: Any, *, positive: Sequence[str] = (), nonnegative: S
             continue
         if not np.all(np.isfinite(array)):
             raise ParameterError(f"must be finite, got {value!r}", where)
-        if f.name in positive and not np.all(array > 0):
+        if name in positive and not np.all(array > 0):
             raise ParameterError(f"must be positive, got {value!r}", where)
-        if f.name in nonnegative and not np.all(array >= 0):
+        if name in nonnegative and not np.all(array >= 0):
             raise ParameterError(f"must not be negative, got {value!r}", where)
 
 

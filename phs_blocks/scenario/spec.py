@@ -30,6 +30,7 @@ from ..interconnect import Chamber, Interconnection
 from ..simulate import Result, SolverSettings
 from ..simulate.signals import Signal
 from . import build as _build
+from . import cache as _cache
 from . import simulation as _simulation
 from .changes import replaced
 from .key_paths import with_values
@@ -37,7 +38,7 @@ from .parse import parse_scenario
 from .sections import BeamSpec, SheetSpec, SimulationSpec
 from .shipped import resolve_scenario
 from .user_blocks import BlockSpec
-from .yaml_io import load_yaml, scenario_to_dict
+from .yaml_io import load_yaml_text, read_text, scenario_to_dict
 
 
 @dataclasses.dataclass(frozen=True)
@@ -153,9 +154,10 @@ class Scenario:
         """The interconnection graph (:func:`.build.interconnection`)."""
         return _build.interconnection(self, where)
 
-    def build(self) -> PortHamiltonianSystem:
-        """The assembled port-Hamiltonian system (:func:`.build.build`)."""
-        return _build.build(self)
+    def build(self, *, reuse: bool = True) -> PortHamiltonianSystem:
+        """The assembled port-Hamiltonian system (:func:`.build.build`; ``reuse=False``
+        assembles it even when an earlier scenario of the same model was)."""
+        return _build.build(self, reuse=reuse)
 
     def input_signals(self, system: PortHamiltonianSystem) -> list[Signal]:
         """Signals in the order of ``system.input_names`` (:func:`.build.input_signals`)."""
@@ -188,4 +190,12 @@ def load_scenario(path: str | Path) -> Scenario:
     if path is None:
         raise PhsBlocksError("expected a scenario file or a shipped scenario's name, got None", "path")
     path = resolve_scenario(path)  # refuses None, an empty string and what is no path
-    return Scenario.from_dict(load_yaml(path), source=str(path))
+    text = read_text(path)
+    key = (str(path), text)
+    kept = _cache.loaded(key)
+    if kept is not None:
+        return kept
+    scenario = Scenario.from_dict(load_yaml_text(text, str(path)), source=str(path))
+    if not scenario.blocks:  # a user's block module may change between loads: read it again
+        _cache.keep_loaded(key, scenario)
+    return scenario

@@ -143,17 +143,21 @@ def load_yaml_text(text: str, source: str = "<string>") -> Any:
         raise PhsBlocksError(f"YAML error: {err}", source) from None
 
 
-def load_yaml(path: str | Path) -> Any:
-    """Read and parse a YAML file."""
+def read_text(path: str | Path) -> str:
+    """A scenario file's content: a readable regular file of UTF-8 text, else a :class:`PhsBlocksError`."""
     path = readable_file(path, "scenario")
     try:
-        text = path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8")
     except OSError as err:
         raise PhsBlocksError(f"cannot read: {err.strerror or err}", str(path)) from None
     except UnicodeDecodeError as err:
         raise PhsBlocksError(f"not UTF-8 text (byte 0x{err.object[err.start]:02x} at offset {err.start})",
                              str(path)) from None
-    return load_yaml_text(text, str(path))
+
+
+def load_yaml(path: str | Path) -> Any:
+    """Read and parse a YAML file."""
+    return load_yaml_text(read_text(path), str(path))
 
 
 class _Dumper(yaml.SafeDumper):

@@ -47,7 +47,8 @@ def state_scales(system: PortHamiltonianSystem, input_magnitudes: Mapping[str, f
     return scales
 
 
-def input_energy(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end: float) -> float:
+def input_energy(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end: float,
+                 scales: np.ndarray | None = None) -> float:
     """The energy the inputs put into the system, from the linearisation at rest: for each input
     at its largest magnitude, the energy of the static response ``df/dx dx = -df/du u`` (a
     capacitor charged to the voltage, a beam deflected by the force). The scale of a run's energy
@@ -61,14 +62,18 @@ def input_energy(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end
     model's ordering), so that a standalone FMU, which computes it there too, takes the same
     tolerances as the in-process run. The normal equations' condition is about 1e14: another
     factorisation (scipy's SuperLU, which this used before) gives the energy of a badly
-    conditioned response, a tip force's, to ~1e-8 relative, the voltage's to rounding."""
+    conditioned response, a tip force's, to ~1e-8 relative, the voltage's to rounding.
+
+    ``scales``: the states' natural scales for the inputs' magnitudes (:func:`state_scales`),
+    when the caller has them."""
     m = len(signals)
     if m == 0:
         return 0.0
     magnitudes = np.array([float(s.magnitude(t_end)) for s in signals])
     if not np.all(np.isfinite(magnitudes)) or not np.any(magnitudes > 0):
         return 0.0
-    scales = state_scales(system, dict(zip(system.input_names, magnitudes)))
+    if scales is None:
+        scales = state_scales(system, dict(zip(system.input_names, magnitudes)))
     try:
         with np.errstate(all="ignore"):
             return parametric.input_energy(engine_model(system.plan), magnitudes, scales)
@@ -86,10 +91,31 @@ def tolerances(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end: 
 
 def tolerance_scales(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end: float) -> np.ndarray:
     """The scales of the augmented state that :func:`tolerances` multiplies by ``atol_factor *
-    rtol`` (a standalone FMU carries them and multiplies in C, to the same bits)."""
+    rtol`` (a standalone FMU carries them and multiplies in C, to the same bits).
+
+    They depend on the system and the inputs' magnitudes only, and are kept on the system's
+    plan for those magnitudes (a sweep over an amplitude's shape, a signal's timing or the
+    solver's settings computes them once)."""
     magnitudes = {name: s.magnitude(t_end) for name, s in zip(system.input_names, signals)}
+    try:
+        key = tuple(float(m) for m in magnitudes.values())
+    except (TypeError, ValueError):
+        key = None
+    kept = system.plan.cache.setdefault("tolerance_scales", {})
+    if key is not None and key in kept:
+        return kept[key].copy()
+    out = _tolerance_scales(system, signals, t_end, magnitudes)
+    if key is not None:
+        if len(kept) > 64:
+            kept.clear()
+        kept[key] = out.copy()
+    return out
+
+
+def _tolerance_scales(system: PortHamiltonianSystem, signals: Sequence[Signal], t_end: float,
+                      magnitudes: Mapping[str, float]) -> np.ndarray:
     scales = state_scales(system, magnitudes)
-    energy_scale = input_energy(system, signals, t_end)
+    energy_scale = input_energy(system, signals, t_end, scales)
     if not energy_scale > 0:
         _, energy = system.effort_and_energy(system.x0 + scales)
         energy_scale = abs(energy) if np.isfinite(energy) else 1.0
