@@ -1,7 +1,7 @@
 # The documentation site: pip install -e '.[docs]' && mkdocs build --strict (into site/).
 # The topic pages are docs/*.md; the API reference (docs/reference/) is generated from the
 # numpy-style docstrings by mkdocstrings; the gallery (examples/*.py, jupytext percent scripts,
-# docs/examples links to them) is executed by mkdocs-jupyter at every build.
+# docs/examples links to them) is executed by mkdocs-jupyter at every build (PHS_DOCS_EXECUTE=false: not).
 site_name: phs_blocks
 site_description: Port-Hamiltonian models of soft actuators built from blocks with power ports
 docs_dir: docs
@@ -43,7 +43,9 @@ plugins:
   - search
   - mkdocs-jupyter:
       include: ["examples/*.py"]
-      execute: true
+      # executed at every build; CI sets PHS_DOCS_EXECUTE=false because its test suite has just
+      # executed every notebook (tests/test_examples.py), and checks the site's build alone
+      execute: !ENV [PHS_DOCS_EXECUTE, true]
       allow_errors: false
       include_source: true
       ignore_h1_titles: false

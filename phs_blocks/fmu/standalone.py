@@ -18,7 +18,9 @@ scenario format (:func:`standalone_reason`).
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import os
 import shutil
 import subprocess
 import sys
@@ -434,7 +436,8 @@ def toolchains() -> list[Toolchain]:
 
 
 def compile_binary(tool: Toolchain, fmi_version: int, target: Path) -> None:
-    """Compile the engine and the FMI wrapper into ``target``.
+    """Compile the engine and the FMI wrapper into ``target``, or copy the same compilation from
+    the binary cache (:func:`binary_cache`).
 
     Raises
     ------
@@ -443,10 +446,59 @@ def compile_binary(tool: Toolchain, fmi_version: int, target: Path) -> None:
     """
     files = [str(ENGINE / name) for name in c_sources(fmi_version)]
     command = [tool.command, "-shared", *FLAGS, *tool.extra, "-o", str(target), *files, "-lm"]
+    cache = binary_cache()
+    kept = None if cache is None else cache / f"{_compilation_key(tool, fmi_version)}{tool.suffix}"
+    if kept is not None and kept.is_file():
+        shutil.copyfile(kept, target)
+        return
     done = subprocess.run(command, capture_output=True, text=True, check=False)
     if done.returncode != 0:
         raise PhsBlocksError(f"compiling the standalone FMU's binary failed: {done.stderr.strip()[-600:]}",
                              Path(tool.command).name)
+    if kept is not None:
+        try:  # written whole, then renamed: builds running at once never see half a binary
+            kept.parent.mkdir(parents=True, exist_ok=True)
+            partial = kept.with_name(f"{kept.name}.{os.getpid()}.partial")
+            shutil.copyfile(target, partial)
+            os.replace(partial, kept)
+        except OSError:
+            pass  # a cache that cannot be written only costs the next build its compilation
+
+
+def binary_cache() -> Path | None:
+    """Where compiled binaries are kept, so that the next FMU compiles nothing.
+
+    A binary depends on the engine's sources, the FMI version, the compiler and its flags, never
+    on the model (which is data in ``resources/``), so one compilation serves every FMU built
+    with this phs_blocks. ``$PHS_BLOCKS_CACHE`` (a folder; ``off`` for none), else
+    ``$XDG_CACHE_HOME/phs_blocks`` or ``~/.cache/phs_blocks``; its ``fmu-binaries/`` subfolder.
+    """
+    root = os.environ.get("PHS_BLOCKS_CACHE")
+    if root is not None and root.strip().lower() in ("off", "0", "no", "none", ""):
+        return None
+    if root is None:
+        root = os.path.join(os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"),
+                            "phs_blocks")
+    return Path(root) / "fmu-binaries"
+
+
+@functools.lru_cache(maxsize=None)
+def _compiler_identity(command: str) -> str:
+    """The compiler's path and what ``--version`` says of it (another compiler, another binary)."""
+    try:
+        done = subprocess.run([command, "--version"], capture_output=True, text=True, check=False, timeout=60)
+        version = done.stdout
+    except (OSError, subprocess.SubprocessError):
+        version = ""
+    return f"{shutil.which(command) or command}\0{version}"
+
+
+def _compilation_key(tool: Toolchain, fmi_version: int) -> str:
+    h = hashlib.sha256()
+    for part in (code_digest(), str(fmi_version), tool.folder2, _compiler_identity(tool.command), *FLAGS,
+                 *tool.extra):
+        h.update(part.encode() + b"\0")
+    return f"{tool.folder2}-fmi{fmi_version}-{h.hexdigest()[:24]}"
 
 
 def build_standalone(subject: Any, system, interface: Interface, output: Path, identifier: str, fmi_version: int,
