@@ -14,6 +14,13 @@ from conftest import ROOT
 
 yaml = pytest.importorskip("yaml")
 
+
+class _MkdocsLoader(yaml.SafeLoader):
+    """YAML as mkdocs reads it: ``!ENV [NAME, default]`` is the variable's value or the default."""
+
+
+_MkdocsLoader.add_constructor("!ENV", lambda loader, node: loader.construct_sequence(node)[-1])
+
 REFERENCE = sorted((ROOT / "docs" / "reference").glob("*.md"))
 
 
@@ -52,7 +59,7 @@ def test_every_public_name_is_in_the_reference():
 
 
 def test_every_topic_page_is_in_the_navigation():
-    config = yaml.safe_load((ROOT / "mkdocs.yml").read_text())
+    config = yaml.load((ROOT / "mkdocs.yml").read_text(), Loader=_MkdocsLoader)
     assert config["docs_dir"] == "docs" and config["strict"] is True
 
     def pages(node):

@@ -33,8 +33,15 @@ def compilations(monkeypatch) -> list[list[str]]:
     return calls
 
 
+def linux_only(monkeypatch) -> None:
+    """This machine's toolchain alone (the cross-compiler's binary is cached the same way)."""
+    linux = [t for t in standalone.toolchains() if t.suffix == ".so"]
+    monkeypatch.setattr(standalone, "toolchains", lambda: linux)
+
+
 def test_the_second_build_compiles_nothing_and_carries_the_same_binary(tmp_path, monkeypatch):
     monkeypatch.setenv("PHS_BLOCKS_CACHE", str(tmp_path / "cache"))
+    linux_only(monkeypatch)
     calls = compilations(monkeypatch)
     paper = pb.load_scenario("paper-6-chambers-pulse")
     first = binaries(pb.build_fmu(paper, tmp_path / "a.fmu", kind="standalone"))
@@ -47,13 +54,11 @@ def test_the_second_build_compiles_nothing_and_carries_the_same_binary(tmp_path,
     assert standalone.binary_cache() == tmp_path / "cache" / "fmu-binaries"
 
 
-def test_off_compiles_every_time(tmp_path, monkeypatch):
+def test_off_compiles_and_keeps_nothing(tmp_path, monkeypatch):
     monkeypatch.setenv("PHS_BLOCKS_CACHE", "off")
     assert standalone.binary_cache() is None
-    linux = [t for t in standalone.toolchains() if t.suffix == ".so"]  # this machine's only: quicker
-    monkeypatch.setattr(standalone, "toolchains", lambda: linux)
+    linux_only(monkeypatch)
     calls = compilations(monkeypatch)
-    paper = pb.load_scenario("paper-6-chambers-pulse")
-    pb.build_fmu(paper, tmp_path / "a.fmu", kind="standalone")
-    pb.build_fmu(paper, tmp_path / "b.fmu", kind="standalone")
-    assert len(calls) == 2
+    monkeypatch.setattr(standalone.os.path, "expanduser", lambda _: str(tmp_path / "home"))
+    pb.build_fmu(pb.load_scenario("paper-6-chambers-pulse"), tmp_path / "a.fmu", kind="standalone")
+    assert len(calls) == 1 and not (tmp_path / "home").exists()  # compiled, and kept nowhere
