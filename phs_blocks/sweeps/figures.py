@@ -31,9 +31,14 @@ MAX_GROUPS = 8
 
 
 def _pyplot():
+    """pyplot, on the file-only Agg backend unless the user's session already chose one (a
+    notebook's inline backend, or pyplot imported by the user's own script keeps its own)."""
+    import sys
+
     import matplotlib
 
-    matplotlib.use("Agg")
+    if "matplotlib.pyplot" not in sys.modules and "ipykernel" not in sys.modules:
+        matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     return plt
