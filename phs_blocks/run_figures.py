@@ -19,7 +19,7 @@ from .blocks.beam import hermite_deflection
 from .simulate.result import Result
 
 
-def _pyplot():
+def pyplot():
     """pyplot, on the file-only Agg backend unless the user's session already chose one (a
     notebook's inline backend, or pyplot imported by the user's own script keeps its own)."""
     import sys
@@ -43,7 +43,7 @@ def _title(ax, text: str, width: int = 60) -> None:
 
 def tip_figure(scenario, result: Result):
     """Tip deflection (mm) and the voltage inputs (kV) against time."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4))
     t = result.time
     ax.plot(t, result["tip_deflection"] * 1e3, color="C0", label="tip deflection")
@@ -78,7 +78,7 @@ def profile_figure(scenario, result: Result, instants: np.ndarray | None = None,
     """
     if result.beam is None:
         raise ValueError("the profile needs a beam (the low-scale model has none)")
-    plt = _pyplot()
+    plt = pyplot()
     nodes, q = result.beam
     instants = profile_instants(result) if instants is None else np.asarray(instants)
     zeta = np.union1d(np.linspace(0, nodes[-1], points), nodes)
@@ -114,7 +114,7 @@ def shape_figure(scenario, nodes: np.ndarray, xy: np.ndarray, times: np.ndarray,
     ``nodes`` (m) along the undeformed strip, ``xy`` (instants, nodes, 2) in m; ``labels`` of the
     shapes (default: their times). Returns the figure.
     """
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 5))
     cmap = plt.get_cmap("viridis")
     for k, (t, shape) in enumerate(zip(times, xy)):
@@ -139,7 +139,7 @@ def shape_figure(scenario, nodes: np.ndarray, xy: np.ndarray, times: np.ndarray,
 
 def shape_animation(scenario, nodes: np.ndarray, xy: np.ndarray, times: np.ndarray, path, fps: int = 20) -> None:
     """An animated GIF of the centreline ``xy (instants, nodes, 2)`` (m) over ``times``."""
-    plt = _pyplot()
+    plt = pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     fig, ax = plt.subplots(figsize=(5, 4.5))
@@ -174,7 +174,7 @@ def energy_figure(scenario, result: Result):
 
     Returns the figure and ``{"time", "residual", "relative_residual"}``.
     """
-    plt = _pyplot()
+    plt = pyplot()
     fig, (ax, res) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
     t = result.time
     for name in ("H", "E_supplied", "E_dissipated"):
@@ -201,7 +201,7 @@ def energy_figure(scenario, result: Result):
 
 def angles_figure(scenario, result: Result):
     """Each chamber's bending angle (rad) against time (the low-scale model has no tip)."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4))
     for i in range(1, len(scenario.chambers) + 1):
         ax.plot(result.time, result[f"theta_{i}"], label=f"theta_{i}")
@@ -217,7 +217,7 @@ def angles_figure(scenario, result: Result):
 def control_figure(scenario, result: Result):
     """A closed loop: tip and reference (mm), the driven voltages (V), the energies (J) with the
     closed-loop audit residual. Returns the figure and ``{"time", "error"}`` (tip - reference, m)."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, (top, mid, bottom) = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
     t = result.time
     kind = (getattr(scenario, "controller", None) and scenario.controller.kind) or "closed loop"

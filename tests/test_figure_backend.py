@@ -17,8 +17,8 @@ if sys.argv[1] == "chosen":
     import matplotlib.pyplot
 from phs_blocks import run_figures
 from phs_blocks.sweeps import figures
-run_figures._pyplot()
-figures._pyplot()
+assert figures.pyplot is run_figures.pyplot  # one choice of backend for both
+run_figures.pyplot()
 print(matplotlib.get_backend().lower())
 """
 

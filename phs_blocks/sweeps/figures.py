@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..run_figures import pyplot
 from .metrics import metric_units
 from .values import Distribution
 
@@ -28,20 +29,6 @@ HEADLINE = ("peak_tip_deflection", "peak_time", "settling_time", "E_dissipated")
 STATIC_HEADLINE = ("tip_deflection", "tip_rotation", "tip_x", "tip_y")
 #: Up to this many lines (or histograms) in one panel; more become points.
 MAX_GROUPS = 8
-
-
-def _pyplot():
-    """pyplot, on the file-only Agg backend unless the user's session already chose one (a
-    notebook's inline backend, or pyplot imported by the user's own script keeps its own)."""
-    import sys
-
-    import matplotlib
-
-    if "matplotlib.pyplot" not in sys.modules and "ipykernel" not in sys.modules:
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def headline_metrics(result: SweepResult) -> list[str]:
@@ -71,7 +58,7 @@ def _groups(result: SweepResult, key: str) -> dict[tuple, np.ndarray]:
 
 def metric_figure(result: SweepResult, key: str):
     """The headline metrics against the varied ``key``."""
-    plt = _pyplot()
+    plt = pyplot()
     names = headline_metrics(result)
     cols = 2 if len(names) > 1 else 1
     rows = (len(names) + cols - 1) // cols
@@ -111,7 +98,7 @@ def metric_figure(result: SweepResult, key: str):
 
 def heatmap_figure(result: SweepResult, metric: str = "peak_tip_deflection"):
     """``metric`` over a grid of two names (rows: the first, columns: the second)."""
-    plt = _pyplot()
+    plt = pyplot()
     plan = result.plan
     first, second = plan.axes[0], plan.axes[1]
     a, b = list(dict.fromkeys(first.values)), list(dict.fromkeys(second.values))
@@ -132,7 +119,7 @@ def heatmap_figure(result: SweepResult, metric: str = "peak_tip_deflection"):
 
 def histogram_figure(result: SweepResult, metric: str = "peak_tip_deflection"):
     """The distribution of ``metric`` over the draws (per grid point when there are few)."""
-    plt = _pyplot()
+    plt = pyplot()
     plan = result.plan
     values = result.table[metric]
     given = [a.key for a in plan.axes if not isinstance(a, Distribution)]
